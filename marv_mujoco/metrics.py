@@ -138,9 +138,15 @@ def contact_summary(log: dict[str, np.ndarray], sample_time: float) -> dict:
         "min_body_obstacle_distance_m": float(d.min()) if d.size else None,
         "collisions": len(events),
         "collision_events": events,
-        "axle_slip_rms_m_s": [float(v) for v in np.sqrt(np.mean(slip ** 2, axis=0))],
-        "axle_slip_max_m_s": [float(v) for v in np.abs(slip).max(axis=0)],
+        "axle_slip_rms_m_s": [float(v) for v in np.sqrt(np.mean(slip ** 2, axis=0))]
+        if len(slip) else [0.0] * slip.shape[1],
+        "axle_slip_max_m_s": [float(v) for v in np.abs(slip).max(axis=0, initial=0.0)],
     }
+
+
+def _rms(x: np.ndarray) -> float:
+    """Root mean square of a series (0 for an empty one)."""
+    return float(np.sqrt(np.mean(np.square(x)))) if len(x) else 0.0
 
 
 def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
@@ -152,12 +158,12 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     max_gamma = np.degrees(gamma.max(axis=0)) if len(t) else np.zeros(gamma.shape[1])
     obs = log["obstacles"]
     poi = log["poi"][:, :2]
-    if len(obs):
+    if len(obs) and len(t):
         d = np.hypot(poi[:, None, 0] - obs[None, :, 0], poi[:, None, 1] - obs[None, :, 1])
         per_obs_center = d.min(axis=0)
         clearance = float((d - obs[None, :, 2]).min())
-    else:
-        per_obs_center, clearance = np.zeros(0), math.inf
+    else:  # no obstacle, or no row yet: nothing came near
+        per_obs_center, clearance = np.full(len(obs), math.inf), math.inf
     qt = log["q_tilde"]
     episodes = avoidance_episodes(log["avoidance_active"])
     recovered = []
@@ -176,13 +182,13 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
         "min_chain_obstacle_distance_m": chain_obstacle_clearance(log, sc.controller.geometry),
         "path_progress_m": progress,
         "laps": progress / path_length if math.isfinite(path_length) else None,
-        "path_error_rms_m": float(np.sqrt(np.mean(log["path_error"] ** 2))) if len(t) else 0.0,
+        "path_error_rms_m": _rms(log["path_error"]),
         "path_error_max_m": float(log["path_error"].max()) if len(t) else 0.0,
         "path_error_after_avoidance_min_m": recovered,
         "formation_shape_error_rms": {
-            "rho_m": float(np.sqrt(np.mean(qt[:, 3] ** 2))),
-            "alpha_deg": float(np.degrees(np.sqrt(np.mean(qt[:, 4] ** 2)))),
-            "beta_deg": float(np.degrees(np.sqrt(np.mean(qt[:, 5] ** 2)))),
+            "rho_m": _rms(qt[:, 3]),
+            "alpha_deg": math.degrees(_rms(qt[:, 4])),
+            "beta_deg": math.degrees(_rms(qt[:, 5])),
         },
         "avoidance_episodes": len(episodes),
         "gain_adjust_fraction": float(np.mean(log["gain_adjust_active"])) if len(t) else 0.0,
@@ -207,14 +213,14 @@ def run_summary(result: RunResult, sc: Scenario, log: dict[str, np.ndarray] | No
         contacts where the backend measured them, and the wall time.
     """
     log = result.log.arrays() if log is None else log
-    sim_time = float(log["t"][-1] - log["t"][0]) if len(log["t"]) else 0.0
+    trajectory = _trajectory_summary(log, sc)
     wall = result.wall_time
     return {
         "status": result.status.value,
         "reason": result.reason,
-        **_trajectory_summary(log, sc),
+        **trajectory,
         "wall_time_s": wall,
-        "realtime_factor": sim_time / wall if wall > 0 else None,
+        "realtime_factor": trajectory["sim_time_s"] / wall if wall > 0 else None,
         "scenario": sc.run.name,
         "backend": sc.run.backend,
         "ablation": {k: getattr(sc.controller.ablation, k)
@@ -238,7 +244,7 @@ def scalars(summary: dict[str, Any]) -> dict[str, Any]:
     """
     row: dict[str, Any] = {}
     gam = summary["max_abs_gamma_deg"]
-    row["max_abs_gamma_deg"] = max(gam) if gam else 0.0
+    row["max_abs_gamma_deg"] = max(gam)  # a scenario has at least one trailer
     for i, g in enumerate(gam):
         row[f"max_abs_gamma_{i + 1}_deg"] = g
     for k, v in summary["formation_shape_error_rms"].items():

@@ -12,9 +12,9 @@ from marv_mujoco.status import RunStatus
 
 SC = scn.with_settings(scn.load("paper-circle"), {"run.backend": "kinematic"}, "test")
 L = 2 * math.pi * 2.0  # the circle's length, m
-T = np.array([0.0, 0.1, 0.2, 0.3, 0.4])
+T = 10.0 + np.array([0.0, 0.1, 0.2, 0.3, 0.4])  # a log need not start at t = 0
 Y = np.array([2.0, 1.5, 1.0, 1.2, 3.0])  # the chain lies along y = Y, heading +x
-R_OBS, X_OBS = 0.1, -1.0
+R_OBS, X_OBS, Y_OBS = 0.1, -1.0, 0.25
 
 
 def chain_rows():
@@ -37,10 +37,11 @@ def synthetic_log(extra=True):
     log = {
         "t": T, "tractor_pose": tractor, "trailer_poses": trailers, "poi": poi,
         "gamma": np.array([[0.1, -0.2], [0.3, 0.1], [-0.5, 0.2], [0.2, 0.4], [0.0, 0.0]]),
-        "obstacles": np.array([[X_OBS, 0.0, R_OBS]]),
+        "obstacles": np.array([[X_OBS, Y_OBS, R_OBS]]),
         # V_e < 0: s decreases, through the wrap at 0 == L.
         "path_s": np.array([0.1, L - 0.1, L - 0.4, L - 0.6, L - 1.0]),
-        "path_error": np.array([0.0, 3.0, 4.0, 0.7, 0.2]),
+        # Lowest inside the avoidance episode, so "after it" is told apart from "during it".
+        "path_error": np.array([0.0, 0.05, 4.0, 0.7, 0.2]),
         "q_tilde": q_tilde,
         "avoidance_active": np.array([False, True, True, False, False]),
         "gain_adjust_active": np.array([True, False, False, False, True]),
@@ -67,7 +68,7 @@ def summary(log):
     return run_summary(result, SC)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture  # per test, so mutation testing sees which tests read which metric
 def s():
     return summary(synthetic_log())
 
@@ -82,20 +83,30 @@ def test_hitch_angles(s):
 
 def test_clearances(s):
     x_poi = chain_rows()[2][0, 0]
-    centre = math.hypot(x_poi - X_OBS, 1.0)  # closest at Y = 1.0
+    centre = math.hypot(x_poi - X_OBS, 1.0 - Y_OBS)  # closest at Y = 1.0
     assert s["min_poi_obstacle_center_distance_m"] == pytest.approx([centre])
     assert s["min_poi_obstacle_distance_m"] == pytest.approx(centre - R_OBS)
     # The obstacle lies under the chain's span: its centre line passes at Y = 1.0.
-    assert s["min_chain_obstacle_distance_m"] == pytest.approx(1.0 - R_OBS)
+    assert s["min_chain_obstacle_distance_m"] == pytest.approx(1.0 - Y_OBS - R_OBS)
 
 
 def test_progress_laps_and_path_error(s):
     assert s["path_progress_m"] == pytest.approx(1.1)  # 0.2 + 0.3 + 0.2 + 0.4, backwards
     assert s["laps"] == pytest.approx(1.1 / L)
-    assert s["path_error_rms_m"] == pytest.approx(math.sqrt((9 + 16 + 0.49 + 0.04) / 5))
+    assert s["path_error_rms_m"] == pytest.approx(math.sqrt((0.0025 + 16 + 0.49 + 0.04) / 5))
     assert s["path_error_max_m"] == 4.0
     assert s["avoidance_episodes"] == 1
     assert s["path_error_after_avoidance_min_m"] == [0.2]
+
+
+def test_a_line_has_progress_but_no_laps():
+    line = scn.with_settings(SC, {"path.kind": "line"}, "test")
+    log = synthetic_log()
+    log["path_s"] = np.array([0.0, -0.2, -0.5, -0.7, -1.1])  # s is signed on a line
+    result = SimpleNamespace(status=RunStatus.COMPLETED, reason="ran", wall_time=2.0,
+                             log=SimpleNamespace(arrays=lambda: log))
+    s = run_summary(result, line)
+    assert s["path_progress_m"] == pytest.approx(1.1) and s["laps"] is None
 
 
 def test_path_progress_on_open_paths_and_against_the_direction():
@@ -135,8 +146,8 @@ def test_contacts_and_slip(s):
     assert s["min_body_obstacle_distance_m"] == -0.02
     assert s["collisions"] == 2
     assert s["collision_events"] == [
-        {"obstacle": 0, "t_start_s": 0.1, "t_end_s": pytest.approx(0.3)},
-        {"obstacle": 0, "t_start_s": 0.4, "t_end_s": pytest.approx(0.5)}]
+        {"obstacle": 0, "t_start_s": 10.1, "t_end_s": pytest.approx(10.3)},
+        {"obstacle": 0, "t_start_s": 10.4, "t_end_s": pytest.approx(10.5)}]
     assert s["axle_slip_rms_m_s"] == pytest.approx(
         [math.sqrt(9e-6 / 5), math.sqrt(4e-6 / 5), math.sqrt(16e-6 / 5)])
     assert s["axle_slip_max_m_s"] == pytest.approx([3e-3, 1e-3, 2e-3])
@@ -166,3 +177,106 @@ def test_scalars_flatten_lists_and_drop_labels(s):
     for gone in ("status", "reason", "wall_time_s", "realtime_factor", "collision_events",
                  "formation_shape_error_rms", "ablation"):
         assert gone not in row
+
+
+def rows(log, index):
+    """The log's rows at `index` (obstacles are not rows)."""
+    return {k: v if k == "obstacles" else v[index] for k, v in log.items()}
+
+
+def test_path_error_after_each_avoidance_episode_up_to_the_next():
+    log = rows(synthetic_log(), [0, 1, 2, 3, 4, 4, 4])
+    log["avoidance_active"] = np.array([True, False, True, False, True, False, False])
+    log["path_error"] = np.array([0.5, 3.0, 0.1, 1.0, 0.2, 2.0, 4.0])
+    s = summary(log)
+    assert s["avoidance_episodes"] == 3
+    # Between one episode's end and the next's start; the last one to the end of the log.
+    assert s["path_error_after_avoidance_min_m"] == [3.0, 1.0, 2.0]
+    log["avoidance_active"][-1] = True  # an episode running when the log ends: no "after"
+    after = summary(log)["path_error_after_avoidance_min_m"]
+    assert after[:3] == [3.0, 1.0, 2.0] and math.isnan(after[3]) and len(after) == 4
+
+
+def test_an_empty_log_summarises_to_zeros():
+    s = summary(rows(synthetic_log(), slice(0, 0)))
+    assert s["sim_time_s"] == 0.0 and s["realtime_factor"] == 0.0
+    assert s["max_abs_gamma_deg"] == [0.0, 0.0] and s["jackknife"] is False
+    for key in ("path_progress_m", "path_error_rms_m", "path_error_max_m",
+                "gain_adjust_fraction", "max_abs_tractor_rate_command_rad_s",
+                "max_abs_tractor_speed_command_m_s"):
+        assert s[key] == 0.0, key
+    assert s["min_chain_obstacle_distance_m"] == math.inf
+    assert s["avoidance_episodes"] == 0 and s["collisions"] == 0
+    assert s["min_poi_obstacle_center_distance_m"] == [math.inf]
+    assert s["axle_slip_rms_m_s"] == s["axle_slip_max_m_s"] == [0.0, 0.0, 0.0]
+    assert s["formation_shape_error_rms"] == {"rho_m": 0.0, "alpha_deg": 0.0, "beta_deg": 0.0}
+
+
+def test_jackknife_means_beyond_the_limit_not_at_it():
+    log = synthetic_log()
+    log["gamma"][2, 1] = SC.run.jackknife_limit
+    assert summary(log)["jackknife"] is False
+    log["gamma"][2, 1] = -np.nextafter(SC.run.jackknife_limit, 4.0)
+    assert summary(log)["jackknife"] is True
+
+
+@pytest.mark.parametrize(("wall", "factor"), [(0.5, 0.8), (0.0, None)])
+def test_realtime_factor_is_simulated_over_wall_time(wall, factor):
+    result = SimpleNamespace(status=RunStatus.COMPLETED, reason="ran", wall_time=wall,
+                             log=SimpleNamespace(arrays=synthetic_log))
+    assert run_summary(result, SC)["realtime_factor"] == pytest.approx(factor)
+
+
+def test_the_log_passed_in_is_the_one_summarised():
+    result = SimpleNamespace(status=RunStatus.COMPLETED, reason="ran", wall_time=1.0,
+                             log=SimpleNamespace(arrays=synthetic_log))
+    shorter = rows(synthetic_log(), slice(0, 2))
+    assert run_summary(result, SC, shorter)["sim_time_s"] == pytest.approx(0.1)
+
+
+def test_path_progress_of_two_samples_is_their_difference():
+    assert path_progress(np.array([1.0, 1.5]), 10.0, 0.2) == pytest.approx(0.5)
+    assert path_progress(np.array([0.2, 9.9]), 10.0, -0.2) == pytest.approx(0.3)
+
+
+def test_no_obstacles_with_contact_keys_means_no_body_distance():
+    log = synthetic_log()
+    log["obstacles"] = np.zeros((0, 3))
+    for key in ("marv_obstacle_distance", "uav_obstacle_distance", "obstacle_contact"):
+        log[key] = log[key][:, :0]
+    s = summary(log)
+    assert s["min_body_obstacle_distance_m"] is None and s["collisions"] == 0
+
+
+def test_chain_clearance_ends_at_the_logged_poi():
+    log = synthetic_log()
+    g = SC.controller.geometry
+    # An obstacle just past the PoI, on its line; the logged PoI (the backend's site) is
+    # 5 cm further out than the axle-and-offset reconstruction.
+    log["poi"][:, 0] -= 0.05
+    x_poi = log["poi"][0, 0]
+    log["obstacles"] = np.array([[x_poi - 0.3, Y[2], R_OBS]])
+    assert g.poi_offset > 0
+    assert summary(log)["min_chain_obstacle_distance_m"] == pytest.approx(0.3 - R_OBS)
+
+
+SCALAR_COLUMNS = {
+    "max_abs_gamma_deg", "max_abs_gamma_1_deg", "max_abs_gamma_2_deg", "jackknife",
+    "shape_rms_rho_m", "shape_rms_alpha_deg", "shape_rms_beta_deg",
+    "min_poi_obstacle_distance_m", "min_poi_obstacle_1_center_distance_m",
+    "min_chain_obstacle_distance_m", "path_progress_m", "laps", "path_error_rms_m",
+    "path_error_max_m", "avoidance_episodes", "gain_adjust_fraction",
+    "max_abs_tractor_rate_command_rad_s", "max_abs_tractor_speed_command_m_s",
+    "tractor_saturated_fraction", "uav_saturated_fraction", "measurement_held_fraction",
+    "tractor_command_lost_fraction", "uav_command_lost_fraction", "sim_time_s",
+    "min_body_obstacle_distance_m", "collisions", "axle_slip_rms_m_s_1", "axle_slip_rms_m_s_2",
+    "axle_slip_rms_m_s_3", "axle_slip_max_m_s_1", "axle_slip_max_m_s_2", "axle_slip_max_m_s_3",
+}
+
+
+def test_scalars_are_exactly_one_column_per_number(s):
+    row = scalars({**s, "notes": ["not", "numbers"]})
+    assert set(row) == SCALAR_COLUMNS
+    for key in ("jackknife", "path_progress_m", "laps", "path_error_rms_m", "collisions",
+                "sim_time_s", "min_body_obstacle_distance_m"):
+        assert row[key] == s[key], key
