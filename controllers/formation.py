@@ -26,6 +26,27 @@ def wrap_angle(a):
     return np.arctan2(np.sin(a), np.cos(a))
 
 
+def desired_formation(x_fd: float, y_fd: float, phi: float, path_speed: float,
+                      shape) -> np.ndarray:
+    """q_d of eq. (10): the virtual robot on the path point, the UAV at its shape.
+
+    The azimuth follows the direction of travel: the path tangent, turned by
+    pi when the MARV reverses along the path (V_e < 0).
+
+    Args:
+        x_fd: path point x, m, world.
+        y_fd: path point y, m, world.
+        phi: path tangent angle at that point (direction of increasing s), rad.
+        path_speed: V_e, m/s (only its sign is used).
+        shape: a ``params.FormationShape`` (rho, alpha_offset, beta).
+
+    Returns:
+        (6,) q_d (m, m, m, m, rad, rad); alpha is not wrapped.
+    """
+    travel = phi + (math.pi if path_speed < 0 else 0.0)
+    return np.array([x_fd, y_fd, 0.0, shape.rho, travel + shape.alpha_offset, shape.beta])
+
+
 def forward_transform(x: np.ndarray) -> np.ndarray:
     """Direct transform q = f(x), robots space to formation space.
 

@@ -143,9 +143,7 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig) ->
 
     # 2. Path point, q_d and q, eq. (10) and q = f(x).
     cp = cfg.path.closest(px, py, memory.path_s)
-    travel = cp.phi + (math.pi if Ve < 0 else 0.0)
-    sh = P.shape
-    q_d = np.array([cp.x, cp.y, 0.0, sh.rho, travel + sh.alpha_offset, sh.beta])
+    q_d = formation.desired_formation(cp.x, cp.y, cp.phi, Ve, P.shape)
     qd_dot = np.array([*paths.desired_velocity(cp, Ve), 0.0, 0.0, cp.kappa * Ve, 0.0])
     x = np.array([px, py, 0.0, *state.uav.pos])
     q = formation.forward_transform(x)

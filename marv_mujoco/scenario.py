@@ -424,12 +424,10 @@ def _initial_chain(path, init: InitialSpec, ctrl: ControllerParams):
     poi = np.array([pt.x + init.lateral_offset * nx, pt.y + init.lateral_offset * ny])
     # The chain faces increasing s: V_e < 0 reverses it along the path, V_e > 0
     # drives it forward.
-    travel = pt.phi + (math.pi if ctrl.path_speed < 0 else 0.0)
     psi_n = math.remainder(pt.phi + init.heading_offset, 2 * math.pi)
     gamma = np.asarray(init.gamma if init.gamma else (0.0,) * geom.n_trailers, float)
     p, psi = chain.place_by_poi(poi, psi_n, gamma, geom)
-    sh = ctrl.shape
-    q = np.array([poi[0], poi[1], 0.0, sh.rho, travel + sh.alpha_offset, sh.beta])
+    q = formation.desired_formation(poi[0], poi[1], pt.phi, ctrl.path_speed, ctrl.shape)
     uav_pos = formation.inverse_transform(q)[3:]  # the UAV on its formation point
     return np.array([p[0], p[1], psi[0]]), gamma, uav_pos, float(psi_n)
 

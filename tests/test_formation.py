@@ -1,6 +1,7 @@
 """Formation transforms, eq. (13), and the formation law, eq. (9)."""
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -52,3 +53,12 @@ def test_body_world_rotation_round_trip():
     v = np.array([0.3, -0.2, 0.1, 0.4])
     for yaw in np.linspace(-4, 4, 9):
         np.testing.assert_allclose(formation.body_to_world_yaw(formation.world_to_body_yaw(v, yaw), yaw), v, atol=1e-14)
+
+
+def test_desired_formation_faces_the_direction_of_travel():
+    """q_d of eq. (10): on the path point, azimuth along the travel (phi + pi reversing)."""
+    shape = SimpleNamespace(rho=1.5, alpha_offset=0.25, beta=0.7)
+    back = formation.desired_formation(1.0, -2.0, 0.5, -0.15, shape)
+    assert back.tolist() == [1.0, -2.0, 0.0, 1.5, 0.5 + math.pi + 0.25, 0.7]
+    assert formation.desired_formation(1.0, -2.0, 0.5, 0.15, shape)[4] == 0.75
+    assert formation.desired_formation(1.0, -2.0, 0.5, 0.0, shape)[4] == 0.75  # not reversing
