@@ -331,7 +331,7 @@ def curvature_for_gamma_limit(gamma_limit: float, geom: MarvGeometry) -> float:
         geom: chain lengths.
 
     Returns:
-        kappa_max, 1/m (bisection to 1e-9 relative).
+        kappa_max, 1/m (geometric bisection, converged to a few ulp).
     """
     lo, hi = 1e-6, 1e3
     for _ in range(100):

@@ -165,7 +165,7 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig) ->
     v_cap = P.avoidance.max_speed_ratio * abs(Ve)
     v_sec = q_ref_dot[:2].copy()
     nv = math.hypot(v_sec[0], v_sec[1])
-    if nv > v_cap > 0.0:
+    if nv > v_cap:  # v_cap > 0: the loader rejects V_e = 0 and ratios <= 0
         v_sec *= v_cap / nv
 
     # 5. NSB avoidance, eqs. (20)-(25).
@@ -203,7 +203,7 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig) ->
     uav_world = np.array([*v_uav, yaw_rate_ref])
     uk = formation.world_to_body_yaw(uav_world, u_state.yaw)
     if P.ablation.dynamic_compensation:
-        uk_dot = (uk - np.asarray(memory.uav_ref)) / Ts if memory.started else np.zeros(4)
+        uk_dot = (uk - np.asarray(memory.uav_ref)) / Ts if memory.started else np.zeros_like(uk)
         vel_w = np.array([*u_state.vel, u_state.yaw_rate])
         uav_cmd = compensation.uav_compensation(uk, uk_dot, vel_w, u_state.yaw,
                                                 np.asarray(P.uav.Kd), P.bebop)

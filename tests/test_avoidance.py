@@ -161,3 +161,35 @@ def test_the_committed_side_is_the_sign_of_the_paths_tangential_component(vt_sig
         tau = np.array([-J[1], J[0]]) / np.linalg.norm(J)
         v = vt_sign * 0.1 * tau - 0.05 * J / np.linalg.norm(J)
         assert av.nsb_avoid(x, y, v, (OBS,), P, D, 0.15).side == vt_sign
+
+
+def test_without_obstacles_the_path_velocity_passes_unchanged():
+    res = av.nsb_avoid(0.3, 0.2, [1, -2], (), P, D, 0.15, prev_side=1, prev_dominant=0)
+    assert res.velocity.dtype == np.float64 and res.velocity.tolist() == [1.0, -2.0]
+    assert res.U.shape == (0,) and (res.weight, res.dominant, res.side) == (0.0, -1, 0)
+
+
+def test_outside_the_band_nothing_is_committed():
+    """Below U_d / onset_ratio sigma = 0: the velocity passes and no side is chosen."""
+    x = OBS.x + 1.25 * R_D  # U below the onset, above the release level
+    assert P.U_d / D.release_ratio < av.potential(x, OBS.y, OBS, P) < P.U_d / D.onset_ratio
+    res = av.nsb_avoid(x, OBS.y, [0, 1], (OBS,), P, D, 0.15)
+    assert res.velocity.dtype == np.float64 and res.velocity.tolist() == [0.0, 1.0]
+    assert (res.weight, res.dominant, res.side) == (0.0, 0, 0)
+
+
+def test_a_side_committed_for_another_obstacle_is_not_inherited():
+    other = Obstacle(OBS.x + 3.0, OBS.y, 0.15)
+    x, y = OBS.x - 0.8 * R_D, OBS.y
+    J = av.potential_jacobian(x, y, OBS, P)
+    tau = np.array([-J[1], J[0]]) / np.linalg.norm(J)
+    v = -0.1 * tau  # the rule alone gives -1
+    res = av.nsb_avoid(x, y, v, (OBS, other), P, D, 0.15, prev_side=1, prev_dominant=1)
+    assert (res.dominant, res.side) == (0, -1)
+    kept = av.nsb_avoid(x, y, v, (OBS, other), P, D, 0.15, prev_side=1, prev_dominant=0)
+    assert kept.side == 1
+
+
+def test_a_tie_in_the_tangential_component_goes_counter_clockwise():
+    x, y = OBS.x - 0.8 * R_D, OBS.y
+    assert av.nsb_avoid(x, y, np.zeros(2), (OBS,), P, D, 0.15).side == 1

@@ -180,7 +180,7 @@ def test_polyline_distance_is_the_distance_to_the_nearest_segment():
     for p, d in cases.items():
         assert chain.polyline_distance(line, p) == pytest.approx(d, abs=1e-12)
     batch = np.stack([line, line + [0.0, 1.0]])
-    np.testing.assert_allclose(chain.polyline_distance(batch, (1.0, 0.5)), [0.5, 0.5])
+    np.testing.assert_allclose(chain.polyline_distance(batch, (1.0, 0.2)), [0.2, 0.8])
 
 
 def test_backend_state_that_overflows_raises_diverged():
@@ -191,3 +191,47 @@ def test_backend_state_that_overflows_raises_diverged():
     with pytest.raises(BackendDivergedError, match="overflow|non-finite"):
         for _ in range(50):
             be.advance(Commands(np.array([1e300, 1e300]), np.full(4, 1e300)), 0.1)
+
+
+def test_footprint_distance_is_the_distance_to_each_rotated_rectangle():
+    """Rectangles from `rear` to `front` along the heading, +-half_width across it."""
+    axles = [(1.0, 2.0), (-1.0, 0.5)]
+    psi = [math.pi / 2, math.pi]  # the first faces +y, the second -x
+    fps = [(-0.2, 0.4, 0.1), (-0.3, 0.1, 0.25)]
+    cases = {
+        (1.0, 2.1): [0.0, None],  # inside the first
+        (1.0, 2.7): [0.3, None],  # 0.3 beyond its front
+        (1.0, 1.6): [0.2, None],  # 0.2 behind its rear
+        (1.35, 2.0): [0.25, None],  # beside it
+        (1.3, 2.8): [math.hypot(0.2, 0.4), None],  # off a corner
+        (-1.05, 0.5): [None, 0.0],  # inside the second (0.05 ahead of its axle, along -x)
+        (-1.2, 0.5): [None, 0.1],  # 0.1 beyond its front, which is at x = -1.1
+        (-0.5, 0.5): [None, 0.2],  # 0.2 behind its rear, which is at x = -0.7
+        (-1.0, 1.0): [None, 0.25],  # beside it
+    }
+    for point, want in cases.items():
+        got = chain.footprint_distances(axles, psi, fps, point)
+        assert got.shape == (2,)
+        for g, w in zip(got, want, strict=True):
+            if w is not None:
+                assert g == pytest.approx(w, abs=1e-12), (point, got)
+
+
+def test_transmission_needs_one_hitch_angle_per_trailer():
+    geom = MarvGeometry()
+    with pytest.raises(ValueError):
+        chain.forward_transmission(0.1, 0.0, [0.0], geom)
+    with pytest.raises(ValueError):
+        chain.forward_transmission(0.1, 0.0, [0.0, 0.0, 0.0], geom)
+
+
+@pytest.mark.parametrize("kappa", [0.3, 1.2, 2.5])
+def test_steady_state_gammas_turn_every_element_at_one_rate(kappa):
+    """Unequal lengths, tight turns: with those hitch angles every heading rate is equal,
+    and the last axle runs on the asked curvature."""
+    geom = MarvGeometry((0.3, 0.15, 0.4), (0.5, 0.25, 0.35), 0.2)
+    g = chain.steady_state_gammas(kappa, geom)
+    # Reversing with w_N / u_N = kappa: the chain folds the same way at every hitch.
+    u, w = chain.inverse_transmission(-0.2, -0.2 * kappa, g, geom)
+    np.testing.assert_allclose(w, w[-1], rtol=1e-12, atol=0)
+    assert abs(w[-1] / u[-1]) == pytest.approx(kappa, rel=1e-12)

@@ -33,5 +33,13 @@ def test_gains_only_shrink_and_never_flip_sign():
 
 
 def test_inactive_keeps_nominal_gains():
-    g = ga.adjust_gains(np.ones(3), 4.0, 4.0, 3.0, 3.0, False, P)
-    assert not g.active and g.ku == 4.0 and np.all(g.K1f_position == 1.0)
+    g = ga.adjust_gains([1, 1, 1], 4.0, 4.0, 3.0, 3.0, False, P)
+    assert g.active is False and g.ku == 4.0 and g.kw == 4.0
+    assert g.K1f_position.dtype == np.float64 and g.K1f_position.tolist() == [1.0, 1.0, 1.0]
+
+
+def test_a_rate_exactly_at_its_threshold_does_not_trigger():
+    """Section 3.5 asks for rates above the thresholds."""
+    assert not ga.adjustment_triggered(P.w0_threshold, np.zeros(3), P)
+    assert not ga.adjustment_triggered(0.0, np.array([P.psi_rate_threshold, 0.0, 0.0]), P)
+    assert not ga.adjustment_triggered(0.0, np.array([0.0, 0.0, P.last_psi_rate_threshold]), P)

@@ -87,3 +87,102 @@ def test_polyline_for_drawing_lies_on_the_path(name):
     else:
         start = path.at(0.0 if math.isfinite(path.length) else -10.0)
         np.testing.assert_allclose(pts[0], (start.x, start.y), atol=1e-12)
+
+
+def test_line_is_straight_and_drawn_over_its_span_centred_on_s0():
+    line = paths.LinePath(1.0, -2.0, 0.5)
+    assert line.at(3.0).kappa == 0.0
+    xy = paths.path_polyline(line)
+    assert xy.shape == (600, 2)
+    s = (xy - [1.0, -2.0]) @ [math.cos(0.5), math.sin(0.5)]
+    np.testing.assert_allclose([s[0], s[-1]], [-10.0, 10.0], atol=1e-12)
+    np.testing.assert_allclose(paths.path_polyline(line, 5, span=4.0)[:, 0],
+                               1.0 + math.cos(0.5) * np.linspace(-2.0, 2.0, 5), atol=1e-12)
+
+
+def test_figure_eight_defaults_and_its_analytic_curvature():
+    """x = A sin t, y = A sin t cos t: kappa = (x'y'' - y'x'') / (x'^2 + y'^2)^1.5."""
+    fig = paths.figure_eight_path()
+    assert fig.closed and len(fig.xy) == 4001  # closed: the first sample repeated at the end
+    np.testing.assert_allclose(fig.xy[0], [0.0, 0.0], atol=1e-15)
+    assert fig.xy[:, 0].max() == pytest.approx(3.0, abs=1e-5)
+    assert fig.xy[:, 1].max() == pytest.approx(1.5, abs=1e-5)
+    shifted = paths.figure_eight_path(1.0, -2.0, 2.0, samples=800)
+    np.testing.assert_allclose(shifted.xy[200], [1.0 + 2.0, -2.0], atol=1e-12)  # t = pi/2
+    np.testing.assert_allclose(shifted.xy[100], [1.0 + 2.0 * math.sin(math.pi / 4),
+                                                 -2.0 + 1.0], atol=1e-12)  # t = pi/4: y = A/2
+    A = 3.0
+    for t in (0.3, 1.0, 2.0, 4.0, 5.5):
+        x1, y1 = A * math.cos(t), A * math.cos(2 * t)
+        x2, y2 = -A * math.sin(t), -2 * A * math.sin(2 * t)
+        kappa = (x1 * y2 - y1 * x2) / (x1 * x1 + y1 * y1) ** 1.5
+        pt = fig.closest(A * math.sin(t), A * math.sin(t) * math.cos(t))
+        assert pt.kappa == pytest.approx(kappa, rel=1e-2, abs=1e-3)
+        assert pt.phi % (2 * math.pi) == pytest.approx(math.atan2(y1, x1) % (2 * math.pi),
+                                                       abs=2e-3)
+
+
+def test_closed_polyline_joins_back_and_turns_at_its_corners():
+    sq = paths.polyline_path([(0, 0), (2, 0), (2, 2), (0, 2)], closed=True)
+    assert sq.closed and sq.length == pytest.approx(8.0)
+    assert sq.at(7.0).x == pytest.approx(0.0) and sq.at(7.0).y == pytest.approx(1.0)
+    assert sq.at(9.0).x == pytest.approx(1.0) and sq.at(9.0).y == pytest.approx(0.0)  # wraps
+    # Each side's curvature is its corner's turn (pi/2) over the mean of the two sides.
+    for s in (1.0, 3.0, 5.0, 7.0):
+        assert sq.at(s).kappa == pytest.approx((math.pi / 2) / 2.0)
+    open_ = paths.polyline_path([(0, 0), (2, 0), (2, 2)])
+    assert not open_.closed and open_.length == pytest.approx(4.0)
+    assert open_.at(1.0).kappa == pytest.approx((math.pi / 2) / 2.0)
+    assert open_.at(3.0).kappa == 0.0  # the last segment turns into nothing
+    right = paths.polyline_path([(0, 0), (2, 0), (2, -2)])
+    assert right.at(1.0).kappa == pytest.approx(-(math.pi / 2) / 2.0)  # clockwise: negative
+
+
+def test_polyline_curvature_uses_the_two_sides_of_its_corner():
+    """Unequal sides: segment k's curvature is its turn into k + 1 over mean(ds_k, ds_k+1)."""
+    zig = paths.polyline_path([(0, 0), (1, 0), (1, 2), (5, 2)])  # sides 1, 2, 4
+    assert zig.at(0.5).kappa == pytest.approx((math.pi / 2) / 1.5)
+    assert zig.at(2.0).kappa == pytest.approx(-(math.pi / 2) / 3.0)
+    assert zig.at(5.0).kappa == 0.0
+
+
+def test_a_point_on_a_corner_belongs_to_the_segment_that_leaves_it():
+    ell = paths.polyline_path([(0, 0), (1, 0), (1, 1)])
+    corner = ell.at(1.0)
+    assert (corner.x, corner.y, corner.phi) == (1.0, 0.0, pytest.approx(math.pi / 2))
+    assert corner.kappa == 0.0  # the last segment's, not the turn's
+
+
+def test_an_open_polyline_may_end_where_it_starts():
+    loop = paths.polyline_path([(0, 0), (2, 0), (2, 2), (0, 0)])
+    assert not loop.closed and loop.length == pytest.approx(4.0 + 2.0 * math.sqrt(2.0))
+    assert (loop.at(100.0).x, loop.at(100.0).y) == (0.0, 0.0)  # clamped at its end
+
+
+def test_a_polyline_of_two_points_and_the_ends_of_an_open_one():
+    seg = paths.polyline_path([(0.0, 0.0), (2.0, 0.0)])
+    assert seg.length == 2.0
+    assert (seg.at(-1.0).x, seg.at(5.0).x) == (0.0, 2.0)  # clamped
+    beyond = seg.closest(3.0, 0.5)
+    assert (beyond.s, beyond.x, beyond.y) == (2.0, 2.0, 0.0)
+    before = seg.closest(-1.0, 0.5)
+    assert (before.s, before.x) == (0.0, 0.0)
+
+
+def test_polyline_rejects_repeated_waypoints_and_bad_shapes():
+    with pytest.raises(ValueError, match="consecutive polyline waypoints must differ"):
+        paths.polyline_path([(0, 0), (1, 0), (1, 0)])
+    with pytest.raises(ValueError, match="consecutive polyline waypoints must differ"):
+        paths.polyline_path([(0, 0), (1, 0), (0, 0)], closed=True)  # last back onto first
+    paths.polyline_path([(0, 0), (1, 0), (1e-6, 0)], closed=True)  # a micrometre is enough
+    with pytest.raises(ValueError, match="at least 2"):
+        paths.polyline_path([(0, 0, 0), (1, 0, 0)])
+
+
+def test_closest_on_a_closed_path_searches_across_the_seam():
+    """The hint near s = L must find points just past s = 0, and vice versa."""
+    c = paths.polyline_path([(0, 0), (4, 0), (4, 4), (0, 4)], closed=True)
+    pt = c.closest(0.5, -0.1, hint=c.length - 0.3)
+    assert pt.s == pytest.approx(0.5) and pt.y == 0.0
+    back = c.closest(-0.1, 0.5, hint=0.2)
+    assert back.s == pytest.approx(c.length - 0.5)

@@ -166,3 +166,57 @@ def test_obstacle_error_places_the_true_obstacle_in_mujoco():
     root, names = compose(sc)
     for o, g in zip(sc.obstacles, names.obstacle_geoms, strict=True):
         assert np.allclose(root.find("body", g).pos[:2], [o.x, o.y])
+
+
+def test_each_channel_is_truth_plus_bias_plus_std_times_its_own_draw():
+    """The documented noise model, sample for sample, against the named stream."""
+    from marv_mujoco import streams
+
+    spec = SensingSpec(position_std=0.01, position_bias=0.02, heading_std=0.03,
+                       heading_bias=0.04, velocity_std=0.05, velocity_bias=0.06,
+                       rate_std=0.07, rate_bias=0.08)
+    seed, truth = 17, _state(t=2.5)
+    got, fresh = Sensor(spec, seed).measure(truth)
+    assert fresh and got.t == 2.5
+    z = streams.stream(seed, streams.MEASUREMENT_NOISE).standard_normal(2 + 3 + 1 + 3 + 3 + 1
+                                                                       + 3 + 1)
+    m, u = truth.marv, truth.uav
+    np.testing.assert_array_equal([got.marv.x0, got.marv.y0],
+                                  [m.x0 + 0.02 + 0.01 * z[0], m.y0 + 0.02 + 0.01 * z[1]])
+    np.testing.assert_array_equal(got.marv.psi, m.psi + 0.04 + 0.03 * z[2:5])
+    assert got.marv.u0 == m.u0 + 0.06 + 0.05 * z[5]
+    np.testing.assert_array_equal(got.marv.psi_rate, m.psi_rate + 0.08 + 0.07 * z[6:9])
+    assert got.marv.w0 == got.marv.psi_rate[0]
+    np.testing.assert_array_equal(got.uav.pos, u.pos + 0.02 + 0.01 * z[9:12])
+    assert got.uav.yaw == u.yaw + 0.04 + 0.03 * z[12]
+    np.testing.assert_array_equal(got.uav.vel, u.vel + 0.06 + 0.05 * z[13:16])
+    assert got.uav.yaw_rate == u.yaw_rate + 0.08 + 0.07 * z[16]
+
+
+def test_losses_follow_the_drop_stream_and_a_clean_sensor_passes_the_truth():
+    from marv_mujoco import streams
+
+    truth = _state()
+    assert Sensor(SensingSpec(), 3).measure(truth) == (truth, True)
+    rate, seed = 0.3, 5
+    sensor = Sensor(SensingSpec(drop_rate=rate), seed)
+    draws = streams.stream(seed, streams.MEASUREMENT_DROP).random(200)
+    fresh = [sensor.measure(_state(t=0.1 * k, x0=float(k)))[1] for k in range(200)]
+    # The first sample is always received (nothing to hold yet).
+    assert fresh == [True] + [bool(d >= rate) for d in draws[1:]]
+
+
+def test_believed_obstacles_add_the_offsets_and_the_seeded_error():
+    from marv_mujoco import streams
+    from marv_mujoco.controllers.params import Obstacle
+    from marv_mujoco.sensing import believed_obstacles
+
+    true = (Obstacle(1.0, 2.0, 0.1), Obstacle(-1.0, 0.5, 0.2))
+    spec = SensingSpec(obstacle_offsets=((0.1, -0.2), (0.0, 0.3)), obstacle_position_std=0.5)
+    got = believed_obstacles(spec, true, seed=9)
+    z = streams.stream(9, streams.OBSTACLE_ERROR).standard_normal((2, 2))
+    np.testing.assert_allclose([(o.x, o.y) for o in got],
+                               np.array([(1.1, 1.8), (-1.0, 0.8)]) + 0.5 * z, rtol=0, atol=1e-15)
+    assert [o.radius for o in got] == [0.1, 0.2]
+    assert believed_obstacles(SensingSpec(obstacle_offsets=((0.1, -0.2), (0.0, 0.3))),
+                              true, 9)[1].y == pytest.approx(0.8, abs=1e-15)
