@@ -10,7 +10,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
 from pathlib import Path
 from typing import Any
@@ -101,7 +100,7 @@ def _cell(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
-        return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf" if v < 0 else "nan")
+        return repr(v)  # inf, -inf and nan print as such
     if isinstance(v, (list, tuple)):
         return json.dumps(list(v))
     return str(v)
@@ -110,7 +109,7 @@ def _cell(v: Any) -> str:
 def _metric_order(name: str) -> tuple:
     # max_abs_gamma_10_deg after max_abs_gamma_9_deg: split the digits out.
     parts = name.replace("_deg", "").split("_")
-    return tuple((0, int(p), "") if p.isdigit() else (1, 0, p) for p in parts), name
+    return tuple((0, int(p)) if p.isdigit() else (1, p) for p in parts), name
 
 
 def columns(rows: list[dict], swept: tuple[str, ...]) -> list[str]:

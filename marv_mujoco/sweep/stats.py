@@ -176,7 +176,7 @@ def backend_pairs(rows: list[dict], swept: tuple[str, ...]) -> tuple[list[tuple[
     """
     bkey = next(k for k in swept if canonical(k) == BACKEND_KEY)
     names = sorted({r[bkey] for r in rows})
-    a, b = ("kinematic", "mujoco") if set(names) == {"kinematic", "mujoco"} else tuple(names[:2])
+    a, b = tuple(names[:2])  # sorted: kinematic before mujoco
     return pairs_over(rows, swept, bkey, a, b), (a, b)
 
 
