@@ -39,8 +39,8 @@ MUTANTS = (
            "tests/test_mujoco_scenario.py::"
            "test_observe_after_advance_is_mjdata_at_the_current_time"),
     Mutant("path-error RMS without its square root", "marv_mujoco/metrics.py",
-           'float(np.sqrt(np.mean(log["path_error"] ** 2)))',
-           'float(np.mean(log["path_error"] ** 2))',
+           "return float(np.sqrt(np.mean(np.square(x)))) if len(x) else 0.0",
+           "return float(np.mean(np.square(x))) if len(x) else 0.0",
            "tests/test_metrics.py::test_progress_laps_and_path_error"),
     Mutant("write_bytes straight onto the final name", "marv_mujoco/atomic.py",
            '    with atomic_path(final) as tmp, open(tmp, "wb") as f:',

@@ -1,0 +1,108 @@
+"""The surviving mutants of scripts/mutation.py that are equivalent, with the reason.
+
+Each rule is a regular expression searched in "<mutant name>\\n<diff>" (the
+diff's lines start with - for the original and + for the mutant; ``[\\s\\S]*``
+bridges the name and the diff) and the reason no test can tell the mutant
+from the original. A survivor that no
+rule matches is reported as open: kill it with a test, or add a rule here
+after checking that it is equivalent.
+"""
+
+GENERIC = (
+    (r"\+.*np\.asarray\([^()]*, (None|dtype=None|)\)",
+     "dtype coercion dropped: the inputs are float arrays or numbers, and the arithmetic "
+     "that follows promotes integers to float anyway"),
+    (r"\+.*strict=(None|False)|-.*strict=True.*\n\+(?!.*strict)",
+     "zip's strict= dropped: the zipped sequences have one length by construction"),
+    (r"-.*strict=False.*\n\+.*strict=(True|None)|-.*strict=False.*\n\+(?!.*strict)",
+     "zip's strict= changed: the sequences are psi[:-1] and psi[1:], equal by construction"),
+    (r'"(utf|UTF)-8"', "codec names are case-insensitive"),
+    (r'einsum\("[.A-Z,>-]+"', "einsum subscripts renamed consistently (j -> J)"),
+    (r'raise \w+\("XX|raise \w+\("[A-Z ]+"\)|\+\s+"XX[^"]*XX"\)|\+\s+"[A-Z ,.;:]+"\)',
+     "the wording of an error message; the tests match what it must name, not every word"),
+)
+
+SPECIFIC = (
+    # metrics.py
+    (r"x_path_progress.*\n-.*\+ 0\.5 \* length\) % length.*\n\+.*(- 0\.5|\+ 1\.5) \* length\)",
+     "wrapping to (-L/2, L/2]: adding -L/2 or 3L/2 instead of L/2 is the same modulo L"),
+    (r"x_path_progress.*\n-.*\* math\.copysign.*\n\+.*/ math\.copysign",
+     "multiplying or dividing by +-1 is the same"),
+    (r"x_(avoidance_episodes|contact_summary)__[\s\S]*astype\(None\)",
+     "the 0/1 series as float instead of int: its diff is still exactly +-1 at the edges"),
+    (r"x_contact_summary.*\n-.*np\.concatenate\(.*, 1\)\n\+.*np\.concatenate\(\[.*\], (None)?\)",
+     "only the minimum of all distances is taken: concatenating along another axis, or "
+     "flattening, gives the same minimum"),
+    (r"x__trajectory_summary.*\n-.*poi = log\[\"poi\"\]\[:, :2\]",
+     "only columns 0 and 1 of the PoI are read"),
+    (r"x_scalars__[\s\S]*\+.*done = \{.*(XXformation_shape_error_rmsXX|FORMATION_SHAPE_ERROR_RMS)",
+     "formation_shape_error_rms is a dict, which the type tests that follow skip anyway"),
+    # atomic.py
+    (r"x__umask__[\s\S]*\+.*os\.umask\(",
+     "the mask set to read the umask is put straight back; its value is never used"),
+    (r'x__fsync_file__[\s\S]*\+.*open\(path, ("rb?"|)\)',
+     "fsync flushes a file opened read-only too (POSIX); the mode does not change what is "
+     "flushed"),
+    # Comparisons whose two sides are equal only on a set of measure zero.
+    (r"x_pinv_row__[\s\S]*\+.*if nn >= 1e-300|x_nsb_avoid__[\s\S]*\+.*if gn >= 1e-12"
+     r"|x_nsb_avoid__[\s\S]*\+.*if u_k <= p\.U_d / d\.release_ratio"
+     r"|x_polyline_path__[\s\S]*\) <= 1e-9\):|_SampledPathǁclosest__[\s\S]*\+.*np\.abs\(d\) < self"
+     r"|Sensorǁmeasure__[\s\S]*\+.*self\._drop\.random\(\) <= self\.spec\.drop_rate",
+     "strict against non-strict: they differ only where the two sides are equal to the last "
+     "bit (a guard's threshold, a hysteresis level, a window's edge, a 2^-53 draw), which "
+     "no state reaches"),
+    # avoidance.py
+    (r"x_activation_weight__[\s\S]*\+.*if U (>|<) (p\.U_d|lo):",
+     "the smoothstep is exactly 1 at U = U_d (z = 1) and exactly 0 at U = U_d / onset_ratio "
+     "(z = 0): which branch takes the end point does not matter"),
+    (r"x_nsb_avoid__[\s\S]*\+.*prev_side: int = -?\d+, prev_dominant: int = -1\)",
+     "prev_side is read only when prev_dominant is the dominant obstacle's index (>= 0); "
+     "beside the default -1 it is never read"),
+    (r"x_nsb_avoid__[\s\S]*\+.*if deficit >= 0\.0:",
+     "at deficit = 0 the tangential correction added is zero"),
+    (r"x_nsb_avoid__[\s\S]*\+.*deficit / side \* tau",
+     "side is +1 or -1: dividing by it and multiplying by it are the same, exactly"),
+    # chain.py
+    (r"x_centre_line__[\s\S]*\+.*out\[\.\.\., 0:(3 \* n \+ 1|2 \* n \+ 2):2, :\] = axles",
+     "the slice's stop only has to lie past row 2n: 2n + 2, or 3n + 1 clamped at the "
+     "array's 2n + 2 rows, selects the same rows"),
+    (r"x_footprint_distances__[\s\S]*reshape\(-2, 3\)",
+     "numpy infers a negative dimension whatever its value"),
+    (r"x_inverse_transmission__[\s\S]*\+\s+(u|w) = \[[-\d.]+\] \* \(n \+ 1\)",
+     "every entry is assigned before it is read (index n first, then downwards)"),
+    (r"x_curvature_for_gamma_limit__[\s\S]*\+.*(lo, hi = 1e-0?6, 1001\.0|range\(101\)"
+     r"|\) <= gamma_limit:)",
+     "after 100 geometric halvings of [1e-6, 1e3] the bracket is below one ulp: another "
+     "upper end or one more halving gives the same kappa to the bit, and the tie rule "
+     "moves it by 1 to 4 ulp (measured at five limits)"),
+    # paths.py
+    (r"_SampledPathǁ__post_init__[\s\S]*\+.*- phi - math\.pi\) % \(2 \* math\.pi\)",
+     "wrapping to [-pi, pi): adding -pi instead of pi is the same modulo 2 pi"),
+    (r"_SampledPathǁclosest__[\s\S]*\+.*\(d (- 0\.5|\+ 1\.5) \* self\.length\) % self",
+     "wrapping to [-L/2, L/2): adding -L/2 or 3L/2 instead of L/2 is the same modulo L"),
+    (r"_SampledPathǁat__[\s\S]*np\.clip\(.*- 1, None,",
+     "s is clamped to [0, L] first, so searchsorted(..., side='right') - 1 is never below 0"),
+    (r"_SampledPathǁat__[\s\S]*\+.*(if \(seg > 0\) or True|if seg >= 0 else|if seg > 0 else 1\.0)",
+     "every segment has a positive length (polyline_path rejects repeated waypoints; the "
+     "sampled curves have distinct consecutive samples), so the else branch is never taken"),
+    (r"x_figure_eight_path__[\s\S]*endpoint=None",
+     "endpoint=None is falsy, the same as endpoint=False"),
+    (r"x_polyline_path__[\s\S]*\+.*np\.vstack\(\[wp, wp\[:2\]\]\)",
+     "the extra point repeats the first segment, which the same check has already passed"),
+    # stack.py
+    (r"x_step__[\s\S]*\+.*if nv >= v_cap",
+     "at |v| = v_cap the scale factor v_cap / |v| is 1.0 exactly"),
+    # sensing.py
+    (r"x_believed_obstacles__[\s\S]*\+\s+offsets = np\.asarray\(spec\.obstacle_offsets",
+     "offsets starts as zeros: adding to it and assigning to it are the same"),
+    (r"x_believed_obstacles__[\s\S]*obstacle_position_std >= 0\.0"
+     r"|Sensorǁmeasure__[\s\S]*\+.*self\.spec\.drop_rate >= 0\.0 and",
+     "at a level of zero the draw is multiplied by zero, or compared with zero and never "
+     "below it; the draw comes from the error's own stream, so no other draw moves"),
+    (r"Sensorǁmeasure__[\s\S]*\+.*if \(self\.spec\.noisy\) or True",
+     "with every level zero, _corrupt adds exact zeros (and w_0 is psi_rate[0] on both "
+     "backends); its draws come from the sensor's own noise stream"),
+    # sweep/results.py
+    (r"x__metric_order__[\s\S]*\+.*else \([2-9]\d*, p\)",
+     "words rank after numbers with any rank above 0"),
+)
