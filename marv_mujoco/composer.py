@@ -24,6 +24,7 @@ from marv_mujoco.models import model_dir, robots
 from marv_mujoco.scenario import Scenario, ScenarioError
 
 PATCH_THICKNESS = 0.002      # m, friction patches are sheets this thick on the floor
+MARKER_LIFT = 0.003          # m, markers float this high: above the patches, no z-fighting
 # Menagerie's geom groups, set by each robot's default classes: visual 2, collision 3.
 COLLISION_GROUP = 3
 # Contact priorities: the caster (frictionless, 2) over everything; the floor and
@@ -146,15 +147,18 @@ def _add_markers(arena: mjcf.RootElement, sc: Scenario) -> None:
             mid, seg = 0.5 * (a + b), b - a
             wb.add("geom", name=f"path_{k}", type="box",
                    size=[0.5 * float(np.hypot(*seg)), 0.008, 0.002],
-                   pos=[mid[0], mid[1], 0.002], euler=[0, 0, float(np.arctan2(seg[1], seg[0]))],
+                   pos=[mid[0], mid[1], MARKER_LIFT + 0.002],
+                   euler=[0, 0, float(np.arctan2(seg[1], seg[0]))],
                    contype=0, conaffinity=0, group=1, rgba=[0.2, 0.35, 0.9, 0.8])
     r_inf = avoidance.influence_radius(sc.controller.potential)
     for i, o in enumerate(sc.obstacles):
         body = wb.add("body", name=f"obstacle{i}", pos=[o.x, o.y, o.height / 2])
         body.add("geom", name=f"obstacle{i}", type="cylinder", size=[o.radius, o.height / 2],
                  rgba=[0.85, 0.25, 0.2, 1], friction=[0.8, 0.005, 0.0001])
-        wb.add("geom", name=f"influence{i}", type="cylinder", pos=[o.x, o.y, 0.001],
-               size=[r_inf, 0.001], contype=0, conaffinity=0, group=1, rgba=[0.9, 0.3, 0.2, 0.18])
+        # A thin disc held clear of the floor: a face on z = 0 z-fights with it.
+        wb.add("geom", name=f"influence{i}", type="cylinder", pos=[o.x, o.y, MARKER_LIFT + 0.0005],
+               size=[r_inf, 0.0005], contype=0, conaffinity=0, group=1,
+               rgba=[0.9, 0.3, 0.2, 0.18])
 
 
 def _add_ground(arena: mjcf.RootElement, sc: Scenario) -> tuple[str, ...]:

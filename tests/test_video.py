@@ -3,8 +3,10 @@
 import dataclasses
 import math
 import os
+import signal
 import subprocess
 import sys
+import threading
 
 import imageio
 import imageio_ffmpeg
@@ -12,8 +14,11 @@ import mujoco
 import numpy as np
 import pytest
 
+from marv_mujoco import composer
 from marv_mujoco import scenario as scn
 from marv_mujoco.runner import simulate
+from marv_mujoco.video.encoder import Encoder, EncoderSettings, VideoWriteError
+from marv_mujoco.video.frames import frame_specs
 from marv_mujoco.video.options import VideoOptions
 from marv_mujoco.video.poses import frame_times, interpolate
 from marv_mujoco.video.renderer import FrameRenderer, View
@@ -174,3 +179,86 @@ def test_bad_video_options_exit_2(tmp_path, args, needle):
 def test_render_of_a_missing_log_exits_2(tmp_path):
     r = run_cli("render", str(tmp_path / "nope.npz"))
     assert r.returncode == 2 and "no such trajectory" in r.stderr
+
+
+def test_serial_and_threaded_writers_give_identical_frames(tmp_path):
+    """The writer thread and ffmpeg's flip change nothing in the decoded frames."""
+    sc = short(3.0, "kinematic")
+    log = simulate(sc).log.arrays()
+    opts = VideoOptions(width=640, height=360)
+    decoded = []
+    for depth in (0, 3):
+        path = tmp_path / f"q{depth}.mp4"
+        write_video(sc, log, path, opts, progress=False, settings=EncoderSettings(queue=depth))
+        decoded.append(decode(path)[1])
+    assert len(decoded[0]) == len(decoded[1]) == 91
+    for a, b in zip(*decoded, strict=True):
+        assert np.array_equal(a, b)
+    # And the frames are the renderer's, top row first (not upside down).
+    first = next(iter_frames(sc, log, opts)).astype(int)
+    assert np.abs(decoded[1][0].astype(int) - first).mean() < 3.0
+    assert np.abs(decoded[1][0].astype(int) - first[::-1]).mean() > 10.0
+
+
+def _no_writer_thread():
+    return not any(t.name == "ffmpeg-writer" for t in threading.enumerate())
+
+
+@pytest.mark.parametrize("fault", ["encoder killed", "ctrl-c"])
+def test_a_fault_mid_video_leaves_no_file_and_no_thread(tmp_path, monkeypatch, fault):
+    sc = short(3.0, "kinematic")
+    log = simulate(sc).log.arrays()
+    path = tmp_path / "video.mp4"
+    path.write_bytes(b"the earlier video")
+    submit, sent, pids = Encoder.submit, [], []
+
+    def faulty(self, buf):
+        sent.append(1)
+        pids.append(self.pid)
+        if len(sent) == 10:
+            if fault == "ctrl-c":
+                raise KeyboardInterrupt
+            os.kill(self.pid, signal.SIGKILL)
+        return submit(self, buf)
+
+    monkeypatch.setattr(Encoder, "submit", faulty)
+    error = KeyboardInterrupt if fault == "ctrl-c" else VideoWriteError
+    with pytest.raises(error):
+        write_video(sc, log, path, VideoOptions(width=320, height=180), progress=False)
+    assert path.read_bytes() == b"the earlier video"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["video.mp4"]  # no temporary left
+    assert _no_writer_thread()
+    with pytest.raises(ProcessLookupError):  # ffmpeg is gone (and reaped)
+        os.kill(pids[-1], 0)
+
+
+def test_the_chase_view_shows_the_uav_large_enough_over_the_whole_paper_video():
+    """Segmentation every 2 s of the paper video: the UAV is inside the view and its
+    rotors span >= 60 px (the floor asked for is 40; the former 5 m view gave 50)."""
+    sc = scn.with_settings(scn.load("paper-circle"), {"run.backend": "kinematic"}, "t")
+    log = simulate(sc).log.arrays()
+    model, layout = scene_for(sc)
+    uav = [i for i in range(model.ngeom)
+           if model.body(model.geom_bodyid[i]).name.startswith("bebop")]
+    r = FrameRenderer(model, 1280, 720, "fast", segmentation=True)
+    try:
+        specs = list(frame_specs(sc, log, VideoOptions(), layout))[::60]
+        assert len(specs) == 56
+        for s in specs:
+            ys, xs = np.nonzero(np.isin(r.segment(s.qpos, s.view), uav))
+            assert xs.size, s.t
+            assert 0 < xs.min() and xs.max() < 1279 and 0 < ys.min() and ys.max() < 719, s.t
+            span = max(xs.max() - xs.min(), ys.max() - ys.min()) + 1
+            assert span >= 60, (s.t, span)
+    finally:
+        r.close()
+
+
+def test_markers_float_clear_of_the_floor():
+    """Visual markers (group 1) have no face on the floor plane, where they would z-fight."""
+    model, _ = scene_for(scn.load("paper-circle"))
+    markers = [i for i in range(model.ngeom) if model.geom_group[i] == 1]
+    assert any(model.geom(i).name.startswith("influence") for i in markers)
+    for i in markers:
+        bottom = model.geom_pos[i][2] - model.geom_size[i][2]
+        assert bottom >= composer.MARKER_LIFT - 1e-12, model.geom(i).name

@@ -135,13 +135,13 @@ def smooth_chase(points: np.ndarray, headings: np.ndarray, dt: float,
     """First-order smoothing of a chase camera's target and azimuth.
 
     Args:
-        points: (F, 2) target positions per frame, m.
+        points: (F, D) target positions per frame, m (any dimension D).
         headings: (F,) direction of travel per frame, rad.
         dt: s of simulated time between frames.
         tau: s, time constant.
 
     Returns:
-        Smoothed (F, 2) positions and (F,) azimuths (unwrapped), deterministic.
+        Smoothed (F, D) positions and (F,) azimuths (unwrapped), deterministic.
     """
     alpha = 1.0 - math.exp(-dt / tau) if tau > 0 else 1.0
     h = np.unwrap(headings)

@@ -175,6 +175,21 @@ class FrameRenderer:
             (height, width, 3) uint8 RGB, top row first (a view of an internal
             buffer: copy it to keep it).
         """
+        return self.render_into(self.rgb, qpos, view, overlay)[::-1]
+
+    def render_into(self, out: np.ndarray, qpos: np.ndarray, view: View,
+                    overlay: Overlay | None) -> np.ndarray:
+        """One frame read back into ``out``, bottom row first (OpenGL's order, no copy).
+
+        Args:
+            out: (height, width, 3) uint8, C-contiguous.
+            qpos: (nq,) scene pose.
+            view: main camera.
+            overlay: marks and text, or None.
+
+        Returns:
+            out.
+        """
         m, d = self.model, self.data
         d.qpos[:] = qpos
         mujoco.mj_kinematics(m, d)
@@ -205,5 +220,5 @@ class FrameRenderer:
         if overlay is not None and overlay.text and not self.segmentation:
             mujoco.mjr_overlay(mujoco.mjtFont.mjFONT_NORMAL, mujoco.mjtGridPos.mjGRID_TOPLEFT,
                                full, overlay.text, "", self.con)
-        mujoco.mjr_readPixels(self.rgb, None, full, self.con)
-        return self.rgb[::-1]
+        mujoco.mjr_readPixels(out, None, full, self.con)
+        return out

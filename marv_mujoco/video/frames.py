@@ -1,0 +1,141 @@
+"""What each video frame shows: the scene's pose, the camera and the overlays, per frame.
+
+The frames depend only on the scenario, the log and the options, so a saved
+run re-renders to the same frames. Rendering them is ``renderer.py``'s job;
+encoding them is ``encoder.py``'s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from marv_mujoco.scenario import Scenario
+
+from .options import CAMERAS, VideoOptions
+from .poses import Layout, frame_times, interpolate, qpos_track, smooth_chase
+from .renderer import FrameRenderer, Overlay, View
+
+# The chase view looks at a point between the MARV's centre and the UAV, from
+# behind the direction of travel. At 3.6 m and -30 deg the Bebop's rotors
+# span at least 70 px at 720p over the paper run (tested: >= 40 px, inside
+# the view), against about 50 px from the former 5 m, -24 deg view; the frame
+# rate is the same within this machine's noise (scripts/bench_video.py).
+CHASE_DISTANCE = 3.6  # m
+CHASE_ELEVATION = -30.0  # deg
+CHASE_UAV_WEIGHT = 0.4  # share of the UAV in the look-at point
+CHASE_MIN_HEIGHT = 0.35  # m, look-at height floor
+
+
+@dataclass(frozen=True)
+class FrameSpec:
+    """One frame's inputs.
+
+    Attributes:
+        t: s, log time of the frame.
+        qpos: (nq,) scene pose.
+        view: main camera.
+        overlay: marks and status text.
+    """
+
+    t: float
+    qpos: np.ndarray
+    view: View
+    overlay: Overlay
+
+
+def scene_for(sc: Scenario):
+    """The composed model of a scenario and its qpos layout (settled start as template)."""
+    from marv_mujoco.backends.mujoco_backend import MujocoBackend
+    from marv_mujoco.models import robots
+    from marv_mujoco.scenario import initial_conditions
+
+    be = MujocoBackend(sc, *initial_conditions(sc))
+    m, n = be.model, be.names
+
+    def q(name):
+        return int(m.joint(name).qposadr[0])
+
+    pioneer = robots.pioneer()
+    layout = Layout(
+        template=be.initial_qpos.copy(), tractor_q=q(n.tractor_joint), uav_q=q(n.uav_joint),
+        hitch_q=tuple(q(j) for j in n.hitch_yaw_joints),
+        tractor_wheels_q=tuple(q(j) for j in n.drive_wheel_joints),
+        trailer_wheels_q=tuple(tuple(q(j) for j in pair) for pair in n.trailer_wheel_joints),
+        wheel_radius=pioneer.wheel_radius, track=pioneer.track,
+        trailer_wheel_radius=robots.trailer().wheel_radius)
+    return m, layout
+
+
+def _status_text(log: dict, k: int, t: float) -> str:
+    g = np.degrees(log["gamma"][k])
+    gam = "  ".join(f"gamma{i + 1} {v:+6.1f} deg" for i, v in enumerate(g))
+    av = "ON " if log["avoidance_active"][k] else "off"
+    ga = "ON " if log["gain_adjust_active"][k] else "off"
+    return f"t {t:6.1f} s   {gam}   avoidance {av}  gain adj. {ga}"
+
+
+def _chase_views(sc: Scenario, log: dict, times: np.ndarray, opts: VideoOptions) -> list[View]:
+    t_log = log["t"]
+    tractor = np.array([interpolate(log["tractor_pose"][:, :2], t_log, t) for t in times])
+    poi = np.array([interpolate(log["poi"][:, :2], t_log, t) for t in times])
+    uav = np.array([interpolate(log["uav_pos"], t_log, t) for t in times])
+    psi_n = np.unwrap(log["trailer_poses"][:, -1, 2])
+    heading = np.array([interpolate(psi_n[:, None], t_log, t)[0] for t in times])
+    if sc.controller.path_speed < 0:
+        heading = heading + math.pi
+    w = CHASE_UAV_WEIGHT
+    ground = np.column_stack([0.5 * (tractor + poi), np.zeros(len(times))])
+    target, azimuth = smooth_chase((1.0 - w) * ground + w * uav, heading, opts.speed / opts.fps)
+    return [View("", (float(p[0]), float(p[1]), max(float(p[2]), CHASE_MIN_HEIGHT)),
+                 CHASE_DISTANCE, math.degrees(a), CHASE_ELEVATION)
+            for p, a in zip(target, azimuth, strict=True)]
+
+
+def frame_specs(sc: Scenario, log: dict, opts: VideoOptions, layout: Layout) -> Iterator[FrameSpec]:
+    """The inputs of every frame of the video of a logged run, in order.
+
+    Args:
+        sc: the run's scenario.
+        log: its trajectory arrays.
+        opts: video options (camera, fps, speed, trail).
+        layout: the composed scene's qpos layout (``scene_for``).
+
+    Yields:
+        One FrameSpec per frame.
+    """
+    if opts.camera not in CAMERAS:
+        raise ValueError(f"camera = {opts.camera!r}: allowed {', '.join(CAMERAS)}")
+    t_log = log["t"]
+    track = qpos_track(log, layout)
+    times = frame_times(float(t_log[-1] - t_log[0]), opts.fps, opts.speed) + t_log[0]
+    views = (_chase_views(sc, log, times, opts) if opts.camera == "chase"
+             else [View("overview")] * len(times))
+    step = max(1, int(round(0.2 / sc.controller.sample_time)))
+    for f, t in enumerate(times):
+        k = int(np.clip(np.searchsorted(t_log, t, side="right") - 1, 0, len(t_log) - 1))
+        lo = int(np.searchsorted(t_log, t - opts.trail))
+        idx = list(range(lo, k + 1, step)) + [k]
+        poi_tr = np.column_stack([log["poi"][idx, :2], np.full(len(idx), 0.01)])
+        ov = Overlay(interpolate(log["desired_point"], t_log, t), poi_tr, log["uav_pos"][idx],
+                     _status_text(log, k, t))
+        yield FrameSpec(float(t), interpolate(track, t_log, t, layout.quat_slices), views[f], ov)
+
+
+def iter_frames(sc: Scenario, log: dict, opts: VideoOptions, software: bool = True):
+    """Yield every frame of the video of a logged run (uint8 RGB, top row first).
+
+    Each frame is a view of the renderer's buffer, valid until the next one:
+    copy it to keep it.
+    """
+    model, layout = scene_for(sc)
+    quality = opts.quality or ("fast" if software else "high")
+    r = FrameRenderer(model, opts.width, opts.height, quality)
+    try:
+        for spec in frame_specs(sc, log, opts, layout):
+            yield r.render(spec.qpos, spec.view, spec.overlay)
+    finally:
+        r.close()
