@@ -1,14 +1,16 @@
-"""Video speed and memory on this machine.
+"""Video speed and memory on this machine, each configuration in its own process.
 
-Usage: python scripts/bench_video.py [--full]
+Usage: python scripts/bench_video.py [--seconds S] [--full]
 
-Reports, measured in this run:
-- bare mujoco.Renderer frames per second on the paper scene at 1280x720, with
-  MuJoCo's default look and with shadows, reflections and multisampling off;
-- our render + encode rate (main view, UAV inset, overlays, ffmpeg) against
-  the bare renderer on the same model and settings;
+Reports, measured in this run, at 1280x720 and 30 fps on the paper scene:
+- the bare single-view ``mujoco.Renderer`` at the chase camera's pose;
+- the frame generator alone (main view, UAV inset, overlays, read back; no
+  encoding), and render + encode (``write_video``), for each split of the
+  cores between llvmpipe (LP_NUM_THREADS) and x264 (preset, threads), and
+  the serial writer (no writer thread) for comparison; then the split it
+  picks: the fastest render + encode;
 - the peak memory of a render for two clip lengths (it must not grow);
-- with --full, the wall time of `marv-sim run paper-circle --video`.
+- with --full, the wall time of ``marv-sim run paper-circle --video``.
 """
 
 from __future__ import annotations
@@ -22,83 +24,104 @@ import tempfile
 import time
 
 CHILD = r"""
-import json, resource, sys, dataclasses
+import dataclasses, json, resource, sys, time
 from marv_mujoco.video import gl
 b = gl.select_backend()
+import mujoco, numpy as np
 from marv_mujoco import scenario as scn
 from marv_mujoco.runner import simulate
+from marv_mujoco.video.encoder import EncoderSettings
+from marv_mujoco.video.frames import frame_specs, scene_for
 from marv_mujoco.video.options import VideoOptions
+from marv_mujoco.video.renderer import FrameRenderer
 from marv_mujoco.video.writer import write_video
-sc = scn.load("paper-circle")
-sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=float(sys.argv[1])))
+mode, seconds, out = sys.argv[1], float(sys.argv[2]), sys.argv[3]
+sc = scn.with_settings(scn.load("paper-circle"), {"run.backend": "kinematic"}, "bench")
+sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=seconds))
 log = simulate(sc).log.arrays()
-info = write_video(sc, log, sys.argv[2], VideoOptions(), b.software, progress=False)
+opts = VideoOptions()
+info = {}
+if mode == "generate":
+    model, layout = scene_for(sc)
+    r = FrameRenderer(model, opts.width, opts.height, "fast" if b.software else "high")
+    buf = np.empty((opts.height, opts.width, 3), np.uint8)
+    specs = list(frame_specs(sc, log, opts, layout))
+    t0 = time.perf_counter()
+    for s in specs:
+        r.render_into(buf, s.qpos, s.view, s.overlay)
+    info = {"frames": len(specs), "fps": len(specs) / (time.perf_counter() - t0)}
+    # The bare renderer at the first chase pose, one view, nothing else.
+    bare = mujoco.Renderer(model, opts.height, opts.width)
+    d = mujoco.MjData(model)
+    d.qpos[:] = specs[0].qpos
+    mujoco.mj_forward(model, d)
+    cam = mujoco.MjvCamera()
+    v = specs[0].view
+    cam.lookat[:] = v.lookat
+    cam.distance, cam.azimuth, cam.elevation = v.distance, v.azimuth, v.elevation
+    for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+        bare.scene.flags[flag] = not b.software
+    t0 = time.perf_counter()
+    for _ in range(120):
+        bare.update_scene(d, cam)
+        bare.render()
+    info["bare_fps"] = 120 / (time.perf_counter() - t0)
+else:
+    preset, threads, depth = mode.split(",")
+    st = EncoderSettings(preset=preset, threads=int(threads), queue=int(depth))
+    info = write_video(sc, log, out, opts, b.software, progress=False, settings=st)
+info["gl"] = b.renderer
 info["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-info["ffmpeg_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
 print(json.dumps(info))
 """
 
-
-def bare_renderer_fps(quality_off: bool, coarse: bool, frames: int = 60) -> float:
-    import mujoco
-
-    from marv_mujoco import scenario as scn
-    from marv_mujoco.video.writer import scene_for
-
-    m, layout = scene_for(scn.load("paper-circle"))
-    m.vis.global_.offwidth, m.vis.global_.offheight = 1280, 720
-    m.vis.quality.offsamples = 0 if quality_off else 4
-    if coarse:
-        m.vis.quality.numslices, m.vis.quality.numstacks, m.vis.quality.numquads = 12, 6, 1
-    d = mujoco.MjData(m)
-    d.qpos[:] = layout.template
-    mujoco.mj_forward(m, d)
-    r = mujoco.Renderer(m, 720, 1280)
-    r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = not quality_off
-    r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = not quality_off
-    cam = mujoco.MjvCamera()
-    cam.lookat[:] = (2.0, 0.0, 0.15)
-    cam.distance, cam.elevation = 4.0, -32.0
-    for _ in range(3):
-        r.update_scene(d, cam)
-        r.render()
-    t0 = time.perf_counter()
-    for _ in range(frames):
-        r.update_scene(d, cam)
-        r.render()
-    fps = frames / (time.perf_counter() - t0)
-    r.close()
-    return fps
+# (LP_NUM_THREADS, x264 preset, x264 threads, queue depth); "" is Mesa's default.
+SPLITS = (
+    ("1", "veryfast", 1, 3), ("1", "veryfast", 2, 3), ("1", "superfast", 1, 3),
+    ("1", "faster", 1, 3), ("2", "veryfast", 1, 3), ("", "veryfast", 1, 3),
+)
 
 
-def child_render(seconds: float) -> dict:
+def child(mode: str, seconds: float, lp: str) -> dict:
+    env = dict(os.environ)
+    env.pop("LP_NUM_THREADS", None)
+    if lp:
+        env["LP_NUM_THREADS"] = lp
     with tempfile.TemporaryDirectory() as tmp:
-        out = subprocess.run([sys.executable, "-c", CHILD, str(seconds), f"{tmp}/v.mp4"],
-                             capture_output=True, text=True, check=True)
+        out = subprocess.run([sys.executable, "-c", CHILD, mode, str(seconds), f"{tmp}/v.mp4"],
+                             capture_output=True, text=True, check=True, env=env)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=10.0, help="clip length per measurement")
     ap.add_argument("--full", action="store_true", help="also time the full paper video")
     args = ap.parse_args()
-    from marv_mujoco.video import gl
-
-    b = gl.select_backend()
-    print(f"GL: {b.name}, {b.renderer} (software: {b.software})")
-    default = bare_renderer_fps(False, False)
-    off = bare_renderer_fps(True, False)
-    fast = bare_renderer_fps(True, True)
-    print(f"bare mujoco.Renderer 1280x720: default look {default:.1f} fps; shadows, reflections, "
-          f"MSAA off {off:.1f} fps; that plus our coarse primitive meshes {fast:.1f} fps")
-    short, long = child_render(5.0), child_render(20.0)
-    print(f"render + encode (main view, UAV inset, overlays, ffmpeg), 1280x720 30 fps: "
-          f"{long['fps']:.1f} fps over {long['frames']} frames = {100 * long['fps'] / off:.0f} % "
-          f"of the bare renderer with shadows, reflections and MSAA off, "
-          f"{100 * long['fps'] / fast:.0f} % of it with our coarse meshes too")
-    for name, r in (("5 s", short), ("20 s", long)):
-        print(f"peak memory, {name} clip: {r['peak_rss_mb']:.0f} MB "
-              f"(ffmpeg {r['ffmpeg_peak_rss_mb']:.0f} MB)")
+    s = args.seconds
+    gen = {lp: child("generate", s, lp) for lp in ("1", "2")}
+    print(f"GL: {gen['1']['gl']}; {os.cpu_count()} cores; 1280x720, 30 fps, {gen['1']['frames']} "
+          "frames per measurement")
+    for lp, g in gen.items():
+        print(f"LP_NUM_THREADS={lp}: bare mujoco.Renderer (one view) {g['bare_fps']:.1f} fps; "
+              f"frame generator alone (views, inset, overlays) {g['fps']:.1f} fps")
+    rows = []
+    for lp, preset, threads, depth in SPLITS:
+        r = child(f"{preset},{threads},{depth}", s, lp)
+        ref = gen[lp or "2"]["fps"]  # Mesa's default is one thread per core
+        rows.append((r["fps"], lp or "default", preset, threads, r["fps"] / ref))
+        print(f"  LP_NUM_THREADS={lp or 'default'}, x264 {preset} threads={threads}, writer "
+              f"thread: render + encode {r['fps']:.1f} fps = {100 * r['fps'] / ref:.0f} % "
+              "of the generator alone")
+    serial = child("veryfast,1,0", s, "1")
+    print(f"  LP_NUM_THREADS=1, x264 veryfast threads=1, serial writer: {serial['fps']:.1f} fps "
+          f"= {100 * serial['fps'] / gen['1']['fps']:.0f} % of the generator alone")
+    best = max(rows)
+    print(f"chosen: LP_NUM_THREADS={best[1]}, x264 {best[2]} threads={best[3]}: {best[0]:.1f} fps, "
+          f"{100 * best[4]:.0f} % of the generator alone")
+    short, long = child("veryfast,1,3", s / 2, "1"), child("veryfast,1,3", 2 * s, "1")
+    print(f"peak memory: {short['peak_rss_mb']:.0f} MB for {short['frames']} frames, "
+          f"{long['peak_rss_mb']:.0f} MB for {long['frames']} frames")
     if args.full:
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
