@@ -232,24 +232,34 @@ def test_a_fault_mid_video_leaves_no_file_and_no_thread(tmp_path, monkeypatch, f
         os.kill(pids[-1], 0)
 
 
-def test_the_chase_view_shows_the_uav_large_enough_over_the_whole_paper_video():
-    """Segmentation every 2 s of the paper video: the UAV is inside the view and its
-    rotors span >= 60 px (the floor asked for is 40; the former 5 m view gave 50)."""
+def test_the_chase_view_shows_the_whole_formation_over_the_paper_video():
+    """Segmentation every 2 s of the paper video: the UAV's rotors span >= 55 px (the floor
+    asked for is 40; the former 5 m view gave 50), and the UAV and the whole MARV lie
+    inside the frame, 40 px from its edges, and clear of the UAV-camera inset."""
     sc = scn.with_settings(scn.load("paper-circle"), {"run.backend": "kinematic"}, "t")
     log = simulate(sc).log.arrays()
     model, layout = scene_for(sc)
-    uav = [i for i in range(model.ngeom)
-           if model.body(model.geom_bodyid[i]).name.startswith("bebop")]
-    r = FrameRenderer(model, 1280, 720, "fast", segmentation=True)
+    root = [model.body(model.geom_bodyid[i]).name.split("/")[0] for i in range(model.ngeom)]
+    groups = {"uav": [i for i, r in enumerate(root) if r == "bebop"],
+              "marv": [i for i, r in enumerate(root) if r == "pioneer3dx"]}
+    W, H = 1280, 720
+    r = FrameRenderer(model, W, H, "fast", segmentation=True)
     try:
         specs = list(frame_specs(sc, log, VideoOptions(), layout))[::60]
         assert len(specs) == 56
         for s in specs:
-            ys, xs = np.nonzero(np.isin(r.segment(s.qpos, s.view), uav))
-            assert xs.size, s.t
-            assert 0 < xs.min() and xs.max() < 1279 and 0 < ys.min() and ys.max() < 719, s.t
+            ids = r.segment(s.qpos, s.view)
+            for name, geoms in groups.items():
+                mask = np.isin(ids, geoms)
+                ys, xs = np.nonzero(mask)
+                assert xs.size, (name, s.t)
+                margin = min(xs.min(), W - 1 - xs.max(), ys.min(), H - 1 - ys.max())
+                assert margin >= 40, (name, s.t, margin)
+                # The inset covers the top-right quarter-size corner (renderer.py).
+                assert not mask[:H // 4 + 14, W - W // 4 - 14:].any(), (name, s.t)
+            ys, xs = np.nonzero(np.isin(ids, groups["uav"]))
             span = max(xs.max() - xs.min(), ys.max() - ys.min()) + 1
-            assert span >= 60, (s.t, span)
+            assert span >= 55, (s.t, span)
     finally:
         r.close()
 

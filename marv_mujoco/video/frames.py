@@ -20,13 +20,14 @@ from .poses import Layout, frame_times, interpolate, qpos_track, smooth_chase
 from .renderer import FrameRenderer, Overlay, View
 
 # The chase view looks at a point between the MARV's centre and the UAV, from
-# behind the direction of travel. At 3.6 m and -30 deg the Bebop's rotors
-# span at least 70 px at 720p over the paper run (tested: >= 40 px, inside
-# the view), against about 50 px from the former 5 m, -24 deg view; the frame
-# rate is the same within this machine's noise (scripts/bench_video.py).
-CHASE_DISTANCE = 3.6  # m
+# behind the direction of travel. At 4.2 m and -30 deg, a quarter of the way
+# to the UAV, the Bebop's rotors span at least 64 px at 720p over the paper
+# run (about 50 px from the former 5 m, -24 deg view), and the UAV and the
+# whole MARV stay at least 80 px inside the frame and clear of the inset
+# (tested by segmentation; a closer 3.6 m view cut the tractor off).
+CHASE_DISTANCE = 4.2  # m
 CHASE_ELEVATION = -30.0  # deg
-CHASE_UAV_WEIGHT = 0.4  # share of the UAV in the look-at point
+CHASE_UAV_WEIGHT = 0.25  # share of the UAV in the look-at point
 CHASE_MIN_HEIGHT = 0.35  # m, look-at height floor
 
 
