@@ -31,9 +31,8 @@ import mujoco, numpy as np
 from marv_mujoco import scenario as scn
 from marv_mujoco.runner import simulate
 from marv_mujoco.video.encoder import EncoderSettings
-from marv_mujoco.video.frames import frame_specs, scene_for
+from marv_mujoco.video.frames import frame_specs, open_renderer
 from marv_mujoco.video.options import VideoOptions
-from marv_mujoco.video.renderer import FrameRenderer
 from marv_mujoco.video.writer import write_video
 mode, seconds, out = sys.argv[1], float(sys.argv[2]), sys.argv[3]
 sc = scn.with_settings(scn.load("paper-circle"), {"run.backend": "kinematic"}, "bench")
@@ -42,8 +41,8 @@ log = simulate(sc).log.arrays()
 opts = VideoOptions()
 info = {}
 if mode == "generate":
-    model, layout = scene_for(sc)
-    r = FrameRenderer(model, opts.width, opts.height, "fast" if b.software else "high")
+    r, layout = open_renderer(sc, opts, b.software)
+    model = r.model
     buf = np.empty((opts.height, opts.width, 3), np.uint8)
     specs = list(frame_specs(sc, log, opts, layout))
     t0 = time.perf_counter()

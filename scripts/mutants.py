@@ -1,4 +1,4 @@
-"""The hand-made mutants of the test audit, each with the test aimed at it.
+"""Hand-made mutants (small semantic bugs), each with the test aimed at it.
 
 Usage: python scripts/mutants.py [NAME ...]
 Applies each mutant (one small semantic bug) to the working tree, runs the

@@ -106,7 +106,7 @@ class Encoder:
         """Queue a filled buffer (bottom row first).
 
         Raises:
-            VideoWriteError: ffmpeg stopped reading frames.
+            VideoWriteError: ffmpeg stopped reading frames (with ffmpeg's reason).
         """
         if self._threaded:
             self._full.put(buf)
@@ -114,9 +114,7 @@ class Encoder:
             self._write(buf)
             self._free.put(buf)
         if self._failure is not None:
-            self._stop_thread()
-            self.finish()  # say why
-            raise VideoWriteError(f"ffmpeg stopped reading frames ({self._message()})")
+            self.finish()  # raises: a failed write is a failed encoder
 
     def _stop_thread(self, timeout: float | None = None) -> None:
         if self._thread is not None and self._thread.is_alive():

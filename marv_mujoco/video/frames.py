@@ -126,15 +126,30 @@ def frame_specs(sc: Scenario, log: dict, opts: VideoOptions, layout: Layout) -> 
         yield FrameSpec(float(t), interpolate(track, t_log, t, layout.quat_slices), views[f], ov)
 
 
+def open_renderer(sc: Scenario, opts: VideoOptions,
+                  software: bool = True) -> tuple[FrameRenderer, Layout]:
+    """The composed scene of a scenario, its renderer at the video's size and look, its layout.
+
+    Args:
+        sc: the scenario.
+        opts: resolution and look (``quality`` None: fast on a software renderer).
+        software: whether the GL renderer is a software one.
+
+    Returns:
+        The renderer (close it) and the scene's qpos layout.
+    """
+    model, layout = scene_for(sc)
+    quality = opts.quality or ("fast" if software else "high")
+    return FrameRenderer(model, opts.width, opts.height, quality), layout
+
+
 def iter_frames(sc: Scenario, log: dict, opts: VideoOptions, software: bool = True):
     """Yield every frame of the video of a logged run (uint8 RGB, top row first).
 
     Each frame is a view of the renderer's buffer, valid until the next one:
     copy it to keep it.
     """
-    model, layout = scene_for(sc)
-    quality = opts.quality or ("fast" if software else "high")
-    r = FrameRenderer(model, opts.width, opts.height, quality)
+    r, layout = open_renderer(sc, opts, software)
     try:
         for spec in frame_specs(sc, log, opts, layout):
             yield r.render(spec.qpos, spec.view, spec.overlay)

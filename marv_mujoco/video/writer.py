@@ -22,10 +22,9 @@ from marv_mujoco.atomic import atomic_path
 from marv_mujoco.scenario import Scenario
 
 from .encoder import Encoder, EncoderSettings, VideoWriteError
-from .frames import frame_specs, iter_frames, scene_for
+from .frames import frame_specs, iter_frames, open_renderer, scene_for
 from .options import VideoOptions
 from .poses import frame_times
-from .renderer import FrameRenderer
 
 __all__ = ["VideoWriteError", "frame_count", "iter_frames", "scene_for", "write_video"]
 
@@ -68,9 +67,7 @@ def write_video(sc: Scenario, log: dict, path: Path, opts: VideoOptions, softwar
     bar = tqdm(total=n, desc="rendering", unit="frame", disable=not progress, file=sys.stderr)
     t0 = time.perf_counter()
     count = 0
-    model, layout = scene_for(sc)
-    quality = opts.quality or ("fast" if software else "high")
-    r = FrameRenderer(model, opts.width, opts.height, quality)
+    r, layout = open_renderer(sc, opts, software)
     with contextlib.ExitStack() as stack:
         stack.callback(bar.close)
         stack.callback(r.close)
