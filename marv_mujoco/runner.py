@@ -83,6 +83,45 @@ class _Truth:
         return np.array([px, py]), cp.s, math.hypot(cp.x - px, cp.y - py)
 
 
+class Plant:
+    """One run's plant as a control loop sees it: the backend behind sensing and links.
+
+    Everything here is built from the scenario alone: the runner and the
+    environments (``marv_mujoco.envs``) drive the same plant, so they sense,
+    transmit and judge alike.
+
+    Args:
+        sc: the scenario.
+        backend: a Backend; by default the scenario's, at its initial conditions.
+
+    Attributes:
+        backend: the simulation.
+        config: the controller's parameters, path and believed obstacles.
+        believed: the obstacles as the controller knows them (``sensing``).
+        sample_time: T_s, s.
+        n_steps: control periods of the run (n_steps + 1 instants).
+        sensor: the sensing layer.
+        channel: the command links and actuator limits.
+        truth: the true PoI's path progress.
+        judge: the run's checks.
+        sensing_faults: the measured state may differ from the true one.
+    """
+
+    def __init__(self, sc: Scenario, backend=None):
+        self.backend = make_backend(sc) if backend is None else backend
+        seed = sc.run.seed
+        self.believed = believed_obstacles(sc.sensing, sc.obstacles, seed)
+        self.config = ControllerConfig(sc.controller, sc.path_geometry, self.believed)
+        self.sample_time = sc.controller.sample_time
+        self.n_steps = int(round(sc.run.duration / self.sample_time))
+        self.sensor = Sensor(sc.sensing, seed)
+        self.channel = CommandChannel(sc.sensing.command_drop_rate, sc.limits,
+                                      self.sample_time, seed)
+        self.truth = _Truth(self.config.path, sc.controller.geometry, sc.initial.path_s)
+        self.judge = Judge(sc, self.n_steps)
+        self.sensing_faults = sc.sensing.active
+
+
 def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
     """Run a scenario in closed loop.
 
@@ -94,22 +133,15 @@ def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
     Returns:
         The result; a run that fails (``judge``) or is interrupted keeps its log.
     """
-    backend = make_backend(sc) if backend is None else backend
-    seed = sc.run.seed
-    believed = believed_obstacles(sc.sensing, sc.obstacles, seed)
-    cfg = ControllerConfig(sc.controller, sc.path_geometry, believed)
-    Ts = sc.controller.sample_time
-    n_steps = int(round(sc.run.duration / Ts))
+    plant = Plant(sc, backend)
+    backend, cfg, n_steps, Ts = plant.backend, plant.config, plant.n_steps, plant.sample_time
+    sensor, channel, truth, judge = plant.sensor, plant.channel, plant.truth, plant.judge
     log = TrajectoryLog(n_steps + 1, sc.controller.geometry, sc.obstacles)
-    log.set_believed_obstacles(believed)
-    sensor = Sensor(sc.sensing, seed)
-    channel = CommandChannel(sc.sensing.command_drop_rate, sc.limits, Ts, seed)
-    truth = _Truth(cfg.path, sc.controller.geometry, sc.initial.path_s)
+    log.set_believed_obstacles(plant.believed)
     # Seed the closest-point search where the PoI starts: on a self-crossing
     # path a global search could pick the other branch.
     mem = ControllerMemory(path_s=sc.initial.path_s)
-    judge = Judge(sc, n_steps)
-    sensing_faults = sc.sensing.active
+    sensing_faults = plant.sensing_faults
     verdict = None
     t0 = time.perf_counter()
     try:
