@@ -298,6 +298,24 @@ def poi_inverse_kinematics(vx: float, vy: float, psi_n: float, b: float) -> tupl
     return vx * c + vy * s, (vx * s - vy * c) / b
 
 
+def poi_velocity(u_n: float, w_n: float, psi_n: float, b: float) -> tuple[float, float]:
+    """World velocity of the PoI from the last trailer's (u_N, w_N): eqs. (17)-(19) forward.
+
+    The PoI lies b behind the last axle, so p = x_N - b (cos psi_N, sin psi_N).
+
+    Args:
+        u_n: last trailer forward speed, m/s.
+        w_n: last trailer yaw rate, rad/s.
+        psi_n: last trailer heading, rad.
+        b: PoI offset, m.
+
+    Returns:
+        (vx, vy): m/s, world; ``poi_inverse_kinematics`` undoes it.
+    """
+    c, s = math.cos(psi_n), math.sin(psi_n)
+    return u_n * c + b * w_n * s, u_n * s - b * w_n * c
+
+
 def steady_state_gammas(curvature: float, geom: MarvGeometry) -> np.ndarray:
     """Hitch angles of the chain turning steadily with last-axle curvature kappa.
 

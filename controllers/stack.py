@@ -119,13 +119,17 @@ def _soft_limit(x: float, limit: float) -> float:
     return limit * math.tanh(x / limit) if limit > 0.0 else 0.0
 
 
-def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig) -> ControllerOutput:
+def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
+         poi_velocity=None) -> ControllerOutput:
     """Run the controller stack once.
 
     Args:
         state: measured state at this control instant (world frame, SI, rad).
         memory: carried from the previous step (``ControllerMemory()`` at start).
         cfg: parameters, path and obstacles.
+        poi_velocity: (2,) m/s, world: a PoI velocity reference that replaces
+            steps 4-5's (formation law and avoidance) for the MARV and the UAV's
+            feed-forward; None runs the paper's stack.
 
     Returns:
         Commands to hold for one period and the logged signals.
@@ -169,14 +173,15 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig) ->
         v_sec *= v_cap / nv
 
     # 5. NSB avoidance, eqs. (20)-(25).
-    if P.ablation.avoidance and cfg.obstacles:
+    if poi_velocity is None and P.ablation.avoidance and cfg.obstacles:
         v_min = P.avoidance.min_tangential_speed
         v_min = abs(Ve) if v_min is None else v_min
         av = avoidance.nsb_avoid(px, py, v_sec, cfg.obstacles, P.potential, P.avoidance,
                                  v_min, memory.side, memory.dominant)
         V, U, sigma, side, dom = av.velocity, av.U, av.weight, av.side, av.dominant
     else:
-        V, sigma, side, dom = v_sec, 0.0, 0, -1
+        V = v_sec if poi_velocity is None else np.array(poi_velocity, float)
+        sigma, side, dom = 0.0, 0, -1
         U = np.array([avoidance.potential(px, py, o, P.potential) for o in cfg.obstacles])
 
     # 6. PoI inverse kinematics, eqs. (17)-(19), then eq. (5) to the tractor.

@@ -106,6 +106,20 @@ def test_poi_inverse_kinematics_moves_the_poi_at_the_asked_velocity():
         np.testing.assert_allclose((p(h) - p(-h)) / (2 * h), (vx, vy), rtol=0, atol=1e-7)
 
 
+def test_poi_velocity_is_the_exact_inverse_and_matches_a_finite_difference():
+    rng = np.random.default_rng(4)
+    h = 1e-6
+    for _ in range(200):
+        u, w, psi, b = *rng.uniform(-1, 1, 2), rng.uniform(-4, 4), rng.uniform(0.05, 1)
+        v = chain.poi_velocity(u, w, psi, b)
+        np.testing.assert_allclose(chain.poi_inverse_kinematics(*v, psi, b), (u, w),
+                                   rtol=0, atol=1e-12)
+        def p(t, u=u, w=w, psi=psi, b=b):
+            return np.array(chain.poi_position(u * t * math.cos(psi), u * t * math.sin(psi),
+                                               psi + w * t, b))
+        np.testing.assert_allclose((p(h) - p(-h)) / (2 * h), v, rtol=0, atol=1e-7)
+
+
 def test_steady_turn_matches_simulated_chain():
     """The analytic steady-state hitch angles equal those of a long simulated turn."""
     geom = MarvGeometry()
