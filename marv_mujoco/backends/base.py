@@ -22,10 +22,12 @@ class Contact:
     Attributes:
         obstacle: index of the obstacle in the scenario.
         body: what touched it (a collision geom's name, or "tractor", "trailer 2", "uav").
+        vehicle: "marv" or "uav".
     """
 
     obstacle: int
     body: str
+    vehicle: str = "marv"
 
 
 class Backend(Protocol):

@@ -170,5 +170,5 @@ class KinematicBackend:
             o = b.obstacles[j]
             if chain.footprint_distances([x[k:k + 2]], [x[k + 3]], [b.uav_footprint],
                                          (o.x, o.y))[0] < o.radius:
-                out.append(Contact(j, "uav"))
+                out.append(Contact(j, "uav", "uav"))
         return tuple(sorted(out, key=lambda c: c.obstacle))

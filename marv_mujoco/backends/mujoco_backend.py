@@ -197,7 +197,8 @@ class MujocoBackend:
                         strict=True):
             for g, other in ((a, b), (b, a)):
                 if g in self._obs_index and other != self._floor:
-                    c = Contact(self._obs_index[g], m.geom(other).name)
+                    c = Contact(self._obs_index[g], m.geom(other).name,
+                                "uav" if other in self._uav_geoms else "marv")
                     if c not in out:
                         out.append(c)
         return tuple(out)
