@@ -1,0 +1,105 @@
+"""``MarvUavParallelEnv``: the formation as two agents, ``marv`` and ``uav`` (PettingZoo).
+
+Both agents act every control period on one ``MarvFormationEnv`` in ``"full"``
+mode: ``marv`` gives the tractor's (u_0ref, w_0ref), ``uav`` the Bebop's four
+normalised body commands. Each sees its own blocks of the observation and
+earns its own reward (``reward.marv_terms``, ``reward.uav_terms``). An
+episode ends for both at once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from .formation_env import MarvFormationEnv
+from .reward import RewardWeights, UavRewardWeights, marv_terms, uav_terms
+
+MARV_BLOCKS = ("path_lateral_error", "heading_error", "gamma", "tractor_velocity",
+               "heading_rates", "path_ahead", "obstacles")
+UAV_BLOCKS = ("uav_position_error", "uav_velocity", "uav_yaw_error", "tractor_velocity",
+              "heading_rates")
+
+
+class MarvUavParallelEnv(ParallelEnv):
+    """Two agents on one formation.
+
+    Args:
+        uav_reward: weights of the ``uav`` agent's terms (None: ``UavRewardWeights()``).
+        **kwargs: ``MarvFormationEnv``'s (all but ``action_mode``; ``reward``
+            weighs the ``marv`` agent's terms).
+    """
+
+    metadata = {"name": "marv_uav_v0", "render_modes": ["rgb_array"], "render_fps": 10}
+    possible_agents = ["marv", "uav"]
+
+    def __init__(self, uav_reward: UavRewardWeights | None = None, **kwargs):
+        if "action_mode" in kwargs:
+            raise ValueError("the two-agent environment has its own actions; drop action_mode")
+        self.env = MarvFormationEnv(action_mode="full", **kwargs)
+        self.uav_reward = uav_reward or UavRewardWeights()
+        self.marv_reward: RewardWeights = self.env.reward_weights
+        self.render_mode = self.env.render_mode
+        sl = self.env.obs_spec.slices
+        self._index = {"marv": np.concatenate([np.arange(sl[b].start, sl[b].stop)
+                                               for b in MARV_BLOCKS]),
+                       "uav": np.concatenate([np.arange(sl[b].start, sl[b].stop)
+                                              for b in UAV_BLOCKS])}
+        full = self.env.action_space
+        self._obs_spaces = {a: spaces.Box(-np.inf, np.inf, (len(i),), np.float64)
+                            for a, i in self._index.items()}
+        self._act_spaces = {"marv": spaces.Box(full.low[:2], full.high[:2], dtype=np.float64),
+                            "uav": spaces.Box(full.low[2:], full.high[2:], dtype=np.float64)}
+        self.agents: list[str] = []
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        """The agent's observation: its blocks (``MARV_BLOCKS``, ``UAV_BLOCKS``) of the layout."""
+        return self._obs_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        """``marv``: (u_0ref m/s, w_0ref rad/s); ``uav``: normalised body (vx, vy, vz, yaw rate)."""
+        return self._act_spaces[agent]
+
+    def _split(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        return {a: obs[i].copy() for a, i in self._index.items()}
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        """Start an episode for both agents; returns (observations, infos)."""
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.agents = list(self.possible_agents)
+        return self._split(obs), {a: dict(info) for a in self.agents}
+
+    def step(self, actions: dict[str, np.ndarray]):
+        """Both agents' actions for one control period.
+
+        Raises:
+            ValueError: an agent's action is missing, of the wrong shape, non-finite
+                or outside its space.
+        """
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"no action for agent(s) {', '.join(missing)}")
+        a = np.concatenate([np.asarray(actions["marv"], np.float64).reshape(-1),
+                            np.asarray(actions["uav"], np.float64).reshape(-1)])
+        obs, _, term, trunc, info = self.env.step(a)
+        o = self.env.outcome if info.get("reward_terms") else None
+        terms = {"marv": {}, "uav": {}} if o is None else {
+            "marv": marv_terms(o, self.marv_reward, self.env.step_length,
+                               self.env.scenario.run.jackknife_limit),
+            "uav": uav_terms(o, self.uav_reward)}
+        rewards = {ag: float(sum(terms[ag].values())) for ag in self.agents}
+        infos = {ag: {**info, "reward_terms": terms[ag]} for ag in self.agents}
+        out = (self._split(obs), rewards, {ag: term for ag in self.agents},
+               {ag: trunc for ag in self.agents}, infos)
+        if term or trunc:
+            self.agents = []
+        return out
+
+    def render(self):
+        """The current frame (``MarvFormationEnv.render``)."""
+        return self.env.render()
+
+    def close(self):
+        """Free the renderer."""
+        self.env.close()

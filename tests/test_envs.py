@@ -1,0 +1,340 @@
+"""The Gymnasium and PettingZoo environments: the libraries' own checks, the run's physics."""
+
+import dataclasses
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import parallel_api_test
+
+import marv_mujoco.envs as envs
+from marv_mujoco.controllers import ControllerMemory, chain, step
+from marv_mujoco.envs import MarvFormationEnv, PaperPolicy, Randomisation
+from marv_mujoco.envs.parallel import MarvUavParallelEnv
+from marv_mujoco.scenario import ScenarioError, load
+
+BACKENDS = ("kinematic", "mujoco")
+STATE_KEYS = ("tractor_pose", "trailer_poses", "uav_pos", "uav_yaw", "tractor_velocity")
+
+
+def _states_as_log(states, geometry):
+    """The logged columns of a list of true SystemStates."""
+    out = {k: [] for k in STATE_KEYS}
+    for s in states:
+        m = s.marv
+        psi = np.asarray(m.psi, float)
+        axles = chain.axle_positions(m.x0, m.y0, psi, geometry)
+        out["tractor_pose"].append([m.x0, m.y0, psi[0]])
+        out["trailer_poses"].append(np.column_stack([axles[1:], psi[1:]]))
+        out["uav_pos"].append(s.uav.pos)
+        out["uav_yaw"].append(s.uav.yaw)
+        out["tractor_velocity"].append([m.u0, m.w0])
+    return {k: np.asarray(v, float) for k, v in out.items()}
+
+
+def _episode(env, policy, seed=0):
+    obs, _ = env.reset(seed=seed)
+    states, rewards, infos = [env.unwrapped.true_state], [], []
+    while True:
+        obs, r, term, trunc, info = env.step(policy(obs))
+        states.append(env.unwrapped.true_state)
+        rewards.append(r)
+        infos.append(info)
+        if term or trunc:
+            return states, rewards, infos, term, trunc
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("mode", envs.ACTION_MODES)
+def test_gymnasium_env_checker_passes(backend, mode):
+    with warnings.catch_warnings():
+        # Its advice on unbounded observations and unnormalised actions is not a failure.
+        warnings.simplefilter("ignore")
+        check_env(MarvFormationEnv("paper-circle", backend=backend, action_mode=mode),
+                  skip_render_check=True)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_pettingzoo_parallel_api_test_passes(backend):
+    parallel_api_test(MarvUavParallelEnv(backend=backend), num_cycles=100)
+
+
+def test_registered_id_makes_the_env():
+    env = gym.make(envs.ENV_ID, backend="kinematic", action_mode="tractor")
+    assert isinstance(env.unwrapped, MarvFormationEnv)
+    assert env.action_space.shape == (2,)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_paper_policy_reproduces_the_run_bit_for_bit(backend, paper_run, paper_run_mujoco):
+    sc, result = paper_run if backend == "kinematic" else paper_run_mujoco
+    log = result.log.arrays()
+    env = MarvFormationEnv("paper-circle", backend=backend)
+    states, _, infos, term, trunc = _episode(env, PaperPolicy(env), seed=sc.run.seed)
+    got = _states_as_log(states, sc.controller.geometry)
+    assert len(states) == len(log["t"])
+    for k in STATE_KEYS:
+        np.testing.assert_array_equal(got[k], log[k], err_msg=k)
+    assert (term, trunc) == (False, True)
+    assert infos[-1]["status"] == result.status.value
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_poi_mode_given_the_papers_velocity_reproduces_the_run(backend, paper_run,
+                                                               paper_run_mujoco):
+    """The PoI mode is the paper's stack below the avoided PoI velocity (eqs. 17-34)."""
+    sc, result = paper_run if backend == "kinematic" else paper_run_mujoco
+    env = MarvFormationEnv("paper-circle", backend=backend, action_mode="poi")
+    mem = ControllerMemory(path_s=sc.initial.path_s)
+
+    def paper_poi_velocity(_obs):
+        nonlocal mem
+        out = step(env.measured_state, mem, env.plant.config)
+        mem = out.memory
+        psi = env.measured_state.marv.psi[-1]
+        c, s = math.cos(psi), math.sin(psi)
+        v = out.poi_velocity_ref
+        return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])  # trailer frame
+
+    states, *_ = _episode(env, paper_poi_velocity, seed=sc.run.seed)
+    got = _states_as_log(states, sc.controller.geometry)
+    log = result.log.arrays()
+    for k in STATE_KEYS:  # only the frame rotation's rounding separates them
+        np.testing.assert_allclose(got[k], log[k], rtol=0, atol=1e-9, err_msg=k)
+
+
+@pytest.mark.slow
+def test_tractor_mode_executes_the_action_and_the_uav_keeps_the_formation(paper_run):
+    sc, result = paper_run
+    env = MarvFormationEnv("paper-circle", backend="kinematic", action_mode="tractor")
+    mem = ControllerMemory(path_s=sc.initial.path_s)
+
+    def paper_tractor(_obs):
+        nonlocal mem
+        out = step(env.measured_state, mem, env.plant.config)
+        mem = out.memory
+        return out.commands.tractor
+
+    env.reset(seed=sc.run.seed)
+    states, formation_error = [env.true_state], []
+    for _ in range(env.plant.n_steps):
+        env.step(paper_tractor(None))
+        states.append(env.true_state)
+        formation_error.append(env.outcome.uav_formation_error)
+    got = _states_as_log(states, sc.controller.geometry)
+    log = result.log.arrays()
+    # The MARV gets the paper's commands: its trajectory is the run's.
+    for k in ("tractor_pose", "trailer_poses", "tractor_velocity"):
+        np.testing.assert_array_equal(got[k], log[k], err_msg=k)
+    # The UAV, fed forward with the PoI velocity of that tractor command, holds
+    # its formation point within 1.1 cm once settled (measured 1.01 cm; the
+    # paper's own law, fed forward with the avoided PoI velocity, 4.5 cm).
+    assert max(formation_error[200:]) < 0.011
+
+
+def test_observation_layout_at_the_start_is_analytic():
+    env = MarvFormationEnv("paper-circle", backend="kinematic")
+    obs, _ = env.reset(seed=0)
+    sl = env.obs_spec.slices
+    assert obs.shape == (env.obs_spec.size,) == env.observation_space.shape
+    assert sum(f.size for f in env.obs_spec.fields) == env.obs_spec.size
+    # The PoI starts on the circle, the trailer along the reversed tangent, the UAV at its point.
+    assert abs(obs[sl["path_lateral_error"]][0]) < 1e-9
+    np.testing.assert_allclose(obs[sl["heading_error"]], [1.0, 0.0], atol=1e-9)
+    np.testing.assert_allclose(obs[sl["uav_position_error"]], 0.0, atol=1e-9)
+    # Path points ahead, mapped back to the world, lie on the 2 m circle, in order.
+    s = env.true_state.marv
+    psi = np.asarray(s.psi)
+    px, py = chain.poi_of(s.x0, s.y0, psi, env.scenario.controller.geometry)
+    h = psi[-1] + math.pi  # reversing: the travel frame faces backwards
+    pts = obs[sl["path_ahead"]].reshape(-1, 2)
+    world = np.column_stack([px + math.cos(h) * pts[:, 0] - math.sin(h) * pts[:, 1],
+                             py + math.sin(h) * pts[:, 0] + math.cos(h) * pts[:, 1]])
+    path = env.scenario.path
+    np.testing.assert_allclose(np.hypot(*(world - path.center).T), path.radius, atol=1e-6)
+    chords = np.hypot(*world.T - np.array([px, py])[:, None])
+    for d, c in zip(env.obs_spec.lookahead, chords, strict=True):
+        assert c == pytest.approx(2 * path.radius * math.sin(d / (2 * path.radius)), abs=1e-6)
+    # Obstacles: nearest first, with their radii and the presence flag.
+    ob = obs[sl["obstacles"]].reshape(-1, 4)
+    assert np.all(ob[:, 3] == 1.0) and np.all(ob[:, 2] == 0.15)
+    gaps = np.hypot(ob[:, 0], ob[:, 1]) - ob[:, 2]
+    assert np.all(np.diff(gaps) >= 0)
+    true_gaps = sorted(math.hypot(o.x - px, o.y - py) - o.radius for o in env.scenario.obstacles)
+    np.testing.assert_allclose(gaps, true_gaps[:len(gaps)], atol=1e-12)
+
+
+@pytest.mark.slow
+def test_progress_term_is_one_per_step_at_the_path_speed():
+    """Without obstacles the PoI settles to |V_e| along the path: one per step."""
+    sc = dataclasses.replace(load("paper-circle"), obstacles=())
+    env = MarvFormationEnv(sc, backend="kinematic")
+    states, rewards, infos, *_ = _episode(env, PaperPolicy(env))
+    late = [i["reward_terms"]["progress"] for i in infos[-500:]]
+    assert np.mean(late) == pytest.approx(1.0, abs=5e-3)  # measured 0.9977
+    # Progress is arc length of the PoI's angle about the circle's centre, clockwise
+    # for V_e < 0, per |V_e| T_s.
+    geom, path = sc.controller.geometry, sc.path
+    poi = np.array([chain.poi_of(s.marv.x0, s.marv.y0, np.asarray(s.marv.psi), geom)
+                    for s in states]) - path.center
+    theta = np.unwrap(np.arctan2(poi[:, 1], poi[:, 0]))
+    travelled = -path.radius * np.diff(theta) / env.step_length
+    got = [i["reward_terms"]["progress"] for i in infos]
+    np.testing.assert_allclose(got, travelled, rtol=0, atol=1e-9)
+    for r, i in zip(rewards, infos, strict=True):
+        assert r == pytest.approx(sum(i["reward_terms"].values()), abs=1e-12)
+
+
+def test_jackknife_ends_the_episode_with_its_penalty():
+    env = MarvFormationEnv("paper-circle", backend="kinematic", action_mode="tractor")
+    env.reset(seed=0)
+    for _ in range(2000):  # reversing while turning folds the chain
+        obs, r, term, trunc, info = env.step(np.array([-0.3, 0.4]))
+        if term or trunc:
+            break
+    assert term and info["status"] == "jackknife", info["reason"]
+    assert info["reward_terms"]["jackknife"] == -env.reward_weights.jackknife
+    gamma = obs[env.obs_spec.slices["gamma"]]
+    assert np.max(np.abs(gamma)) > env.scenario.run.jackknife_limit
+    with pytest.raises(RuntimeError, match="episode has ended.*jackknife"):
+        env.step(np.zeros(2))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_same_seed_and_actions_give_the_same_episode(backend):
+    rnd = Randomisation(obstacle_shift=0.2, lateral_offset=(-0.1, 0.1),
+                        heading_offset=(-0.1, 0.1), position_std=(0.0, 0.005),
+                        command_drop_rate=(0.0, 0.1))
+    runs = []
+    for _ in range(2):
+        env = MarvFormationEnv("paper-circle", backend=backend, randomisation=rnd)
+        env.action_space.seed(7)
+        obs, info = env.reset(seed=3)
+        rec = [obs, info]
+        for _ in range(30):
+            rec.extend(env.step(env.action_space.sample() * 0.2))
+        runs.append(rec)
+    for a, b in zip(*runs, strict=True):
+        assert gym.utils.env_checker.data_equivalence(a, b), (a, b)
+    env = MarvFormationEnv("paper-circle", backend=backend, randomisation=rnd)
+    d3, d4 = env.reset(seed=3)[1]["drawn"], env.reset(seed=4)[1]["drawn"]
+    assert not gym.utils.env_checker.data_equivalence(d3, d4)
+
+
+def test_reset_draws_within_the_ranges():
+    rnd = Randomisation(obstacle_shift=0.2, lateral_offset=(-0.1, 0.05), heading_offset=(0.0, 0.1))
+    env = MarvFormationEnv("paper-circle", backend="kinematic", randomisation=rnd)
+    base = env.base_scenario.obstacles
+    sl = env.obs_spec.slices
+    for seed in range(20):
+        obs, _ = env.reset(seed=seed)
+        sc = env.scenario
+        assert sc.run.seed == seed
+        assert -0.1 <= sc.initial.lateral_offset <= 0.05
+        assert 0.0 <= sc.initial.heading_offset <= 0.1
+        for o, o0 in zip(sc.obstacles, base, strict=True):
+            assert math.hypot(o.x - o0.x, o.y - o0.y) <= 0.2
+        # The drawn start, seen in the observation: the offset is to the left of
+        # increasing s, so to the right of the reversing travel direction.
+        assert obs[sl["path_lateral_error"]][0] == pytest.approx(-sc.initial.lateral_offset,
+                                                                 abs=1e-9)
+        h = sc.initial.heading_offset
+        np.testing.assert_allclose(obs[sl["heading_error"]], [math.cos(h), math.sin(h)],
+                                   atol=1e-9)
+
+
+def test_bad_input_is_refused_with_a_clear_error():
+    with pytest.raises(ValueError, match="action_mode = 'steer'.*full, tractor, poi"):
+        MarvFormationEnv(action_mode="steer")
+    with pytest.raises(ScenarioError, match="no-such-scenario"):
+        MarvFormationEnv("no-such-scenario")
+    with pytest.raises(ValueError, match="backend = 'bullet'"):
+        MarvFormationEnv(backend="bullet")
+    with pytest.raises(ValueError, match="render_mode = 'human'.*rgb_array"):
+        MarvFormationEnv(render_mode="human")
+    with pytest.raises(ValueError, match="randomisation lateral_offset = \\(0.1, -0.1\\)"):
+        Randomisation(lateral_offset=(0.1, -0.1))
+    with pytest.raises(ScenarioError, match="command_drop_rate"):
+        MarvFormationEnv(randomisation=Randomisation(command_drop_rate=(0.0, 1.5)))
+    with pytest.raises(ScenarioError, match="wind"):
+        MarvFormationEnv(backend="kinematic", randomisation=Randomisation(wind_speed=(0.0, 2.0)))
+    env = MarvFormationEnv(backend="kinematic")
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(np.zeros(6))
+    env.reset(seed=0)
+    hi = env.action_space.high
+    with pytest.raises(ValueError, match=r"action\[1\] = .* is outside"):
+        env.step(np.array([0.0, hi[1] + 1e-9, 0, 0, 0, 0]))
+    with pytest.raises(ValueError, match="not finite"):
+        env.step(np.array([np.nan, 0, 0, 0, 0, 0]))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(2))
+    env.step(np.zeros(6))  # a refused action changed nothing
+    assert env.elapsed_steps == 1
+
+
+def test_a_nan_state_ends_the_episode_as_diverged():
+    env = MarvFormationEnv(backend="kinematic")
+    env.reset(seed=0)
+    env.plant.backend.x[0] = float("nan")  # the plant blows up
+    obs, r, term, trunc, info = env.step(np.zeros(6))
+    assert term and not trunc and info["status"] == "diverged"
+    assert np.all(np.isfinite(obs))
+    with pytest.raises(RuntimeError, match="diverged"):
+        env.step(np.zeros(6))
+
+
+def test_a_non_finite_measurement_ends_the_episode_as_diverged():
+    env = MarvFormationEnv(backend="kinematic")
+    env.reset(seed=0)
+    measure = env.plant.sensor.measure
+
+    def broken(state):
+        m, fresh = measure(state)
+        marv = dataclasses.replace(m.marv, u0=float("inf"))
+        return dataclasses.replace(m, marv=marv), fresh
+
+    env.plant.sensor.measure = broken
+    obs, r, term, trunc, info = env.step(np.zeros(6))
+    assert term and info["status"] == "diverged" and "non-finite observation" in info["reason"]
+
+
+def test_two_agent_rewards_split_the_terms():
+    pz = MarvUavParallelEnv(backend="kinematic")
+    obs, _ = pz.reset(seed=0)
+    assert obs["marv"].shape == pz.observation_space("marv").shape
+    acts = {"marv": np.array([-0.1, 0.0]), "uav": np.array([0.0, 0.0, 0.0, 0.0])}
+    obs, rew, term, trunc, info = pz.step(acts)
+    assert set(info["marv"]["reward_terms"]) == {"progress", "path_error", "hitch_margin",
+                                                 "effort", "jackknife", "collision"}
+    assert set(info["uav"]["reward_terms"]) == {"formation", "effort", "collision"}
+    assert info["uav"]["reward_terms"]["effort"] == 0.0  # the UAV asked for nothing
+    o = pz.env.outcome
+    assert info["uav"]["reward_terms"]["formation"] == pytest.approx(
+        -(o.uav_formation_error / 0.1) ** 2)
+    assert rew["marv"] == pytest.approx(sum(info["marv"]["reward_terms"].values()))
+    with pytest.raises(ValueError, match="no action for agent.*uav"):
+        pz.step({"marv": acts["marv"]})
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_render_gives_the_videos_frames_deterministically(backend):
+    frames = []
+    for _ in range(2):
+        env = MarvFormationEnv(backend=backend, render_mode="rgb_array")
+        obs, _ = env.reset(seed=0)
+        pol = PaperPolicy(env)
+        for _ in range(20):
+            obs, *_ = env.step(pol(obs))
+        frames.append(env.render())
+        env.close()
+    a, b = frames
+    assert a.shape == (480, 640, 3) and a.dtype == np.uint8
+    assert np.array_equal(a, b)
+    assert a.std() > 10  # a scene, not a blank buffer
+    assert MarvFormationEnv(backend=backend).render() is None
