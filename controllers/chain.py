@@ -41,6 +41,19 @@ def hitch_angles(psi: np.ndarray) -> np.ndarray:
                      for a, b in zip(psi[:-1], psi[1:], strict=False)])
 
 
+def hitch_angles_batch(psi: np.ndarray) -> np.ndarray:
+    """``hitch_angles`` of each row of a (B, N+1) array: (B, N), rad, the same values.
+
+    A difference within (-pi, pi) is its own remainder; only the others go
+    through ``math.remainder``.
+    """
+    d = psi[:, :-1] - psi[:, 1:]
+    wrap = ~(np.abs(d) < math.pi)
+    if wrap.any():
+        d[wrap] = [math.remainder(float(v), 2 * math.pi) for v in d[wrap]]
+    return d
+
+
 def headings(psi0: float, gamma) -> np.ndarray:
     """Headings of every element from the tractor's and the hitch angles, eq. (3) inverted.
 

@@ -7,6 +7,7 @@ V_e moves towards decreasing s, which for the MARV means reversing.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -94,6 +95,20 @@ class CirclePath:
         th = math.atan2(y - self.cy, x - self.cx)
         return self.at((th % (2 * math.pi)) * self.radius)
 
+    def at_batch(self, s: np.ndarray) -> PathPoint:
+        """``at`` for an array of arc lengths: a PathPoint of arrays."""
+        th = s / self.radius
+        return PathPoint(np.mod(s, self.length), self.cx + self.radius * np.cos(th),
+                         self.cy + self.radius * np.sin(th), th + math.pi / 2,
+                         np.full_like(th, 1.0 / self.radius))
+
+    def closest_batch(self, x: np.ndarray, y: np.ndarray, hint: np.ndarray) -> PathPoint:
+        """``closest`` for arrays of points: a PathPoint of arrays."""
+        # libm's atan2, as ``closest`` uses: numpy's differs in the last bit.
+        th = np.fromiter(map(math.atan2, (y - self.cy).tolist(), (x - self.cx).tolist()),
+                         float, len(x))
+        return self.at_batch(np.mod(th, 2 * math.pi) * self.radius)
+
 
 @dataclass(frozen=True)
 class LinePath:
@@ -120,6 +135,17 @@ class LinePath:
         """Orthogonal projection of (x, y) on the line."""
         c, sn = math.cos(self.heading), math.sin(self.heading)
         return self.at((x - self.x0) * c + (y - self.y0) * sn)
+
+    def at_batch(self, s: np.ndarray) -> PathPoint:
+        """``at`` for an array of arc lengths: a PathPoint of arrays."""
+        c, sn = math.cos(self.heading), math.sin(self.heading)
+        return PathPoint(s, self.x0 + s * c, self.y0 + s * sn, np.full_like(s, self.heading),
+                         np.zeros_like(s))
+
+    def closest_batch(self, x: np.ndarray, y: np.ndarray, hint: np.ndarray) -> PathPoint:
+        """``closest`` for arrays of points: a PathPoint of arrays."""
+        c, sn = math.cos(self.heading), math.sin(self.heading)
+        return self.at_batch((x - self.x0) * c + (y - self.y0) * sn)
 
 
 @dataclass(frozen=True)
@@ -194,6 +220,67 @@ class _SampledPath:
         proj = a[idx] + t[:, None] * ab
         j = int(np.argmin(np.hypot(proj[:, 0] - x, proj[:, 1] - y)))
         return self._on_segment(int(idx[j]), float(t[j]))
+
+    def _on_segment_batch(self, k: np.ndarray, t: np.ndarray) -> PathPoint:
+        a, b = self.xy[k], self.xy[k + 1]
+        return PathPoint(self._s[k] + t * (self._s[k + 1] - self._s[k]),
+                         a[..., 0] + t * (b[..., 0] - a[..., 0]),
+                         a[..., 1] + t * (b[..., 1] - a[..., 1]), self._phi[k], self._kappa[k])
+
+    def at_batch(self, s: np.ndarray) -> PathPoint:
+        """``at`` for an array of arc lengths: a PathPoint of arrays."""
+        if self.closed:
+            s = np.mod(s, self.length)
+        s = np.minimum(np.maximum(s, 0.0), self.length)
+        k = np.clip(np.searchsorted(self._s, s, side="right") - 1, 0, len(self._s) - 2)
+        seg = self._s[k + 1] - self._s[k]
+        t = np.where(seg > 0, (s - self._s[k]) / np.where(seg > 0, seg, 1.0), 0.0)
+        return self._on_segment_batch(k, t)
+
+    def closest_batch(self, x: np.ndarray, y: np.ndarray, hint: np.ndarray) -> PathPoint:
+        """``closest`` for arrays of points, each searched near its own hint.
+
+        The segments within search_window of a hint are a run of consecutive
+        indices (cyclic on a closed path): each row searches a band that
+        holds its run, masked to exactly the segments ``closest`` searches, in
+        the same order, so the result is ``closest``'s. A row with no segment
+        in its window searches the whole path, as ``closest`` does.
+        """
+        mid, band = self._band
+        n_seg = len(mid)
+        L = self.length
+        lo = (np.mod(hint - self.search_window, L) if self.closed
+              else hint - self.search_window)
+        start = np.searchsorted(mid, lo, side="left") - 2
+        idx = start[:, None] + np.arange(band)
+        idx = np.sort(np.mod(idx, n_seg) if self.closed else np.clip(idx, 0, n_seg - 1), axis=1)
+        d = mid[idx] - hint[:, None]
+        if self.closed:
+            d = (d + 0.5 * L) % L - 0.5 * L
+        inside = np.abs(d) <= self.search_window
+        a, b = self.xy[idx], self.xy[idx + 1]
+        abx, aby = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
+        t = ((x[:, None] - a[..., 0]) * abx + (y[:, None] - a[..., 1]) * aby) / np.maximum(
+            abx * abx + aby * aby, 1e-18)
+        t = np.clip(t, 0.0, 1.0)
+        dist = np.hypot(a[..., 0] + t * abx - x[:, None], a[..., 1] + t * aby - y[:, None])
+        j = np.argmin(np.where(inside, dist, np.inf), axis=1)
+        rows = np.arange(len(x))
+        out = self._on_segment_batch(idx[rows, j], t[rows, j])
+        for r in np.nonzero(~inside.any(axis=1))[0]:  # nothing near the hint: search it all
+            p = self.closest(float(x[r]), float(y[r]), None)
+            for name in ("s", "x", "y", "phi", "kappa"):
+                getattr(out, name)[r] = getattr(p, name)
+        return out
+
+    @functools.cached_property
+    def _band(self) -> tuple[np.ndarray, int]:
+        """Segment midpoints' arc lengths, and a band wider than any search window's run."""
+        mid = 0.5 * (self._s[:-1] + self._s[1:])
+        ext = np.concatenate([mid, mid + self.length]) if self.closed else mid
+        run = np.searchsorted(ext, ext[:len(mid)] + 2 * self.search_window, side="right") - \
+            np.arange(len(mid))
+        return mid, int(min(run.max() + 4, len(mid)))
 
 
 def figure_eight_path(cx: float = 0.0, cy: float = 0.0, half_width: float = 3.0,
