@@ -1,0 +1,213 @@
+"""``KinematicBackend`` for B independent systems at once, vectorised in numpy.
+
+Row b of the state array holds what ``KinematicBackend.x`` holds for system
+b: tractor axle (x0, y0), headings psi_0..psi_N, tractor (u0, w0) of eq. (6),
+UAV position, yaw and world velocity of eq. (8). The derivative and the RK4
+step repeat ``KinematicBackend``'s arithmetic operation for operation, so a
+row equals the single backend's state but for the last bit of numpy's and
+libm's sines and cosines.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from marv_mujoco.controllers.params import BebopModel, MarvGeometry, PioneerModel
+
+from .kinematic import Bodies
+
+
+@dataclass(frozen=True)
+class BatchLayout:
+    """Column indices of the state array for N trailers.
+
+    Attributes:
+        n: trailers.
+    """
+
+    n: int
+
+    @property
+    def psi(self) -> slice:
+        """psi_0..psi_N."""
+        return slice(2, 3 + self.n)
+
+    @property
+    def u0(self) -> int:
+        """Tractor forward speed."""
+        return self.n + 3
+
+    @property
+    def uav(self) -> int:
+        """First UAV column (x, y, z, yaw, vx, vy, vz, yaw rate follow)."""
+        return self.n + 5
+
+    @property
+    def size(self) -> int:
+        """Columns."""
+        return self.n + 13
+
+
+class BatchKinematics:
+    """The ideal chain and the identified Pioneer and Bebop models, for B rows at once.
+
+    Args:
+        geometry: chain lengths.
+        pioneer: theta of eq. (7).
+        bebop: K1..K8 of Table 1.
+        dt: RK4 step, s (at most 0.01).
+    """
+
+    def __init__(self, geometry: MarvGeometry, pioneer: PioneerModel, bebop: BebopModel,
+                 dt: float = 0.01):
+        if not 0.0 < dt <= 0.01:
+            raise ValueError(f"dt must be in (0, 0.01] s, got {dt}")
+        self.geom, self.dt = geometry, dt
+        self.layout = BatchLayout(geometry.n_trailers)
+        self._th = pioneer.theta
+        self._ku, self._kv = bebop.Ku, bebop.Kv
+
+    def rates(self, X: np.ndarray) -> np.ndarray:
+        """(B, N+1) heading rates, corrected eq. (5) forward (``chain.forward_transmission``)."""
+        return np.stack(self._rates(np.ascontiguousarray(X.T)), axis=1)
+
+    def _rates(self, x: np.ndarray) -> list[np.ndarray]:
+        # x is the transposed state (size, B): one contiguous row per variable.
+        L = self.layout
+        up, wp = x[L.u0], x[L.u0 + 1]
+        out = [wp]
+        for i, (lp, li) in enumerate(zip(self.geom.hitch_offsets, self.geom.trailer_lengths,
+                                         strict=True)):
+            g = x[2 + i] - x[3 + i]
+            c, s = np.cos(g), np.sin(g)
+            up, wp = up * c + lp * wp * s, (up * s - lp * wp * c) / li
+            out.append(wp)
+        return out
+
+    def _deriv(self, x: np.ndarray, C: np.ndarray, D: np.ndarray) -> np.ndarray:
+        L = self.layout
+        t1, t2, t3, t4, t5, t6 = self._th
+        u0, w0 = x[L.u0], x[L.u0 + 1]
+        psi0 = x[2]
+        D[0] = u0 * np.cos(psi0)
+        D[1] = u0 * np.sin(psi0)
+        D[L.psi] = self._rates(x)
+        D[L.u0] = (t3 * w0 * w0 - t4 * u0 + C[0]) / t1
+        D[L.u0 + 1] = (-t5 * u0 * w0 - t6 * w0 + C[1]) / t2
+        k = L.uav
+        yaw = x[k + 3]
+        vx, vy, vz, vr = x[k + 4], x[k + 5], x[k + 6], x[k + 7]
+        c, s = np.cos(yaw), np.sin(yaw)
+        ku, kv = self._ku, self._kv
+        bx, by = ku[0] * C[2], ku[1] * C[3]
+        D[k:k + 4] = x[k + 4:k + 8]
+        D[k + 4] = c * bx - s * by - kv[0] * vx
+        D[k + 5] = s * bx + c * by - kv[1] * vy
+        D[k + 6] = ku[2] * C[4] - kv[2] * vz
+        D[k + 7] = ku[3] * C[5] - kv[3] * vr
+        return D
+
+    def advance(self, X: np.ndarray, C: np.ndarray,
+                duration: float) -> tuple[np.ndarray, np.ndarray]:
+        """Integrate every row `duration` seconds with RK4 under held commands.
+
+        Args:
+            X: (B, size) states.
+            C: (B, 6) commands: tractor (u, w), then the UAV's four.
+            duration: s.
+
+        Returns:
+            (the new states, (B,) True where a row stayed finite). A row that
+            did not keeps its old state, as the single backend does when it raises.
+        """
+        steps = max(1, round(duration / self.dt))
+        h = duration / steps
+        x0 = np.ascontiguousarray(X.T)
+        Ct = np.ascontiguousarray(C.T)
+        x = x0.copy()
+        k1, k2, k3, k4, y = (np.empty_like(x0) for _ in range(5))
+        f = self._deriv
+        half, sixth = 0.5 * h, h / 6.0
+        with np.errstate(all="ignore"):
+            for _ in range(steps):
+                # The single backend's a + 0.5 * h * b, ..., in place: the same roundings.
+                f(x, Ct, k1)
+                np.add(x, np.multiply(half, k1, out=y), out=y)
+                f(y, Ct, k2)
+                np.add(x, np.multiply(half, k2, out=y), out=y)
+                f(y, Ct, k3)
+                np.add(x, np.multiply(h, k3, out=y), out=y)
+                f(y, Ct, k4)
+                k2 *= 2.0
+                k3 *= 2.0
+                k1 += k2
+                k1 += k3
+                k1 += k4
+                k1 *= sixth
+                x += k1
+        ok = np.all(np.isfinite(x), axis=0)
+        return np.where(ok[:, None], x.T, X), ok
+
+    def axles(self, X: np.ndarray) -> np.ndarray:
+        """(B, N+1, 2) axle midpoints, eq. (2) (``chain.axle_positions``)."""
+        g = self.geom
+        n = g.n_trailers
+        out = np.empty((len(X), n + 1, 2))
+        out[:, 0, 0], out[:, 0, 1] = X[:, 0], X[:, 1]
+        for i in range(1, n + 1):
+            lp, li = g.hitch_offsets[i - 1], g.trailer_lengths[i - 1]
+            out[:, i, 0] = out[:, i - 1, 0] - lp * np.cos(X[:, 1 + i]) - li * np.cos(X[:, 2 + i])
+            out[:, i, 1] = out[:, i - 1, 1] - lp * np.sin(X[:, 1 + i]) - li * np.sin(X[:, 2 + i])
+        return out
+
+    def poi(self, X: np.ndarray, axles: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(B,) PoI x and y, eqs. (1)-(2) (``chain.poi_of``)."""
+        last = (self.axles(X) if axles is None else axles)[:, -1]
+        psi_n = X[:, 2 + self.geom.n_trailers]
+        b = self.geom.poi_offset
+        return last[:, 0] - b * np.cos(psi_n), last[:, 1] - b * np.sin(psi_n)
+
+    def contacts(self, X: np.ndarray, bodies: Bodies, obstacles: np.ndarray,
+                 axles: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Which vehicles overlap an obstacle (``KinematicBackend.obstacle_contacts``).
+
+        Args:
+            X: (B, size) states.
+            bodies: the footprints (its obstacles are ignored).
+            obstacles: (B, M, 4) per-row obstacles (x, y, radius, height).
+            axles: the rows' axles, if computed already.
+
+        Returns:
+            (B,) MARV contact, (B,) UAV contact.
+        """
+        B, M = obstacles.shape[:2]
+        if M == 0:
+            return np.zeros(B, bool), np.zeros(B, bool)
+        axles = self.axles(X) if axles is None else axles
+        psi = X[:, self.layout.psi]
+        fp = np.asarray(bodies.footprints, float)
+        ox, oy, r, hgt = (obstacles[..., j] for j in range(4))
+        c, s = np.cos(psi)[:, None, :], np.sin(psi)[:, None, :]
+        dx = ox[:, :, None] - axles[:, None, :, 0]
+        dy = oy[:, :, None] - axles[:, None, :, 1]
+        marv = _rect_distance(c * dx + s * dy, -s * dx + c * dy, fp) < r[:, :, None]
+        k = self.layout.uav
+        ufp = np.asarray(bodies.uav_footprint, float)[None]
+        cu, su = np.cos(X[:, k + 3])[:, None], np.sin(X[:, k + 3])[:, None]
+        ux, uy = ox - X[:, k, None], oy - X[:, k + 1, None]
+        low = X[:, k + 2, None] - bodies.uav_half_height < hgt
+        uav = low & (_rect_distance(cu * ux + su * uy, -su * ux + cu * uy, ufp) < r)
+        return marv.any(axis=(1, 2)), uav.any(axis=1)
+
+
+def _rect_distance(along: np.ndarray, across: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """Distance to (rear, front, half_width) rectangles on the last axis.
+
+    ``chain.footprint_distances``' arithmetic, on arrays of any leading shape.
+    """
+    centre, half_len = 0.5 * (fp[:, 0] + fp[:, 1]), 0.5 * (fp[:, 1] - fp[:, 0])
+    gx = np.maximum(np.abs(along - centre) - half_len, 0.0)
+    gy = np.maximum(np.abs(across) - fp[:, 2], 0.0)
+    return np.hypot(gx, gy)
