@@ -153,3 +153,103 @@ def observe(state: SystemState, cfg: ControllerConfig, spec: ObservationSpec,
         [*frame(err[0], err[1]), err[2]], [*frame(vel[0], vel[1]), vel[2]],
         [float(formation.wrap_angle(psi[-1] - u.yaw))]])
     return vec, cp.s
+
+
+@dataclass(frozen=True)
+class BatchState:
+    """The measured state of B systems, one row each (``SystemState``'s fields as arrays).
+
+    Attributes:
+        x0: (B,) tractor axle x, m.
+        y0: (B,) tractor axle y, m.
+        psi: (B, N+1) headings, rad.
+        u0: (B,) m/s.
+        w0: (B,) rad/s.
+        psi_rate: (B, N+1) rad/s.
+        poi: (B, 2) the PoI, m (eqs. (1)-(2) of the row's chain).
+        uav_pos: (B, 3) m.
+        uav_vel: (B, 3) m/s.
+        uav_yaw: (B,) rad.
+    """
+
+    x0: np.ndarray
+    y0: np.ndarray
+    psi: np.ndarray
+    u0: np.ndarray
+    w0: np.ndarray
+    psi_rate: np.ndarray
+    poi: np.ndarray
+    uav_pos: np.ndarray
+    uav_vel: np.ndarray
+    uav_yaw: np.ndarray
+
+
+def observe_batch(st: BatchState, cfg: ControllerConfig, obstacles: np.ndarray,
+                  spec: ObservationSpec, hint: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``observe`` for B rows at once, operation for operation.
+
+    Args:
+        st: the rows' measured states.
+        cfg: parameters and path (its obstacles are ignored).
+        obstacles: (B, M, 3) each row's believed obstacles (x, y, radius), m.
+        spec: the layout.
+        hint: (B,) arc lengths of the last closest points, m.
+
+    Returns:
+        ((B, spec.size) observations, (B,) closest points' arc lengths).
+    """
+    P = cfg.params
+    path = cfg.path
+    B = len(st.x0)
+    px, py = st.poi[:, 0], st.poi[:, 1]
+    cp = path.closest_batch(px, py, hint)
+    sign = 1.0 if P.path_speed > 0 else -1.0
+    turn = 0.0 if sign > 0 else math.pi
+    travel = st.psi[:, -1] + turn
+    c, s = np.cos(travel), np.sin(travel)
+    phi_travel = cp.phi + turn
+
+    def frame(dx, dy):
+        return c * dx + s * dy, -s * dx + c * dy
+
+    out = np.empty((B, spec.size))
+    sl = spec.slices
+    out[:, sl["path_lateral_error"]] = (-np.sin(phi_travel) * (px - cp.x)
+                                        + np.cos(phi_travel) * (py - cp.y))[:, None]
+    dh = travel - phi_travel
+    out[:, sl["heading_error"]] = np.stack([np.cos(dh), np.sin(dh)], axis=1)
+    out[:, sl["gamma"]] = chain.hitch_angles_batch(st.psi)
+    out[:, sl["tractor_velocity"]] = np.stack([st.u0, st.w0], axis=1)
+    out[:, sl["heading_rates"]] = st.psi_rate
+    ahead = []
+    for d in spec.lookahead:
+        target = cp.s + sign * d
+        if not path.closed:
+            target = np.minimum(np.maximum(target, 0.0), path.length)
+        pt = path.at_batch(target)
+        ahead.extend(frame(pt.x - px, pt.y - py))
+    out[:, sl["path_ahead"]] = np.stack(ahead, axis=1)
+    ob = np.zeros((B, spec.n_obstacles, 4))
+    if spec.n_obstacles and obstacles.shape[1]:
+        dx, dy = obstacles[..., 0] - px[:, None], obstacles[..., 1] - py[:, None]
+        order = np.argsort(np.hypot(dx, dy) - obstacles[..., 2], axis=1,
+                           kind="stable")[:, :spec.n_obstacles]
+        rows = np.arange(B)[:, None]
+        cc, ss = c[:, None], s[:, None]
+        ddx, ddy = dx[rows, order], dy[rows, order]
+        k = order.shape[1]
+        ob[:, :k, 0] = cc * ddx + ss * ddy
+        ob[:, :k, 1] = -ss * ddx + cc * ddy
+        ob[:, :k, 2] = obstacles[rows, order, 2]
+        ob[:, :k, 3] = 1.0
+    out[:, sl["obstacles"]] = ob.reshape(B, -1)
+    al = phi_travel + P.shape.alpha_offset
+    rho, be = P.shape.rho, P.shape.beta
+    target = np.stack([px + rho * np.cos(al) * math.cos(be), py + rho * np.sin(al) * math.cos(be),
+                       np.full(B, 0.0 + rho * math.sin(be))], axis=1)
+    err = st.uav_pos - target
+    out[:, sl["uav_position_error"]] = np.stack([*frame(err[:, 0], err[:, 1]), err[:, 2]], axis=1)
+    v = st.uav_vel
+    out[:, sl["uav_velocity"]] = np.stack([*frame(v[:, 0], v[:, 1]), v[:, 2]], axis=1)
+    out[:, sl["uav_yaw_error"]] = formation.wrap_angle(st.psi[:, -1] - st.uav_yaw)[:, None]
+    return out, cp.s

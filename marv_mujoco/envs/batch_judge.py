@@ -1,0 +1,114 @@
+"""``judge.Judge`` for B runs at once: the same checks, in the same order, as arrays.
+
+Each row has its own progress record, check counter and first non-stopping
+failure; a row is checked only when asked (``rows``), so rows reset or left
+out keep their records.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from marv_mujoco.controllers.chain import hitch_angles_batch
+from marv_mujoco.judge import END_TOLERANCE
+from marv_mujoco.scenario import Scenario
+from marv_mujoco.status import RunStatus
+
+# Row codes: index into CODES; NONE is no verdict.
+NONE = -1
+CODES = (RunStatus.JACKKNIFE, RunStatus.DIVERGED, RunStatus.COLLISION, RunStatus.STALLED,
+         RunStatus.COMPLETED)
+JACKKNIFE, DIVERGED, COLLISION, STALLED, COMPLETED = range(len(CODES))
+
+
+class BatchJudge:
+    """The checks of B runs of one scenario's run settings and path.
+
+    Args:
+        sc: the scenario (its run settings, path and speed; every row shares them).
+        steps: control periods of an episode.
+        rows: B.
+    """
+
+    def __init__(self, sc: Scenario, steps: int, rows: int):
+        self.run = sc.run
+        self.speed = sc.controller.path_speed
+        self.path = sc.path_geometry
+        self.window = max(1, round(sc.run.stall_time / sc.controller.sample_time))
+        self.progress = np.zeros((rows, steps + 1))
+        self.s_last = np.zeros(rows)
+        self.first = np.full(rows, NONE)
+        self.k = np.zeros(rows, int)
+        self.stop_collision = RunStatus.COLLISION.value in sc.run.stop_on
+        self.stop_stall = RunStatus.STALLED.value in sc.run.stop_on
+        self._need = sc.run.stall_fraction * abs(self.speed) * sc.run.stall_time
+
+    def reset_rows(self, rows: np.ndarray, path_s: np.ndarray) -> None:
+        """Start the given rows' records afresh, their PoIs at arc lengths path_s."""
+        self.progress[rows] = 0.0
+        self.s_last[rows] = path_s
+        self.first[rows] = NONE
+        self.k[rows] = 0
+
+    def last_progress(self, rows: np.ndarray) -> np.ndarray:
+        """(R,) the rows' cumulative progress at their last check, m (0 before any)."""
+        k = self.k[rows]
+        return np.where(k > 0, self.progress[rows, np.maximum(k - 1, 0)], 0.0)
+
+    def check(self, rows: np.ndarray, psi: np.ndarray, path_s: np.ndarray,
+              path_error: np.ndarray, contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``Judge.check`` for the given rows (their commands are finite by construction).
+
+        Args:
+            rows: (R,) row indices.
+            psi: (R, N+1) true headings, rad.
+            path_s: (R,) true PoI arc lengths, m.
+            path_error: (R,) true PoI distances to the path, m.
+            contact: (R,) a vehicle touches an obstacle.
+
+        Returns:
+            ((R,) code of the verdict that ends the row, NONE if it goes on;
+            (R,) the status code the row ends with, the first failure's where
+            there is one).
+        """
+        run = self.run
+        ds = path_s - self.s_last[rows]
+        if self.path.closed:
+            length = self.path.length
+            ds = (ds + 0.5 * length) % length - 0.5 * length
+        self.s_last[rows] = path_s
+        k = self.k[rows]
+        here = self.last_progress(rows) + ds * math.copysign(1.0, self.speed)
+        self.progress[rows, k] = here
+        first = self.first[rows]
+        gamma = np.abs(hitch_angles_batch(psi))
+        jk = gamma.max(axis=1) > run.jackknife_limit
+        dv = path_error > run.divergence_path_error
+        col = contact & ((first == NONE) | self.stop_collision)
+        w = self.window
+        back = self.progress[rows, np.maximum(k - w, 0)]
+        stl = (k >= w) & ((first == NONE) | self.stop_stall) & (here - back < self._need)
+        code = np.select([jk, dv, col, stl], [JACKKNIFE, DIVERGED, COLLISION, STALLED], NONE)
+        stops = (code == JACKKNIFE) | (code == DIVERGED) | \
+            ((code == COLLISION) & self.stop_collision) | ((code == STALLED) & self.stop_stall)
+        self.k[rows] = k + 1
+        failed_on = (code != NONE) & ~stops
+        self.first[rows] = np.where(failed_on & (first == NONE), code, first)
+        code = np.where(failed_on, NONE, code)
+        code = np.where((code == NONE) & self._at_end(path_s), COMPLETED, code)
+        first = self.first[rows]
+        status = np.where((code != NONE) & (first != NONE),
+                          np.where(code == COMPLETED, first, code), code)
+        return code, status
+
+    def _at_end(self, s: np.ndarray) -> np.ndarray:
+        if self.path.closed or not math.isfinite(self.path.length):
+            return np.zeros(len(s), bool)
+        end = self.path.length if self.speed > 0 else 0.0
+        return np.abs(s - end) <= END_TOLERANCE
+
+    def final(self, rows: np.ndarray) -> np.ndarray:
+        """(R,) status codes of rows that ran their whole episode (``Judge.final``)."""
+        return np.where(self.first[rows] != NONE, self.first[rows], COMPLETED)

@@ -1,0 +1,268 @@
+"""``MarvFormationVectorEnv``: B kinematic-backend episodes stepped at once in numpy.
+
+Each row is a ``MarvFormationEnv`` in ``"full"`` mode on the kinematic
+backend, with the same seed and the same actions giving the same
+observations, rewards and ends: the chain's kinematics and the identified
+dynamics (``backends.kinematic_batch``), the path search, the observation,
+the checks and the reward repeat the single environment's arithmetic on
+arrays. Resets, which draw each row's scenario, run row by row.
+
+The batch simulates ideal sensing and command links: a scenario or a
+randomisation with sensing faults, command drops or actuator limits is
+refused (step ``MarvFormationEnv`` under ``gymnasium.vector.SyncVectorEnv``
+for those). Autoreset follows Gymnasium's default, the next step: the step
+after a row's episode ends resets it and ignores its action.
+"""
+
+from __future__ import annotations
+
+import os
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector.utils import batch_space
+
+from marv_mujoco.backends.kinematic_batch import BatchKinematics
+from marv_mujoco.controllers import ControllerConfig
+from marv_mujoco.controllers.chain import hitch_angles_batch
+from marv_mujoco.runner import make_backend
+from marv_mujoco.scenario import Scenario
+from marv_mujoco.status import RunStatus
+
+from . import batch_judge as bj
+from .formation_env import MarvFormationEnv, _episode_scenario
+from .observation import BatchState, ObservationSpec, observe_batch
+from .randomise import Randomisation
+from .reward import PATH_ERROR_SCALE, RewardWeights
+
+
+class MarvFormationVectorEnv(gym.vector.VectorEnv):
+    """B rows of ``MarvFormationEnv(backend="kinematic", action_mode="full")``.
+
+    Args:
+        num_envs: B.
+        scenario: a built-in name, a TOML path or a ``Scenario``.
+        randomisation: what each row's reset draws (no sensing or link faults).
+        reward: the reward's weights.
+        observation: the observation's lookahead and obstacle count.
+
+    Raises:
+        ValueError: num_envs < 1, or a scenario or randomisation the batch
+            cannot simulate (sensing faults, command drops, actuator limits).
+    """
+
+    metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int, scenario: str | os.PathLike | Scenario = "paper-circle",
+                 randomisation: Randomisation | None = None, reward: RewardWeights | None = None,
+                 observation: ObservationSpec | None = None):
+        if not (isinstance(num_envs, int) and num_envs >= 1):
+            raise ValueError(f"num_envs = {num_envs!r}: must be an integer >= 1")
+        self.single = MarvFormationEnv(scenario, backend="kinematic", action_mode="full",
+                                       randomisation=randomisation, reward=reward,
+                                       observation=observation)
+        sc = self.single.base_scenario
+        rnd = self.single.randomisation
+        if sc.sensing.active or sc.sensing.command_drop_rate > 0 or sc.limits.enabled or \
+                rnd.position_std != (0.0, 0.0) or rnd.command_drop_rate != (0.0, 0.0):
+            raise ValueError("the batched environment simulates ideal sensing and command links: "
+                             "drop [sensing] faults, command drops, [limits] and their "
+                             "randomisation, or vectorise MarvFormationEnv with "
+                             "gymnasium.vector.SyncVectorEnv")
+        self.num_envs = B = num_envs
+        self.render_mode = None
+        self.single_observation_space = self.single.observation_space
+        self.single_action_space = self.single.action_space
+        self.observation_space = batch_space(self.single_observation_space, B)
+        self.action_space = batch_space(self.single_action_space, B)
+        c = sc.controller
+        self.kin = BatchKinematics(c.geometry, c.pioneer, c.bebop, sc.run.dt)
+        # The path and gains; each row's obstacles are its own (``self.obstacles``).
+        self.config = ControllerConfig(c, sc.path_geometry, ())
+        self.sample_time = c.sample_time
+        self.n_steps = int(round(sc.run.duration / c.sample_time))
+        self.judge = bj.BatchJudge(sc, self.n_steps, B)
+        self._low, self._high = self.single_action_space.low, self.single_action_space.high
+        self._tractor_half = 0.5 * (self._high[:2] - self._low[:2])
+        self._uav_half = 0.5 * (self._high[2:] - self._low[2:])
+        self._rngs: list[np.random.Generator | None] = [None] * B
+        M = len(sc.obstacles)
+        self.X = np.zeros((B, self.kin.layout.size))
+        self.t = np.zeros(B)
+        self.obstacles = np.zeros((B, M, 4))
+        self.hint = np.zeros(B)
+        self.truth_hint = np.zeros(B)
+        self.elapsed = np.zeros(B, int)
+        self.obs = np.zeros((B, self.single.obs_spec.size))
+        self._autoreset = np.zeros(B, bool)
+        self._bodies = None
+        self._started = False
+
+    # -- resets ---------------------------------------------------------------
+    def _reset_row(self, i: int, seed: int | None) -> None:
+        if seed is not None or self._rngs[i] is None:
+            self._rngs[i], _ = seeding.np_random(seed)
+        rng = self._rngs[i]
+        run_seed = int(seed) if seed is not None else int(rng.integers(2**31))
+        base = self.single.base_scenario
+        sc = _episode_scenario(base, self.single.randomisation.draw(rng, base), run_seed)
+        be = make_backend(sc)
+        self._bodies = be.bodies
+        self.X[i] = be.x
+        self.t[i] = 0.0
+        self.obstacles[i] = [(o.x, o.y, o.radius, o.height) for o in sc.obstacles]
+        self.hint[i] = self.truth_hint[i] = sc.initial.path_s
+        self.elapsed[i] = 0
+        self.judge.reset_rows(np.array([i]), np.array([sc.initial.path_s]))
+
+    def _state(self, X: np.ndarray) -> tuple[BatchState, np.ndarray]:
+        k = self.kin.layout.uav
+        axles = self.kin.axles(X)
+        px, py = self.kin.poi(X, axles)
+        st = BatchState(X[:, 0], X[:, 1], X[:, self.kin.layout.psi], X[:, k - 2], X[:, k - 1],
+                        self.kin.rates(X), np.stack([px, py], axis=1), X[:, k:k + 3],
+                        X[:, k + 4:k + 7], X[:, k + 3])
+        return st, axles
+
+    def _begin(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Observe and judge freshly reset rows (``MarvFormationEnv.reset``'s first check)."""
+        X = self.X[rows]
+        st, axles = self._state(X)
+        obs, s = observe_batch(st, self.config, self.obstacles[rows, :, :3],
+                               self.single.obs_spec, self.hint[rows])
+        self.obs[rows], self.hint[rows] = obs, s
+        path_s, err = self._truth(rows, st)
+        marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[rows], axles)
+        code, _ = self.judge.check(rows, st.psi, path_s, err, marv | uav)
+        if np.any(code != bj.NONE):
+            i = int(rows[np.argmax(code != bj.NONE)])
+            what = bj.CODES[int(code[code != bj.NONE][0])].value
+            raise RuntimeError(f"environment {i} starts failed ({what}): narrow the "
+                               "randomisation")
+        return path_s, err
+
+    def _truth(self, rows: np.ndarray, st: BatchState) -> tuple[np.ndarray, np.ndarray]:
+        cp = self.config.path.closest_batch(st.poi[:, 0], st.poi[:, 1],
+                                                         self.truth_hint[rows])
+        self.truth_hint[rows] = cp.s
+        return cp.s, np.hypot(cp.x - st.poi[:, 0], cp.y - st.poi[:, 1])
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
+        """Reset every row; seed s gives row i the seed s + i (as ``SyncVectorEnv``).
+
+        Returns:
+            ((B, D) observations, infos with per-row arrays).
+        """
+        B = self.num_envs
+        seeds = [None] * B if seed is None else [seed + i for i in range(B)] \
+            if isinstance(seed, int) else list(seed)
+        if len(seeds) != B:
+            raise ValueError(f"{len(seeds)} seeds for {B} environments")
+        for i, s in enumerate(seeds):
+            self._reset_row(i, s)
+        rows = np.arange(B)
+        path_s, err = self._begin(rows)
+        self._autoreset[:] = False
+        self._started = True
+        return self.obs.copy(), {"t": self.t.copy(), "path_s": path_s, "path_error": err}
+
+    # -- steps ----------------------------------------------------------------
+    def _check_actions(self, actions) -> np.ndarray:
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"actions are not numeric: {exc}") from None
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"actions of shape {a.shape}: expected {self.action_space.shape}")
+        bad = ~np.isfinite(a).all(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"action of environment {i}, {a[i].tolist()}, is not finite")
+        out = (a < self._low) | (a > self._high)
+        if out.any():
+            i, j = np.argwhere(out)[0]
+            raise ValueError(f"action[{i}][{j}] = {a[i, j]:g} is outside [{self._low[j]:g}, "
+                             f"{self._high[j]:g}]")
+        return a
+
+    def step(self, actions):
+        """One control period of every row (rows that ended last step are reset instead).
+
+        Returns:
+            (observations (B, D), rewards (B,), terminations (B,), truncations (B,),
+            infos): infos holds per-row arrays ``status`` ("" while a row goes on),
+            ``t``, ``path_s``, ``path_error`` and ``reward_terms`` (name -> (B,)).
+
+        Raises:
+            ValueError: an action of the wrong shape, non-finite or outside the space.
+            RuntimeError: reset() was not called.
+        """
+        if not self._started:
+            raise RuntimeError("call reset() first")
+        a = self._check_actions(actions)
+        B = self.num_envs
+        reset = np.nonzero(self._autoreset)[0]
+        for i in reset:
+            self._reset_row(int(i), None)
+        C = np.clip(a, self._low, self._high)  # the links' ctrlrange, as in the single env
+        X, ok = self.kin.advance(self.X, C, self.sample_time)
+        live = ~self._autoreset & ok
+        diverged = ~self._autoreset & ~ok
+        self.X[live] = X[live]
+        self.t[live] += self.sample_time
+        self.elapsed[live] += 1
+        rewards = np.zeros(B)
+        term = diverged.copy()
+        trunc = np.zeros(B, bool)
+        status = np.full(B, "", dtype=object)
+        status[diverged] = RunStatus.DIVERGED.value
+        self.obs[diverged] = np.nan_to_num(self.obs[diverged])
+        names = ("progress", "path_error", "hitch_margin", "effort", "jackknife", "collision")
+        terms = {n: np.zeros(B) for n in names}
+        path_s, err = np.zeros(B), np.zeros(B)
+        if len(reset):
+            path_s[reset], err[reset] = self._begin(reset)
+        rows = np.nonzero(live)[0]
+        if len(rows):
+            path_s[rows], err[rows] = self._live_step(rows, C, rewards, term, trunc, status, terms)
+        self._autoreset = term | trunc
+        infos = {"status": status, "t": self.t.copy(), "path_s": path_s, "path_error": err,
+                 "reward_terms": terms}
+        return self.obs.copy(), rewards, term, trunc, infos
+
+    def _live_step(self, rows, C, rewards, term, trunc, status, terms):
+        X = self.X[rows]
+        st, axles = self._state(X)
+        obs, s = observe_batch(st, self.config, self.obstacles[rows, :, :3],
+                               self.single.obs_spec, self.hint[rows])
+        self.obs[rows], self.hint[rows] = obs, s
+        path_s, err = self._truth(rows, st)
+        marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[rows], axles)
+        before = self.judge.last_progress(rows)
+        code, final = self.judge.check(rows, st.psi, path_s, err, marv | uav)
+        progress = self.judge.last_progress(rows) - before
+        w = self.single.reward_weights
+        sc = self.single.base_scenario
+        gamma = np.abs(hitch_angles_batch(st.psi)).max(axis=1)
+        c = C[rows]
+        effort = np.sum((c[:, :2] / self._tractor_half) ** 2, axis=1) + \
+            np.sum((c[:, 2:] / self._uav_half) ** 2, axis=1)
+        t = {"progress": w.progress * progress / self.single.step_length,
+             "path_error": -w.path_error * (err / PATH_ERROR_SCALE) ** 2,
+             "hitch_margin": -w.hitch_margin * (gamma / sc.run.jackknife_limit) ** 2,
+             "effort": -w.effort * effort,
+             "jackknife": np.where(code == bj.JACKKNIFE, -w.jackknife, 0.0),
+             "collision": np.where(marv | uav, -w.collision, 0.0)}
+        total = np.zeros(len(rows))
+        for name, v in t.items():
+            terms[name][rows] = v
+            total = total + v
+        rewards[rows] = total
+        ended = code != bj.NONE
+        term[rows] = ended
+        tr = ~ended & (self.elapsed[rows] >= self.n_steps)
+        trunc[rows] = tr
+        fin = np.where(ended, final, np.where(tr, self.judge.final(rows), bj.NONE))
+        status[rows] = [bj.CODES[f].value if f != bj.NONE else "" for f in fin]
+        return path_s, err

@@ -1,0 +1,173 @@
+"""The batched kinematic vector environment equals B single environments."""
+
+import math
+
+import numpy as np
+import pytest
+
+from marv_mujoco.backends import KinematicBackend
+from marv_mujoco.backends.kinematic_batch import BatchKinematics
+from marv_mujoco.controllers import chain, paths
+from marv_mujoco.controllers.params import BebopModel, MarvGeometry, PioneerModel
+from marv_mujoco.controllers.state import Commands
+from marv_mujoco.envs import MarvFormationEnv, Randomisation
+from marv_mujoco.envs.vector import MarvFormationVectorEnv
+from marv_mujoco.scenario import load, with_settings
+
+RANDOM = Randomisation(obstacle_shift=0.3, lateral_offset=(-0.1, 0.1), heading_offset=(-0.2, 0.2))
+
+
+def test_batch_kinematics_equals_the_single_backend():
+    geom = MarvGeometry()
+    batch = BatchKinematics(geom, PioneerModel(), BebopModel())
+    rng = np.random.default_rng(0)
+    singles = [KinematicBackend(geom, PioneerModel(), BebopModel(), rng.normal(size=3),
+                                0.3 * rng.normal(size=2), rng.normal(size=3), rng.normal())
+               for _ in range(16)]
+    X = np.array([b.x for b in singles])
+    for _ in range(100):
+        C = rng.uniform(-0.3, 0.3, (16, 6))
+        X, ok = batch.advance(X, C, 0.1)
+        for b, c in zip(singles, C, strict=True):
+            b.advance(Commands(c[:2], c[2:]), 0.1)
+    assert ok.all()
+    np.testing.assert_allclose(X, [b.x for b in singles], rtol=0, atol=1e-12)  # measured: equal
+    np.testing.assert_allclose(batch.rates(X), [b.observe().marv.psi_rate for b in singles],
+                               rtol=0, atol=1e-12)
+    poi = np.column_stack(batch.poi(X))
+    np.testing.assert_allclose(poi, [chain.poi_of(b.x[0], b.x[1], np.array(b.x[2:5]), geom)
+                                     for b in singles], rtol=0, atol=1e-12)
+    X[3, 5] = np.inf  # a row that blows up keeps its state and is flagged
+    Y, ok = batch.advance(X, np.zeros((16, 6)), 0.1)
+    assert not ok[3] and ok[np.arange(16) != 3].all()
+    np.testing.assert_array_equal(Y[3], X[3])
+
+
+@pytest.mark.parametrize("path", [
+    paths.CirclePath(0.5, -0.2, 2.0), paths.LinePath(0.1, 0.2, 0.7), paths.figure_eight_path(),
+    paths.polyline_path([(0, 0), (3, 0), (3, 2), (0, 3)]),
+    paths.polyline_path([(0, 0), (3, 0), (3, 2), (0, 3)], closed=True)],
+    ids=["circle", "line", "figure-eight", "polyline", "closed-polyline"])
+def test_batch_path_queries_equal_the_single_ones(path):
+    rng = np.random.default_rng(1)
+    n = 600
+    x, y = rng.uniform(-4, 4, n), rng.uniform(-3, 3, n)
+    length = path.length if math.isfinite(path.length) else 20.0
+    hint = rng.uniform(0, length, n)
+    got = path.closest_batch(x, y, hint)
+    s = rng.uniform(-2 * length, 2 * length, n)
+    at = path.at_batch(s)
+    for i in range(n):
+        want, want_at = path.closest(x[i], y[i], hint[i]), path.at(s[i])
+        for f in ("s", "x", "y", "phi", "kappa"):
+            assert getattr(got, f)[i] == pytest.approx(getattr(want, f), abs=1e-12), (i, f)
+            assert getattr(at, f)[i] == pytest.approx(getattr(want_at, f), abs=1e-12), (i, f)
+
+
+def test_batch_hitch_angles_wrap_as_the_single_ones():
+    rng = np.random.default_rng(2)
+    psi = rng.uniform(-12, 12, (500, 3))
+    np.testing.assert_array_equal(chain.hitch_angles_batch(psi.copy()),
+                                  [chain.hitch_angles(p) for p in psi])
+
+
+def _single_rows(sc, rnd, seed, actions):
+    """Row i's episode in a single environment, autoreset on the next step like the batch."""
+    env = MarvFormationEnv(sc, backend="kinematic", randomisation=rnd)
+    env.reset(seed=seed)
+    keys = ("obs", "rew", "term", "trunc", "status", "t", "path_s", "path_error")
+    out = {k: [] for k in keys}
+    auto = False
+    for a in actions:
+        if auto:
+            obs, info = env.reset()
+            r, te, tr, info["status"] = 0.0, False, False, ""
+        else:
+            obs, r, te, tr, info = env.step(a)
+        for k, v in zip(keys, (obs, r, te, tr, info["status"], info["t"], info["path_s"],
+                               info["path_error"]), strict=True):
+            out[k].append(v)
+        auto = te or tr
+    return out
+
+
+REVERSE = (-0.2, 0, 0, 0, 0, 0)
+DESCEND = (0, 0, 0, 0, -1.0, 0)
+# name -> (scenario settings, randomised, scripted rows' actions, statuses that must occur).
+VARIANTS = {
+    "paper-circle": ({}, True, {}, {"jackknife"}),
+    # Failures that do not end the run, and truncations.
+    "no-stop": ({"run.duration": 8.0, "run.stop_on": (), "obstacles[0].x": 2.0,
+                 "obstacles[0].y": -0.6}, False,
+                {0: REVERSE, 1: 0.0, 2: DESCEND}, {"collision", "completed"}),
+    # A stall after a collision that did not stop the run.
+    "stall": ({"run.duration": 8.0, "run.stop_on": ("stalled",), "run.stall_time": 2.0,
+               "obstacles[0].x": 2.0, "obstacles[0].y": -0.6}, False,
+              {0: REVERSE, 1: 0.0}, {"stalled"}),
+    # The end of an open path, reached after a collision.
+    "open-path": ({"path.kind": "polyline", "path.waypoints": [[0.0, 0.0], [3.0, 0.0]],
+                   "initial.path_s": 1.0, "run.duration": 8.0, "run.stop_on": (),
+                   "obstacles[0].x": 0.5, "obstacles[0].y": 0.3, "obstacles[1].x": 2.5,
+                   "obstacles[1].y": 2.0}, False, {0: REVERSE, 1: 0.0}, {"collision"}),
+}
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_every_row_equals_a_single_env_with_its_seed_across_autoresets(variant):
+    settings, randomised, scripted, must = VARIANTS[variant]
+    sc = with_settings(load("paper-circle"), settings, "test") if settings else load("paper-circle")
+    rnd = RANDOM if randomised else Randomisation()
+    B, T = 5, 300
+    rng = np.random.default_rng(0)
+    venv = MarvFormationVectorEnv(B, sc, randomisation=rnd)
+    lo, hi = venv.single_action_space.low, venv.single_action_space.high
+    actions = rng.uniform(lo, hi, (T, B, 6)) * np.array([0.5, 0.3, 0.2, 0.2, 0.2, 0.2])
+    actions[:, :, 0] = -np.abs(actions[:, :, 0])  # reversing: episodes end in jackknifes
+    for row, a in scripted.items():
+        actions[:, row] = a
+    if variant == "stall":
+        actions[30:, 0] = 0.0  # into the obstacle, then still
+    keys = ("obs", "rew", "term", "trunc", "status", "t", "path_s", "path_error")
+    obs, info = venv.reset(seed=10)
+    got = {k: [] for k in keys}
+    for a in actions:
+        obs, r, te, tr, info = venv.step(a)
+        for k, v in zip(keys, (obs, r, te, tr, info["status"], info["t"], info["path_s"],
+                               info["path_error"]), strict=True):
+            got[k].append(v)
+    got = {k: np.array(v) for k, v in got.items()}
+    ends = set()
+    for i in range(B):
+        want = _single_rows(sc, rnd, 10 + i, actions[:, i])
+        for k in ("obs", "rew", "t", "path_s", "path_error"):
+            np.testing.assert_allclose(got[k][:, i], want[k], rtol=0, atol=1e-12, err_msg=k)
+        for k in ("term", "trunc", "status"):
+            assert list(got[k][:, i]) == want[k], k
+        ends |= {s for s in want["status"] if s}
+    assert got["term"].sum() + got["trunc"].sum() >= 5
+    assert must <= ends, ends
+    if variant == "no-stop":  # the descending UAV touched obstacle 0 too
+        assert np.any(got["rew"][:, 2] <= -venv.single.reward_weights.collision)
+
+
+def test_the_batch_refuses_what_it_cannot_simulate_and_bad_actions():
+    with pytest.raises(ValueError, match="num_envs = 0"):
+        MarvFormationVectorEnv(0)
+    with pytest.raises(ValueError, match="ideal sensing"):
+        MarvFormationVectorEnv(2, randomisation=Randomisation(position_std=(0.0, 0.01)))
+    noisy = with_settings(load("paper-circle"), {"sensing.position_std": 0.01}, "test")
+    with pytest.raises(ValueError, match="ideal sensing"):
+        MarvFormationVectorEnv(2, noisy)
+    venv = MarvFormationVectorEnv(3)
+    with pytest.raises(RuntimeError, match="reset"):
+        venv.step(np.zeros((3, 6)))
+    venv.reset(seed=0)
+    a = np.zeros((3, 6))
+    a[2, 1] = 1e3
+    with pytest.raises(ValueError, match=r"action\[2\]\[1\] = 1000 is outside"):
+        venv.step(a)
+    a[2, 1] = np.nan
+    with pytest.raises(ValueError, match="environment 2.*not finite"):
+        venv.step(a)
+    with pytest.raises(ValueError, match="shape"):
+        venv.step(np.zeros((2, 6)))
