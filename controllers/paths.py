@@ -7,7 +7,6 @@ V_e moves towards decreasing s, which for the MARV means reversing.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field
 
@@ -162,6 +161,8 @@ class _SampledPath:
     _s: np.ndarray = field(init=False, repr=False)
     _phi: np.ndarray = field(init=False, repr=False)
     _kappa: np.ndarray = field(init=False, repr=False)
+    _mid: np.ndarray = field(init=False, repr=False)
+    _band: int = field(init=False, repr=False)
 
     def __post_init__(self):
         xy = np.asarray(self.xy, dtype=float)
@@ -179,6 +180,14 @@ class _SampledPath:
         object.__setattr__(self, "_s", s)
         object.__setattr__(self, "_phi", phi)
         object.__setattr__(self, "_kappa", kappa)
+        # Segment midpoints' arc lengths, and a band of consecutive segments wider
+        # than any search window's run (``closest_batch``).
+        mid = 0.5 * (s[:-1] + s[1:])
+        ext = np.concatenate([mid, mid + s[-1]]) if self.closed else mid
+        run = np.searchsorted(ext, ext[:len(mid)] + 2 * self.search_window, side="right") - \
+            np.arange(len(mid))
+        object.__setattr__(self, "_mid", mid)
+        object.__setattr__(self, "_band", int(min(run.max() + 4, len(mid))))
 
     @property
     def length(self) -> float:
@@ -246,7 +255,7 @@ class _SampledPath:
         the same order, so the result is ``closest``'s. A row with no segment
         in its window searches the whole path, as ``closest`` does.
         """
-        mid, band = self._band
+        mid, band = self._mid, self._band
         n_seg = len(mid)
         L = self.length
         lo = (np.mod(hint - self.search_window, L) if self.closed
@@ -272,15 +281,6 @@ class _SampledPath:
             for name in ("s", "x", "y", "phi", "kappa"):
                 getattr(out, name)[r] = getattr(p, name)
         return out
-
-    @functools.cached_property
-    def _band(self) -> tuple[np.ndarray, int]:
-        """Segment midpoints' arc lengths, and a band wider than any search window's run."""
-        mid = 0.5 * (self._s[:-1] + self._s[1:])
-        ext = np.concatenate([mid, mid + self.length]) if self.closed else mid
-        run = np.searchsorted(ext, ext[:len(mid)] + 2 * self.search_window, side="right") - \
-            np.arange(len(mid))
-        return mid, int(min(run.max() + 4, len(mid)))
 
 
 def figure_eight_path(cx: float = 0.0, cy: float = 0.0, half_width: float = 3.0,

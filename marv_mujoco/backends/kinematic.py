@@ -41,6 +41,16 @@ class Bodies:
     uav_half_height: float = 0.0
 
 
+def chain_reach(geometry: MarvGeometry, bodies: Bodies) -> float:
+    """No part of the chain lies farther than this from the tractor's axle, m.
+
+    A cheap first test before the footprints in the contact checks.
+    """
+    corners = [math.hypot(max(-r, f), w) for r, f, w in bodies.footprints]
+    return sum(geometry.hitch_offsets) + sum(geometry.trailer_lengths) + \
+        max(corners, default=0.0)
+
+
 class KinematicBackend:
     """Ideal kinematics plus the identified Pioneer and Bebop models.
 
@@ -66,11 +76,7 @@ class KinematicBackend:
         self.geom = geometry
         self.dt = dt
         self.bodies = bodies
-        # No part of the chain lies farther than this from the tractor's axle: a cheap
-        # first test before the footprints (m).
-        corners = [math.hypot(max(-r, f), w) for r, f, w in bodies.footprints]
-        self._reach = sum(geometry.hitch_offsets) + sum(geometry.trailer_lengths) + \
-            max(corners, default=0.0)
+        self._reach = chain_reach(geometry, bodies)
         self.t = 0.0
         n = geometry.n_trailers
         self._n = n

@@ -16,7 +16,7 @@ import numpy as np
 
 from marv_mujoco.controllers.params import BebopModel, MarvGeometry, PioneerModel
 
-from .kinematic import Bodies
+from .kinematic import Bodies, chain_reach
 
 
 @dataclass(frozen=True)
@@ -86,28 +86,49 @@ class BatchKinematics:
             out.append(wp)
         return out
 
-    def _deriv(self, x: np.ndarray, C: np.ndarray, D: np.ndarray) -> np.ndarray:
+    def _inputs(self, Ct: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The command terms of the derivative, constant over a held period."""
+        ku = self._ku
+        return Ct[0], Ct[1], ku[0] * Ct[2], ku[1] * Ct[3], ku[2] * Ct[4], ku[3] * Ct[5]
+
+    def _deriv(self, x: np.ndarray, inputs: tuple, D: np.ndarray, trig: np.ndarray) -> None:
+        """Write the derivative of the transposed state x (size, B) into D.
+
+        trig is a (2, N+2, B) scratch array: the cosines and sines of psi_0, the
+        N hitch angles and the UAV yaw, each taken once.
+        """
         L = self.layout
+        n = L.n
         t1, t2, t3, t4, t5, t6 = self._th
+        c0, c1, bx, by, bz, br = inputs
+        ang = trig[1]  # the angles first, then their sines in place
+        ang[0] = x[2]
+        np.subtract(x[2:2 + n], x[3:3 + n], out=ang[1:1 + n])
+        ang[n + 1] = x[L.uav + 3]
+        np.cos(ang, out=trig[0])
+        np.sin(ang, out=trig[1])
+        cos, sin = trig
         u0, w0 = x[L.u0], x[L.u0 + 1]
-        psi0 = x[2]
-        D[0] = u0 * np.cos(psi0)
-        D[1] = u0 * np.sin(psi0)
-        D[L.psi] = self._rates(x)
-        D[L.u0] = (t3 * w0 * w0 - t4 * u0 + C[0]) / t1
-        D[L.u0 + 1] = (-t5 * u0 * w0 - t6 * w0 + C[1]) / t2
+        np.multiply(u0, cos[0], out=D[0])
+        np.multiply(u0, sin[0], out=D[1])
+        up, wp = u0, w0
+        D[2] = w0
+        for i, (lp, li) in enumerate(zip(self.geom.hitch_offsets, self.geom.trailer_lengths,
+                                         strict=True)):
+            c, s = cos[1 + i], sin[1 + i]
+            up, wp = up * c + lp * wp * s, (up * s - lp * wp * c) / li
+            D[3 + i] = wp
+        D[L.u0] = (t3 * w0 * w0 - t4 * u0 + c0) / t1
+        D[L.u0 + 1] = (-t5 * u0 * w0 - t6 * w0 + c1) / t2
         k = L.uav
-        yaw = x[k + 3]
         vx, vy, vz, vr = x[k + 4], x[k + 5], x[k + 6], x[k + 7]
-        c, s = np.cos(yaw), np.sin(yaw)
-        ku, kv = self._ku, self._kv
-        bx, by = ku[0] * C[2], ku[1] * C[3]
+        kv = self._kv
+        c, s = cos[n + 1], sin[n + 1]
         D[k:k + 4] = x[k + 4:k + 8]
         D[k + 4] = c * bx - s * by - kv[0] * vx
         D[k + 5] = s * bx + c * by - kv[1] * vy
-        D[k + 6] = ku[2] * C[4] - kv[2] * vz
-        D[k + 7] = ku[3] * C[5] - kv[3] * vr
-        return D
+        D[k + 6] = bz - kv[2] * vz
+        D[k + 7] = br - kv[3] * vr
 
     def advance(self, X: np.ndarray, C: np.ndarray,
                 duration: float) -> tuple[np.ndarray, np.ndarray]:
@@ -128,18 +149,20 @@ class BatchKinematics:
         Ct = np.ascontiguousarray(C.T)
         x = x0.copy()
         k1, k2, k3, k4, y = (np.empty_like(x0) for _ in range(5))
+        trig = np.empty((2, self.layout.n + 2, x0.shape[1]))
+        u = self._inputs(Ct)
         f = self._deriv
         half, sixth = 0.5 * h, h / 6.0
         with np.errstate(all="ignore"):
             for _ in range(steps):
                 # The single backend's a + 0.5 * h * b, ..., in place: the same roundings.
-                f(x, Ct, k1)
+                f(x, u, k1, trig)
                 np.add(x, np.multiply(half, k1, out=y), out=y)
-                f(y, Ct, k2)
+                f(y, u, k2, trig)
                 np.add(x, np.multiply(half, k2, out=y), out=y)
-                f(y, Ct, k3)
+                f(y, u, k3, trig)
                 np.add(x, np.multiply(h, k3, out=y), out=y)
-                f(y, Ct, k4)
+                f(y, u, k4, trig)
                 k2 *= 2.0
                 k3 *= 2.0
                 k1 += k2
@@ -183,23 +206,36 @@ class BatchKinematics:
             (B,) MARV contact, (B,) UAV contact.
         """
         B, M = obstacles.shape[:2]
+        marv, uav = np.zeros(B, bool), np.zeros(B, bool)
         if M == 0:
-            return np.zeros(B, bool), np.zeros(B, bool)
-        axles = self.axles(X) if axles is None else axles
-        psi = X[:, self.layout.psi]
-        fp = np.asarray(bodies.footprints, float)
+            return marv, uav
         ox, oy, r, hgt = (obstacles[..., j] for j in range(4))
-        c, s = np.cos(psi)[:, None, :], np.sin(psi)[:, None, :]
-        dx = ox[:, :, None] - axles[:, None, :, 0]
-        dy = oy[:, :, None] - axles[:, None, :, 1]
-        marv = _rect_distance(c * dx + s * dy, -s * dx + c * dy, fp) < r[:, :, None]
+        # As the single backend: only rows with an obstacle within the chain's
+        # reach, or a UAV below an obstacle's top, are checked in full.
         k = self.layout.uav
-        ufp = np.asarray(bodies.uav_footprint, float)[None]
-        cu, su = np.cos(X[:, k + 3])[:, None], np.sin(X[:, k + 3])[:, None]
-        ux, uy = ox - X[:, k, None], oy - X[:, k + 1, None]
-        low = X[:, k + 2, None] - bodies.uav_half_height < hgt
-        uav = low & (_rect_distance(cu * ux + su * uy, -su * ux + cu * uy, ufp) < r)
-        return marv.any(axis=(1, 2)), uav.any(axis=1)
+        reach = chain_reach(self.geom, bodies)
+        near = (np.hypot(ox - X[:, :1], oy - X[:, 1:2]) < reach + r).any(axis=1)
+        low = (X[:, k + 2, None] - bodies.uav_half_height < hgt).any(axis=1)
+        rows = np.nonzero(near)[0]
+        if len(rows):
+            axles = self.axles(X[rows]) if axles is None else axles[rows]
+            psi = X[rows][:, self.layout.psi]
+            fp = np.asarray(bodies.footprints, float)
+            c, s = np.cos(psi)[:, None, :], np.sin(psi)[:, None, :]
+            dx = ox[rows, :, None] - axles[:, None, :, 0]
+            dy = oy[rows, :, None] - axles[:, None, :, 1]
+            d = _rect_distance(c * dx + s * dy, -s * dx + c * dy, fp)
+            marv[rows] = (d < r[rows, :, None]).any(axis=(1, 2))
+        rows = np.nonzero(low)[0]
+        if len(rows):
+            Xr = X[rows]
+            ufp = np.asarray(bodies.uav_footprint, float)[None]
+            cu, su = np.cos(Xr[:, k + 3])[:, None], np.sin(Xr[:, k + 3])[:, None]
+            ux, uy = ox[rows] - Xr[:, k, None], oy[rows] - Xr[:, k + 1, None]
+            under = Xr[:, k + 2, None] - bodies.uav_half_height < hgt[rows]
+            uav[rows] = (under & (_rect_distance(cu * ux + su * uy, -su * ux + cu * uy, ufp)
+                                  < r[rows])).any(axis=1)
+        return marv, uav
 
 
 def _rect_distance(along: np.ndarray, across: np.ndarray, fp: np.ndarray) -> np.ndarray:
