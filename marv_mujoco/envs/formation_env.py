@@ -210,13 +210,13 @@ class MarvFormationEnv(gym.Env):
         self.outcome = StepOutcome(
             progress=float(p.judge.progress[p.judge.k - 1] - before),
             path_error=self._path_error,
-            max_gamma=float(np.max(np.abs(chain.hitch_angles(self.true_state.marv.psi)))),
+            max_gamma=max(abs(g) for g in chain.hitch_angles(self.true_state.marv.psi)),
             tractor_effort=_effort(act.commands.tractor, self._tractor_range),
             uav_effort=_effort(act.commands.uav, self._uav_range),
             status=None if verdict is None else verdict.status,
             marv_contact=any(c.vehicle == "marv" for c in self._contacts),
             uav_contact=any(c.vehicle == "uav" for c in self._contacts),
-            uav_formation_error=float(np.linalg.norm(err)))
+            uav_formation_error=math.sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2]))
         terms = reward_terms(self.outcome, self.reward_weights, self.step_length,
                              self.scenario.run.jackknife_limit)
         terminated = verdict is not None
@@ -310,8 +310,10 @@ class MarvFormationEnv(gym.Env):
 
 def _effort(command, ctrl_range: np.ndarray) -> float:
     """Sum of squared commands, each as a fraction of its range's half-width."""
-    half = 0.5 * (ctrl_range[1] - ctrl_range[0])
-    return float(np.sum((np.asarray(command, float) / half) ** 2))
+    total = 0.0
+    for c, lo, hi in zip(command, ctrl_range[0], ctrl_range[1], strict=True):
+        total += (float(c) / (0.5 * (hi - lo))) ** 2
+    return total
 
 
 def _episode_scenario(sc: Scenario, settings: dict, seed: int) -> Scenario:

@@ -9,6 +9,7 @@ controller believes in (``sensing.believed_obstacles``).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -55,7 +56,7 @@ class ObservationSpec:
             raise ValueError(f"observation: n_obstacles = {self.n_obstacles} must be >= 0 and "
                              f"lookahead = {self.lookahead} must be > 0 m")
 
-    @property
+    @functools.cached_property
     def fields(self) -> tuple[Field, ...]:
         """The blocks, in order."""
         n = self.n_trailers
@@ -82,12 +83,12 @@ class ObservationSpec:
             Field("uav_yaw_error", 1, "rad", "last trailer heading minus UAV yaw, wrapped"),
         )
 
-    @property
+    @functools.cached_property
     def size(self) -> int:
         """Length of the vector."""
         return sum(f.size for f in self.fields)
 
-    @property
+    @functools.cached_property
     def slices(self) -> dict[str, slice]:
         """Block name -> its slice of the vector."""
         out, i = {}, 0
@@ -123,36 +124,34 @@ def observe(state: SystemState, cfg: ControllerConfig, spec: ObservationSpec,
     px, py = chain.poi_of(m.x0, m.y0, psi, P.geometry)
     cp = cfg.path.closest(px, py, hint)
     sign = 1.0 if P.path_speed > 0 else -1.0
-    travel = psi[-1] + (0.0 if sign > 0 else math.pi)
+    turn = 0.0 if sign > 0 else math.pi
+    travel = float(psi[-1]) + turn
     c, s = math.cos(travel), math.sin(travel)
-    phi_travel = cp.phi + (0.0 if sign > 0 else math.pi)
-
-    def frame(dx: float, dy: float) -> tuple[float, float]:
-        return c * dx + s * dy, -s * dx + c * dy
-
-    lateral = -math.sin(phi_travel) * (px - cp.x) + math.cos(phi_travel) * (py - cp.y)
+    phi_travel = cp.phi + turn
+    vec = [-math.sin(phi_travel) * (px - cp.x) + math.cos(phi_travel) * (py - cp.y)]
     dh = travel - phi_travel
-    ahead = []
+    vec += [math.cos(dh), math.sin(dh), *chain.hitch_angles(psi), m.u0, m.w0, *m.psi_rate]
     for d in spec.lookahead:
         pt = cfg.path.at(_along(cfg.path, cp.s, sign * d))
-        ahead.extend(frame(pt.x - px, pt.y - py))
-    obstacles = np.zeros((spec.n_obstacles, 4))
-    if spec.n_obstacles and cfg.obstacles:
-        gaps = [math.hypot(o.x - px, o.y - py) - o.radius for o in cfg.obstacles]
-        for row, j in enumerate(np.argsort(gaps, kind="stable")[:spec.n_obstacles]):
-            o = cfg.obstacles[j]
-            obstacles[row] = (*frame(o.x - px, o.y - py), o.radius, 1.0)
-    q_d = formation.desired_formation(cp.x, cp.y, cp.phi, P.path_speed, P.shape)
-    target = formation.inverse_transform(np.array([px, py, 0.0, *q_d[3:]]))[3:]
+        dx, dy = pt.x - px, pt.y - py
+        vec += [c * dx + s * dy, -s * dx + c * dy]
+    obs = cfg.obstacles
+    near = sorted(range(len(obs)), key=lambda j: math.hypot(obs[j].x - px, obs[j].y - py)
+                  - obs[j].radius)[:spec.n_obstacles]  # sorted() is stable
+    for j in near:
+        dx, dy = obs[j].x - px, obs[j].y - py
+        vec += [c * dx + s * dy, -s * dx + c * dy, obs[j].radius, 1.0]
+    vec += [0.0] * (4 * (spec.n_obstacles - len(near)))
+    sh = P.shape
+    al, rho = phi_travel + sh.alpha_offset, sh.rho
     u = state.uav
-    err = np.asarray(u.pos, float) - target
-    vel = np.asarray(u.vel, float)
-    vec = np.concatenate([
-        [lateral, math.cos(dh), math.sin(dh)], chain.hitch_angles(psi), [m.u0, m.w0],
-        np.asarray(m.psi_rate, float), ahead, obstacles.ravel(),
-        [*frame(err[0], err[1]), err[2]], [*frame(vel[0], vel[1]), vel[2]],
-        [float(formation.wrap_angle(psi[-1] - u.yaw))]])
-    return vec, cp.s
+    ex = u.pos[0] - (px + rho * math.cos(al) * math.cos(sh.beta))
+    ey = u.pos[1] - (py + rho * math.sin(al) * math.cos(sh.beta))
+    vx, vy = u.vel[0], u.vel[1]
+    yaw_err = float(formation.wrap_angle(psi[-1] - u.yaw))
+    vec += [c * ex + s * ey, -s * ex + c * ey, u.pos[2] - (0.0 + rho * math.sin(sh.beta)),
+            c * vx + s * vy, -s * vx + c * vy, u.vel[2], yaw_err]
+    return np.array(vec, float), cp.s
 
 
 @dataclass(frozen=True)
