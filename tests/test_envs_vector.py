@@ -171,3 +171,23 @@ def test_the_batch_refuses_what_it_cannot_simulate_and_bad_actions():
         venv.step(a)
     with pytest.raises(ValueError, match="shape"):
         venv.step(np.zeros((2, 6)))
+
+
+def test_make_vec_gives_the_batch_and_the_library_vectorisers():
+    import gymnasium as gym
+
+    import marv_mujoco.envs as envs
+    batch = gym.make_vec(envs.ENV_ID, num_envs=3, vectorization_mode="vector_entry_point")
+    assert isinstance(batch.unwrapped, MarvFormationVectorEnv) and batch.num_envs == 3
+    sync = gym.make_vec(envs.ENV_ID, num_envs=3, vectorization_mode="sync", backend="kinematic")
+    a = np.tile([-0.1, 0.05, 0, 0, 0, 0], (3, 1))
+    ob, _ = batch.reset(seed=4)
+    os_, _ = sync.reset(seed=4)
+    for _ in range(20):
+        ob, rb, *_ = batch.step(a)
+        os_, rs, *_ = sync.step(a)
+    np.testing.assert_allclose(ob, os_, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rb, rs, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="batched environment is the kinematic backend"):
+        gym.make_vec(envs.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
+                     backend="mujoco")

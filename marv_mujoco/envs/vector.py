@@ -36,6 +36,8 @@ from .observation import BatchState, ObservationSpec, observe_batch
 from .randomise import Randomisation
 from .reward import PATH_ERROR_SCALE, RewardWeights
 
+_STATUS = np.array(["", *(c.value for c in bj.CODES)], dtype=object)  # by code + 1
+
 
 class MarvFormationVectorEnv(gym.vector.VectorEnv):
     """B rows of ``MarvFormationEnv(backend="kinematic", action_mode="full")``.
@@ -46,6 +48,9 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         randomisation: what each row's reset draws (no sensing or link faults).
         reward: the reward's weights.
         observation: the observation's lookahead and obstacle count.
+        backend: "kinematic" only (accepted for ``gymnasium.make_vec``).
+        action_mode: "full" only.
+        render_mode: None only.
 
     Raises:
         ValueError: num_envs < 1, or a scenario or randomisation the batch
@@ -56,9 +61,16 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
 
     def __init__(self, num_envs: int, scenario: str | os.PathLike | Scenario = "paper-circle",
                  randomisation: Randomisation | None = None, reward: RewardWeights | None = None,
-                 observation: ObservationSpec | None = None):
+                 observation: ObservationSpec | None = None, backend: str = "kinematic",
+                 action_mode: str = "full", render_mode: str | None = None):
         if not (isinstance(num_envs, int) and num_envs >= 1):
             raise ValueError(f"num_envs = {num_envs!r}: must be an integer >= 1")
+        if (backend, action_mode, render_mode) != ("kinematic", "full", None):
+            raise ValueError(f"backend = {backend!r}, action_mode = {action_mode!r}, render_mode = "
+                             f"{render_mode!r}: the batched environment is the kinematic backend "
+                             "in 'full' mode without rendering; use "
+                             "gymnasium.make_vec(..., vectorization_mode='sync' or 'async') "
+                             "for the others")
         self.single = MarvFormationEnv(scenario, backend="kinematic", action_mode="full",
                                        randomisation=randomisation, reward=reward,
                                        observation=observation)
@@ -264,5 +276,5 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         tr = ~ended & (self.elapsed[rows] >= self.n_steps)
         trunc[rows] = tr
         fin = np.where(ended, final, np.where(tr, self.judge.final(rows), bj.NONE))
-        status[rows] = [bj.CODES[f].value if f != bj.NONE else "" for f in fin]
+        status[rows] = _STATUS[fin + 1]
         return path_s, err
