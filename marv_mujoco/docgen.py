@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable
+from dataclasses import fields
 from types import MappingProxyType
 
+from marv_mujoco.envs.observation import ObservationSpec
+from marv_mujoco.envs.reward import TERMS, UAV_TERMS, RewardWeights, UavRewardWeights
 from marv_mujoco.log import schema_markdown
 from marv_mujoco.status import EXIT_MEANINGS, MEANINGS
 
@@ -27,10 +30,28 @@ def _exit_table() -> str:
     return "\n".join(lines) + "\n"
 
 
+def _observation_table() -> str:
+    spec = ObservationSpec(n_trailers=2)
+    lines = ["| block | entries (N = 2) | unit | meaning |", "|---|---|---|---|"]
+    for f, sl in zip(spec.fields, spec.slices.values(), strict=True):
+        lines.append(f"| `{f.name}` | {sl.start}..{sl.stop - 1} | {f.unit} | {f.meaning} |")
+    return "\n".join(lines) + "\n"
+
+
+def _reward_table(terms, weights) -> str:
+    w = {f.name: getattr(weights, f.name) for f in fields(weights)}
+    lines = ["| term | default weight | measure |", "|---|---|---|"]
+    lines += [f"| `{k}` | {w[k]:g} | {m} |" for k, m in terms.items()]
+    return "\n".join(lines) + "\n"
+
+
 BLOCKS: MappingProxyType[str, Callable[[], str]] = MappingProxyType({
     "trajectory-schema": schema_markdown,
     "run-statuses": _status_table,
     "exit-codes": _exit_table,
+    "env-observation": _observation_table,
+    "env-reward": lambda: _reward_table(TERMS, RewardWeights()),
+    "env-uav-reward": lambda: _reward_table(UAV_TERMS, UavRewardWeights()),
 })
 _BLOCK = re.compile(r"(<!-- generated: ([\w-]+) -->\n)(.*?)(<!-- end generated -->)", re.S)
 

@@ -3,12 +3,30 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from types import MappingProxyType
 
 import numpy as np
 
 from marv_mujoco.status import RunStatus
 
 PATH_ERROR_SCALE = 0.1  # m: a 10 cm path error costs path_error per step
+
+# Term -> what it measures, per step (the weight multiplies it; penalties are negative).
+TERMS = MappingProxyType({
+    "progress": "arc length the true PoI advanced along the path in the direction of travel, "
+                "per \\|V_e\\| T_s (1 at the path speed)",
+    "path_error": "-(e / 0.1 m)^2, e the true PoI's distance to the path",
+    "hitch_margin": "-(max \\|gamma_i\\| / run.jackknife_limit)^2",
+    "effort": "-(sum of the squared commands, each as a fraction of its ctrlrange half-width)",
+    "jackknife": "-1 at the step a hitch angle passes run.jackknife_limit",
+    "collision": "-1 at every step a vehicle touches an obstacle",
+})
+UAV_TERMS = MappingProxyType({
+    "formation": "-(d / 0.1 m)^2, d the UAV's measured distance to its formation point",
+    "effort": "-(sum of the squared UAV commands, each as a fraction of its ctrlrange "
+              "half-width)",
+    "collision": "-1 at every step the UAV touches an obstacle",
+})
 
 
 @dataclass(frozen=True)
