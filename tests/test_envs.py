@@ -338,3 +338,20 @@ def test_render_gives_the_videos_frames_deterministically(backend):
     assert np.array_equal(a, b)
     assert a.std() > 10  # a scene, not a blank buffer
     assert MarvFormationEnv(backend=backend).render() is None
+
+
+def test_single_agent_terms_are_the_documented_ones_and_sum_to_the_reward():
+    from marv_mujoco.envs.reward import PATH_ERROR_SCALE, TERMS
+    env = MarvFormationEnv(backend="kinematic")
+    env.reset(seed=0)
+    a = np.array([-0.1, 0.05, 0.2, -0.1, 0.3, 0.1])
+    for _ in range(15):
+        obs, r, _, _, info = env.step(a)
+    terms = info["reward_terms"]
+    assert list(terms) == list(TERMS)
+    d = np.linalg.norm(obs[env.obs_spec.slices["uav_position_error"]])
+    assert d > 0.01  # the UAV left its formation point
+    assert terms["formation"] == pytest.approx(-(d / PATH_ERROR_SCALE) ** 2, rel=1e-12)
+    lo, hi = env.action_space.low, env.action_space.high
+    assert terms["effort"] == pytest.approx(-0.01 * np.sum((a / (0.5 * (hi - lo))) ** 2))
+    assert r == pytest.approx(sum(terms.values()), abs=1e-12)

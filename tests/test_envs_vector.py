@@ -191,3 +191,20 @@ def test_make_vec_gives_the_batch_and_the_library_vectorisers():
     with pytest.raises(ValueError, match="batched environment is the kinematic backend"):
         gym.make_vec(envs.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
                      backend="mujoco")
+
+
+def test_reset_mask_resets_only_the_rows_asked_for():
+    venv = MarvFormationVectorEnv(3)
+    venv.reset(seed=0)
+    a = np.tile([-0.1, 0.02, 0, 0, 0, 0], (3, 1))
+    for _ in range(10):
+        obs, *_ = venv.step(a)
+    fresh, _ = MarvFormationVectorEnv(3).reset(seed=0)
+    again, info = venv.reset(seed=[None, 5, None],
+                             options={"reset_mask": np.array([False, True, False])})
+    np.testing.assert_array_equal(again[[0, 2]], obs[[0, 2]])
+    single, _ = MarvFormationEnv(backend="kinematic").reset(seed=5)
+    np.testing.assert_allclose(again[1], single, rtol=0, atol=1e-12)
+    assert info["t"].tolist() == [venv.t[0], 0.0, venv.t[2]] and venv.t[0] > 0
+    with pytest.raises(ValueError, match="reset_mask"):
+        venv.reset(options={"reset_mask": np.zeros(3, bool)})

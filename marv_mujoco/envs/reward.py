@@ -20,6 +20,7 @@ TERMS = MappingProxyType({
     "effort": "-(sum of the squared commands, each as a fraction of its ctrlrange half-width)",
     "jackknife": "-1 at the step a hitch angle passes run.jackknife_limit",
     "collision": "-1 at every step a vehicle touches an obstacle",
+    "formation": "-(d / 0.1 m)^2, d the UAV's measured distance to its formation point",
 })
 UAV_TERMS = MappingProxyType({
     "formation": "-(d / 0.1 m)^2, d the UAV's measured distance to its formation point",
@@ -42,6 +43,9 @@ class RewardWeights:
             actuator's ctrlrange half-width.
         jackknife: once, when a hitch angle passes run.jackknife_limit.
         collision: once per step with a vehicle touching an obstacle.
+        formation: per (d / 0.1 m)^2, d the UAV's measured distance to its
+            formation point (the single-agent reward only; the two-agent
+            environment gives it to the ``uav`` agent).
     """
 
     progress: float = 1.0
@@ -50,6 +54,7 @@ class RewardWeights:
     effort: float = 0.01
     jackknife: float = 100.0
     collision: float = 100.0
+    formation: float = 1.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -137,11 +142,13 @@ def uav_terms(o: StepOutcome, w: UavRewardWeights) -> dict[str, float]:
 
 def reward_terms(o: StepOutcome, w: RewardWeights, step_length: float,
                  jackknife_limit: float) -> dict[str, float]:
-    """The single-agent terms: the ``marv`` agent's, with both robots' effort and contacts.
+    """The single-agent terms: the ``marv`` agent's, plus the UAV's share.
 
-    The reward is their sum.
+    Both robots' effort and contacts count, and the UAV's formation error is a
+    term of its own. The reward is their sum.
     """
     terms = marv_terms(o, w, step_length, jackknife_limit)
     terms["effort"] = -w.effort * (o.tractor_effort + o.uav_effort)
     terms["collision"] = -w.collision if (o.marv_contact or o.uav_contact) else 0.0
+    terms["formation"] = -w.formation * (o.uav_formation_error / PATH_ERROR_SCALE) ** 2
     return terms

@@ -34,7 +34,7 @@ from . import batch_judge as bj
 from .formation_env import MarvFormationEnv, _episode_scenario
 from .observation import BatchState, ObservationSpec, observe_batch
 from .randomise import Randomisation
-from .reward import PATH_ERROR_SCALE, RewardWeights
+from .reward import PATH_ERROR_SCALE, TERMS, RewardWeights
 
 _STATUS = np.array(["", *(c.value for c in bj.CODES)], dtype=object)  # by code + 1
 
@@ -108,6 +108,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         self.elapsed = np.zeros(B, int)
         self.obs = np.zeros((B, self.single.obs_spec.size))
         self._autoreset = np.zeros(B, bool)
+        self._path_s = np.zeros(B)
+        self._path_error = np.zeros(B)
         self._bodies = None
         self._started = False
 
@@ -161,23 +163,39 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         return cp.s, np.hypot(cp.x - st.poi[:, 0], cp.y - st.poi[:, 1])
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
-        """Reset every row; seed s gives row i the seed s + i (as ``SyncVectorEnv``).
+        """Reset every row, or those of ``options["reset_mask"]`` (as ``SyncVectorEnv``).
+
+        Args:
+            seed: s gives row i the seed s + i; a list gives each row its own;
+                None continues each row's generator.
+            options: ``{"reset_mask": (B,) bool}`` resets only the rows set
+                (the others keep their episodes).
 
         Returns:
-            ((B, D) observations, infos with per-row arrays).
+            ((B, D) observations, infos with per-row arrays ``t``, ``path_s``,
+            ``path_error``).
         """
         B = self.num_envs
         seeds = [None] * B if seed is None else [seed + i for i in range(B)] \
             if isinstance(seed, int) else list(seed)
         if len(seeds) != B:
             raise ValueError(f"{len(seeds)} seeds for {B} environments")
-        for i, s in enumerate(seeds):
-            self._reset_row(i, s)
-        rows = np.arange(B)
-        path_s, err = self._begin(rows)
-        self._autoreset[:] = False
+        mask = np.ones(B, bool)
+        if options and "reset_mask" in options:
+            mask = np.asarray(options["reset_mask"])
+            if mask.shape != (B,) or mask.dtype != np.bool_ or not mask.any():
+                raise ValueError(f"options['reset_mask'] must be a ({B},) bool array with a "
+                                 f"True, got {options['reset_mask']!r}")
+            if not self._started and not mask.all():
+                raise ValueError("the first reset must reset every environment")
+        rows = np.nonzero(mask)[0]
+        for i in rows:
+            self._reset_row(int(i), seeds[i])
+        self._path_s[rows], self._path_error[rows] = self._begin(rows)
+        self._autoreset[rows] = False
         self._started = True
-        return self.obs.copy(), {"t": self.t.copy(), "path_s": path_s, "path_error": err}
+        return self.obs.copy(), {"t": self.t.copy(), "path_s": self._path_s.copy(),
+                                 "path_error": self._path_error.copy()}
 
     # -- steps ----------------------------------------------------------------
     def _check_actions(self, actions) -> np.ndarray:
@@ -230,8 +248,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         status = np.full(B, "", dtype=object)
         status[diverged] = RunStatus.DIVERGED.value
         self.obs[diverged] = np.nan_to_num(self.obs[diverged])
-        names = ("progress", "path_error", "hitch_margin", "effort", "jackknife", "collision")
-        terms = {n: np.zeros(B) for n in names}
+        terms = {n: np.zeros(B) for n in TERMS}
         path_s, err = np.zeros(B), np.zeros(B)
         if len(reset):
             path_s[reset], err[reset] = self._begin(reset)
@@ -239,6 +256,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         if len(rows):
             path_s[rows], err[rows] = self._live_step(rows, C, rewards, term, trunc, status, terms)
         self._autoreset = term | trunc
+        keep = ~diverged
+        self._path_s[keep], self._path_error[keep] = path_s[keep], err[keep]
         infos = {"status": status, "t": self.t.copy(), "path_s": path_s, "path_error": err,
                  "reward_terms": terms}
         return self.obs.copy(), rewards, term, trunc, infos
@@ -258,6 +277,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         sc = self.single.base_scenario
         gamma = np.abs(hitch_angles_batch(st.psi)).max(axis=1)
         c = C[rows]
+        e = obs[:, self.single.obs_spec.slices["uav_position_error"]]
+        d = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] + e[:, 2] * e[:, 2])
         effort = np.sum((c[:, :2] / self._tractor_half) ** 2, axis=1) + \
             np.sum((c[:, 2:] / self._uav_half) ** 2, axis=1)
         t = {"progress": w.progress * progress / self.single.step_length,
@@ -265,7 +286,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
              "hitch_margin": -w.hitch_margin * (gamma / sc.run.jackknife_limit) ** 2,
              "effort": -w.effort * effort,
              "jackknife": np.where(code == bj.JACKKNIFE, -w.jackknife, 0.0),
-             "collision": np.where(marv | uav, -w.collision, 0.0)}
+             "collision": np.where(marv | uav, -w.collision, 0.0),
+             "formation": -w.formation * (d / PATH_ERROR_SCALE) ** 2}
         total = np.zeros(len(rows))
         for name, v in t.items():
             terms[name][rows] = v
