@@ -341,7 +341,7 @@ def test_render_gives_the_videos_frames_deterministically(backend):
 
 
 def test_single_agent_terms_are_the_documented_ones_and_sum_to_the_reward():
-    from marv_mujoco.envs.reward import PATH_ERROR_SCALE, TERMS
+    from marv_mujoco.envs.reward import FORMATION_SCALE, TERMS
     env = MarvFormationEnv(backend="kinematic")
     env.reset(seed=0)
     a = np.array([-0.1, 0.05, 0.2, -0.1, 0.3, 0.1])
@@ -351,7 +351,7 @@ def test_single_agent_terms_are_the_documented_ones_and_sum_to_the_reward():
     assert list(terms) == list(TERMS)
     d = np.linalg.norm(obs[env.obs_spec.slices["uav_position_error"]])
     assert d > 0.01  # the UAV left its formation point
-    assert terms["formation"] == pytest.approx(-(d / PATH_ERROR_SCALE) ** 2, rel=1e-12)
+    assert terms["formation"] == pytest.approx(-(d / FORMATION_SCALE) ** 2, rel=1e-12)
     lo, hi = env.action_space.low, env.action_space.high
     assert terms["effort"] == pytest.approx(-0.01 * np.sum((a / (0.5 * (hi - lo))) ** 2))
     assert r == pytest.approx(sum(terms.values()), abs=1e-12)

@@ -9,13 +9,16 @@ import numpy as np
 
 from marv_mujoco.status import RunStatus
 
-PATH_ERROR_SCALE = 0.1  # m: a 10 cm path error costs path_error per step
+# m: a path error of this size costs `path_error` per step, as much as travelling at
+# the path speed earns; so the paper's 0.5 m avoidance detours about break even.
+PATH_ERROR_SCALE = 0.5
+FORMATION_SCALE = 0.1  # m: a UAV this far from its formation point costs `formation`
 
 # Term -> what it measures, per step (the weight multiplies it; penalties are negative).
 TERMS = MappingProxyType({
     "progress": "arc length the true PoI advanced along the path in the direction of travel, "
                 "per \\|V_e\\| T_s (1 at the path speed)",
-    "path_error": "-(e / 0.1 m)^2, e the true PoI's distance to the path",
+    "path_error": "-(e / 0.5 m)^2, e the true PoI's distance to the path",
     "hitch_margin": "-(max \\|gamma_i\\| / run.jackknife_limit)^2",
     "effort": "-(sum of the squared commands, each as a fraction of its ctrlrange half-width)",
     "jackknife": "-1 at the step a hitch angle passes run.jackknife_limit",
@@ -37,7 +40,7 @@ class RewardWeights:
     Attributes:
         progress: per |V_e| T_s of arc length the PoI advanced along the path in
             the direction of travel during the step (1 at the path speed).
-        path_error: per (e / 0.1 m)^2, e the true PoI's distance to the path.
+        path_error: per (e / 0.5 m)^2, e the true PoI's distance to the path.
         hitch_margin: per (max |gamma_i| / run.jackknife_limit)^2.
         effort: per sum of squared commands, each as a fraction of its
             actuator's ctrlrange half-width.
@@ -134,7 +137,7 @@ def marv_terms(o: StepOutcome, w: RewardWeights, step_length: float,
 def uav_terms(o: StepOutcome, w: UavRewardWeights) -> dict[str, float]:
     """The ``uav`` agent's signed terms: its formation error, effort and contacts."""
     return {
-        "formation": -w.formation * (o.uav_formation_error / PATH_ERROR_SCALE) ** 2,
+        "formation": -w.formation * (o.uav_formation_error / FORMATION_SCALE) ** 2,
         "effort": -w.effort * o.uav_effort,
         "collision": -w.collision if o.uav_contact else 0.0,
     }
@@ -150,5 +153,5 @@ def reward_terms(o: StepOutcome, w: RewardWeights, step_length: float,
     terms = marv_terms(o, w, step_length, jackknife_limit)
     terms["effort"] = -w.effort * (o.tractor_effort + o.uav_effort)
     terms["collision"] = -w.collision if (o.marv_contact or o.uav_contact) else 0.0
-    terms["formation"] = -w.formation * (o.uav_formation_error / PATH_ERROR_SCALE) ** 2
+    terms["formation"] = -w.formation * (o.uav_formation_error / FORMATION_SCALE) ** 2
     return terms

@@ -34,7 +34,7 @@ from . import batch_judge as bj
 from .formation_env import MarvFormationEnv, _episode_scenario
 from .observation import BatchState, ObservationSpec, observe_batch
 from .randomise import Randomisation
-from .reward import PATH_ERROR_SCALE, TERMS, RewardWeights
+from .reward import FORMATION_SCALE, PATH_ERROR_SCALE, TERMS, RewardWeights
 
 _STATUS = np.array(["", *(c.value for c in bj.CODES)], dtype=object)  # by code + 1
 
@@ -287,7 +287,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
              "effort": -w.effort * effort,
              "jackknife": np.where(code == bj.JACKKNIFE, -w.jackknife, 0.0),
              "collision": np.where(marv | uav, -w.collision, 0.0),
-             "formation": -w.formation * (d / PATH_ERROR_SCALE) ** 2}
+             "formation": -w.formation * (d / FORMATION_SCALE) ** 2}
         total = np.zeros(len(rows))
         for name, v in t.items():
             terms[name][rows] = v
