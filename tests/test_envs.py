@@ -355,3 +355,28 @@ def test_single_agent_terms_are_the_documented_ones_and_sum_to_the_reward():
     lo, hi = env.action_space.low, env.action_space.high
     assert terms["effort"] == pytest.approx(-0.01 * np.sum((a / (0.5 * (hi - lo))) ** 2))
     assert r == pytest.approx(sum(terms.values()), abs=1e-12)
+
+
+def test_a_refused_draw_is_drawn_again_and_an_impossible_one_named(monkeypatch):
+    from marv_mujoco.scenario import with_settings
+    # Obstacle 0 beside the start and moved anywhere within 0.6 m: some draws put
+    # it on the MARV, and those are drawn again.
+    sc = with_settings(load("paper-circle"), {"obstacles[0].x": 2.4, "obstacles[0].y": 0.3},
+                       "test")
+    rnd = Randomisation(obstacle_shift=0.6)
+    env = MarvFormationEnv(sc, backend="kinematic", randomisation=rnd)
+    refused = 0
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        d = rnd.draw(rng, sc)
+        try:
+            with_settings(sc, d, "test")
+        except ScenarioError:
+            refused += 1
+    assert refused > 10  # the draws do hit the start
+    for seed in range(30):
+        env.reset(seed=seed)  # yet every reset starts
+    monkeypatch.setattr(Randomisation, "draw",
+                        lambda self, rng, sc: {"sensing.command_drop_rate": 2.0})
+    with pytest.raises(ScenarioError, match="100 draws.*refused.*command_drop_rate"):
+        env.reset(seed=0)

@@ -22,11 +22,11 @@ from marv_mujoco.controllers import ControllerMemory, chain, step
 from marv_mujoco.controllers.state import Commands
 from marv_mujoco.models import robots
 from marv_mujoco.runner import Plant
-from marv_mujoco.scenario import Scenario, ScenarioError, check_backend_support, load, with_settings
+from marv_mujoco.scenario import Scenario, check_backend_support, load
 from marv_mujoco.status import RunStatus
 
 from .observation import ObservationSpec, observe
-from .randomise import Randomisation
+from .randomise import Randomisation, draw_scenario, episode_scenario
 from .reward import RewardWeights, StepOutcome, reward_terms
 
 ACTION_MODES = ("full", "tractor", "poi")
@@ -104,7 +104,7 @@ class MarvFormationEnv(gym.Env):
                              f"scenario has {sc.controller.geometry.n_trailers}")
         for corner in randomisation.corners():  # refused here as a scenario file would be
             if corner:
-                check_backend_support(_episode_scenario(sc, corner, sc.run.seed))
+                check_backend_support(episode_scenario(sc, corner, sc.run.seed))
         self._tractor_range = np.array(robots.pioneer().ctrl_range, float)
         self._uav_range = np.array(robots.bebop().ctrl_range, float)
         self.action_space = self._action_space(sc)
@@ -139,8 +139,8 @@ class MarvFormationEnv(gym.Env):
         """
         super().reset(seed=seed)
         run_seed = int(seed) if seed is not None else int(self.np_random.integers(2**31))
-        settings = self.randomisation.draw(self.np_random, self.base_scenario)
-        self.scenario = _episode_scenario(self.base_scenario, settings, run_seed)
+        self.scenario, settings = draw_scenario(self.randomisation, self.np_random,
+                                                self.base_scenario, run_seed)
         self.plant = Plant(self.scenario)
         self._hint = self.scenario.initial.path_s
         self._mem = ControllerMemory(path_s=self.scenario.initial.path_s)
@@ -314,15 +314,3 @@ def _effort(command, ctrl_range: np.ndarray) -> float:
     for c, lo, hi in zip(command, ctrl_range[0], ctrl_range[1], strict=True):
         total += (float(c) / (0.5 * (hi - lo))) ** 2
     return total
-
-
-def _episode_scenario(sc: Scenario, settings: dict, seed: int) -> Scenario:
-    """The base scenario with an episode's draws and seed, validated as a file would be."""
-    if not settings:
-        return dataclasses.replace(sc, run=dataclasses.replace(sc.run, seed=seed))
-    if not sc.raw:
-        raise ScenarioError("randomisation needs a scenario loaded from a file or a name "
-                            "(its settings are re-validated)")
-    drawn = with_settings(sc, {**settings, "run.seed": seed}, "the environment's randomisation")
-    # The document holds the file's backend: keep the one the environment runs.
-    return dataclasses.replace(drawn, run=dataclasses.replace(drawn.run, backend=sc.run.backend))

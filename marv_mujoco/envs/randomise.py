@@ -7,12 +7,15 @@ cannot start is refused by the scenario's own error, naming the key.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from marv_mujoco.scenario import Scenario
+from marv_mujoco.scenario import Scenario, ScenarioError, with_settings
+
+MAX_DRAWS = 100  # draws of one reset before a refused draw is reported
 
 
 @dataclass(frozen=True)
@@ -85,3 +88,40 @@ def _setting(name: str, value: float, direction: float = 0.0) -> dict:
     if name == "wind_speed":
         return {"wind.velocity": (value * math.cos(direction), value * math.sin(direction))}
     return {_KEYS[name]: float(value)}
+
+
+def episode_scenario(sc: Scenario, settings: dict, seed: int) -> Scenario:
+    """The base scenario with an episode's settings and seed, validated as a file would be.
+
+    Raises:
+        ScenarioError: the scenario refuses the settings (naming the key).
+    """
+    if not settings:
+        return dataclasses.replace(sc, run=dataclasses.replace(sc.run, seed=seed))
+    if not sc.raw:
+        raise ScenarioError("randomisation needs a scenario loaded from a file or a name "
+                            "(its settings are re-validated)")
+    drawn = with_settings(sc, {**settings, "run.seed": seed}, "the environment's randomisation")
+    # The document holds the file's backend: keep the one the environment runs.
+    return dataclasses.replace(drawn, run=dataclasses.replace(drawn.run, backend=sc.run.backend))
+
+
+def draw_scenario(rnd: Randomisation, rng: np.random.Generator, sc: Scenario,
+                  seed: int) -> tuple[Scenario, dict]:
+    """One episode's scenario: a draw the scenario accepts, and its settings.
+
+    A draw the scenario refuses (an obstacle moved onto the MARV's start, say)
+    is drawn again from the same generator, so the outcome stays a function of
+    the seed.
+
+    Raises:
+        ScenarioError: MAX_DRAWS draws in a row were refused (the last reason).
+    """
+    for _ in range(MAX_DRAWS):
+        settings = rnd.draw(rng, sc)
+        try:
+            return episode_scenario(sc, settings, seed), settings
+        except ScenarioError as exc:
+            last = exc
+    raise ScenarioError(f"{MAX_DRAWS} draws of the randomisation in a row were refused; "
+                        f"the last: {last}")

@@ -31,9 +31,9 @@ from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
 
 from . import batch_judge as bj
-from .formation_env import MarvFormationEnv, _episode_scenario
+from .formation_env import MarvFormationEnv
 from .observation import BatchState, ObservationSpec, observe_batch
-from .randomise import Randomisation
+from .randomise import Randomisation, draw_scenario
 from .reward import FORMATION_SCALE, PATH_ERROR_SCALE, TERMS, RewardWeights
 
 _STATUS = np.array(["", *(c.value for c in bj.CODES)], dtype=object)  # by code + 1
@@ -120,7 +120,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         rng = self._rngs[i]
         run_seed = int(seed) if seed is not None else int(rng.integers(2**31))
         base = self.single.base_scenario
-        sc = _episode_scenario(base, self.single.randomisation.draw(rng, base), run_seed)
+        sc, _ = draw_scenario(self.single.randomisation, rng, base, run_seed)
         be = make_backend(sc)
         self._bodies = be.bodies
         self.X[i] = be.x
