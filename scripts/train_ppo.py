@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 
 from marv_mujoco.envs import MarvFormationEnv, PaperPolicy, Randomisation
 from marv_mujoco.envs.vector import MarvFormationVectorEnv
@@ -120,7 +120,7 @@ def main():
     out.mkdir(parents=True, exist_ok=True)
     vec = BatchVecEnv(MarvFormationVectorEnv(args.envs, randomisation=TRAIN_RANDOMISATION))
     vec.seed(args.seed)
-    norm = VecNormalize(vec, gamma=0.99)
+    norm = VecNormalize(VecMonitor(vec), gamma=0.99)  # the monitor logs episode returns
     model = PPO("MlpPolicy", norm, n_steps=128, batch_size=2048, n_epochs=5, gamma=0.99,
                 gae_lambda=0.95, learning_rate=3e-4, ent_coef=0.0, seed=args.seed, verbose=1,
                 device="cpu")

@@ -249,3 +249,10 @@ def test_steady_state_gammas_turn_every_element_at_one_rate(kappa):
     u, w = chain.inverse_transmission(-0.2, -0.2 * kappa, g, geom)
     np.testing.assert_allclose(w, w[-1], rtol=1e-12, atol=0)
     assert abs(w[-1] / u[-1]) == pytest.approx(kappa, rel=1e-12)
+
+
+def test_batch_hitch_angles_wrap_as_the_single_ones():
+    rng = np.random.default_rng(2)
+    psi = rng.uniform(-12, 12, (500, 3))
+    np.testing.assert_array_equal(chain.hitch_angles_batch(psi.copy()),
+                                  [chain.hitch_angles(p) for p in psi])

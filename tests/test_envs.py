@@ -380,3 +380,22 @@ def test_a_refused_draw_is_drawn_again_and_an_impossible_one_named(monkeypatch):
                         lambda self, rng, sc: {"sensing.command_drop_rate": 2.0})
     with pytest.raises(ScenarioError, match="100 draws.*refused.*command_drop_rate"):
         env.reset(seed=0)
+
+
+def test_async_vector_env_of_mujoco_envs_equals_single_envs():
+    """The MuJoCo backend vectorises through Gymnasium's AsyncVectorEnv, worker processes."""
+    venv = gym.make_vec(envs.ENV_ID, num_envs=2, vectorization_mode="async", backend="mujoco")
+    try:
+        a = np.array([[-0.1, 0.05, 0, 0, 0.1, 0], [-0.05, -0.05, 0.1, 0, 0, 0]])
+        obs, _ = venv.reset(seed=3)
+        for _ in range(10):
+            obs, rew, *_ = venv.step(a)
+    finally:
+        venv.close()
+    for i in range(2):
+        env = MarvFormationEnv(backend="mujoco")
+        env.reset(seed=3 + i)
+        for _ in range(10):
+            o, r, *_ = env.step(a[i])
+        np.testing.assert_array_equal(obs[i], o)
+        assert rew[i] == r

@@ -1,13 +1,12 @@
 """The batched kinematic vector environment equals B single environments."""
 
-import math
 
 import numpy as np
 import pytest
 
 from marv_mujoco.backends import KinematicBackend
 from marv_mujoco.backends.kinematic_batch import BatchKinematics
-from marv_mujoco.controllers import chain, paths
+from marv_mujoco.controllers import chain
 from marv_mujoco.controllers.params import BebopModel, MarvGeometry, PioneerModel
 from marv_mujoco.controllers.state import Commands
 from marv_mujoco.envs import MarvFormationEnv, Randomisation
@@ -41,34 +40,6 @@ def test_batch_kinematics_equals_the_single_backend():
     Y, ok = batch.advance(X, np.zeros((16, 6)), 0.1)
     assert not ok[3] and ok[np.arange(16) != 3].all()
     np.testing.assert_array_equal(Y[3], X[3])
-
-
-@pytest.mark.parametrize("path", [
-    paths.CirclePath(0.5, -0.2, 2.0), paths.LinePath(0.1, 0.2, 0.7), paths.figure_eight_path(),
-    paths.polyline_path([(0, 0), (3, 0), (3, 2), (0, 3)]),
-    paths.polyline_path([(0, 0), (3, 0), (3, 2), (0, 3)], closed=True)],
-    ids=["circle", "line", "figure-eight", "polyline", "closed-polyline"])
-def test_batch_path_queries_equal_the_single_ones(path):
-    rng = np.random.default_rng(1)
-    n = 600
-    x, y = rng.uniform(-4, 4, n), rng.uniform(-3, 3, n)
-    length = path.length if math.isfinite(path.length) else 20.0
-    hint = rng.uniform(0, length, n)
-    got = path.closest_batch(x, y, hint)
-    s = rng.uniform(-2 * length, 2 * length, n)
-    at = path.at_batch(s)
-    for i in range(n):
-        want, want_at = path.closest(x[i], y[i], hint[i]), path.at(s[i])
-        for f in ("s", "x", "y", "phi", "kappa"):
-            assert getattr(got, f)[i] == pytest.approx(getattr(want, f), abs=1e-12), (i, f)
-            assert getattr(at, f)[i] == pytest.approx(getattr(want_at, f), abs=1e-12), (i, f)
-
-
-def test_batch_hitch_angles_wrap_as_the_single_ones():
-    rng = np.random.default_rng(2)
-    psi = rng.uniform(-12, 12, (500, 3))
-    np.testing.assert_array_equal(chain.hitch_angles_batch(psi.copy()),
-                                  [chain.hitch_angles(p) for p in psi])
 
 
 def _single_rows(sc, rnd, seed, actions):

@@ -186,3 +186,21 @@ def test_closest_on_a_closed_path_searches_across_the_seam():
     assert pt.s == pytest.approx(0.5) and pt.y == 0.0
     back = c.closest(-0.1, 0.5, hint=0.2)
     assert back.s == pytest.approx(c.length - 0.5)
+
+
+@pytest.mark.parametrize("name", list(PATHS))
+def test_batch_path_queries_equal_the_single_ones(name):
+    path = PATHS[name]
+    rng = np.random.default_rng(1)
+    n = 600
+    x, y = rng.uniform(-4, 4, n), rng.uniform(-3, 3, n)
+    length = path.length if math.isfinite(path.length) else 20.0
+    hint = rng.uniform(0, length, n)
+    got = path.closest_batch(x, y, hint)
+    s = rng.uniform(-2 * length, 2 * length, n)
+    at = path.at_batch(s)
+    for i in range(n):
+        want, want_at = path.closest(x[i], y[i], hint[i]), path.at(s[i])
+        for f in ("s", "x", "y", "phi", "kappa"):
+            assert getattr(got, f)[i] == pytest.approx(getattr(want, f), abs=1e-12), (i, f)
+            assert getattr(at, f)[i] == pytest.approx(getattr(want_at, f), abs=1e-12), (i, f)

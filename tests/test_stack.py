@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 
+from marv_mujoco import scenario as scn
 from marv_mujoco.controllers import (
     avoidance,
     chain,
@@ -21,6 +22,7 @@ from marv_mujoco.controllers import (
 )
 from marv_mujoco.controllers.params import ControllerParams, Obstacle
 from marv_mujoco.controllers.state import MarvState, SystemState, UavState
+from marv_mujoco.runner import make_backend
 
 P0 = ControllerParams()
 PATH = paths.CirclePath(0.0, 0.0, 2.0)
@@ -198,3 +200,29 @@ def test_the_path_velocity_is_capped_at_its_ratio_of_the_path_speed():
 def test_soft_limit_is_tanh_and_zero_without_a_limit():
     assert stack._soft_limit(0.3, 0.5) == 0.5 * math.tanh(0.6)
     assert stack._soft_limit(0.3, 0.0) == 0.0
+
+
+def test_a_given_poi_velocity_replaces_formation_law_and_avoidance():
+    """step(..., poi_velocity=V) runs eqs. (17)-(34) below V: the paper's own V gives its commands."""
+    sc = scn.load("paper-circle")
+    cfg = stack.ControllerConfig(sc.controller, sc.path_geometry, sc.obstacles)
+    be = make_backend(dataclasses.replace(sc, run=dataclasses.replace(sc.run,
+                                                                      backend="kinematic")))
+    mem = mem_v = stack.ControllerMemory(path_s=0.0)
+    for _ in range(300):
+        st = be.observe()
+        out = stack.step(st, mem, cfg)
+        got = stack.step(st, mem_v, cfg, poi_velocity=out.poi_velocity_ref)
+        np.testing.assert_array_equal(got.commands.tractor, out.commands.tractor)
+        np.testing.assert_array_equal(got.commands.uav, out.commands.uav)
+        assert got.avoidance_weight == 0.0 and not got.avoidance_active
+        np.testing.assert_array_equal(got.poi_velocity_ref, out.poi_velocity_ref)
+        mem, mem_v = out.memory, got.memory
+        be.advance(out.commands, sc.controller.sample_time)
+    # Any other V reaches the trailer through eqs. (17)-(19).
+    v = (0.05, -0.12)
+    got = stack.step(st, mem_v, cfg, poi_velocity=v)
+    psi = np.asarray(st.marv.psi)
+    want = chain.poi_inverse_kinematics(*v, psi[-1], sc.controller.geometry.poi_offset)
+    assert got.trailer_ref[0] == pytest.approx(want[0], abs=1e-12)
+    assert abs(got.trailer_ref[1]) <= abs(want[1]) + 1e-12  # the soft limit only shrinks w_N
