@@ -3,9 +3,10 @@
 Usage: python scripts/train_ppo.py [--timesteps 1000000] [--envs 64] [--seed 0] [--out runs/ppo]
 
 Needs the ``rl`` extra (``pip install -e '.[rl]'``; Stable-Baselines3 brings
-PyTorch). It trains in the ``"full"`` action mode (tractor and UAV commands,
-rescaled to [-1, 1]) on ``paper-circle`` with the start and the obstacles
-drawn at every reset, normalising observations and rewards, and then drives
+PyTorch). It trains in the ``"full"`` action mode (tractor and UAV commands
+within +-POLICY_BOX, rescaled to [-1, 1]) on ``paper-circle`` with the start
+and the obstacles drawn at every reset, normalising observations and rewards,
+and then drives
 the nominal ``paper-circle`` once with the trained policy and once with
 ``PaperPolicy``, on the kinematic backend, and writes both outcomes to
 OUT/ppo.json (and the policy to OUT/ppo.zip).
@@ -26,6 +27,10 @@ from stable_baselines3.common.vec_env import VecEnv, VecMonitor, VecNormalize
 from marv_mujoco.envs import MarvFormationEnv, PaperPolicy, Randomisation
 from marv_mujoco.envs.vector import MarvFormationVectorEnv
 
+# The policy's [-1, 1] maps onto this box, about twice the paper's largest commands on
+# paper-circle (0.23 m/s, 0.54 rad/s; UAV 0.37, 0.25, 0.001, 0.11): the actuators'
+# ranges (1.5 m/s, 6 rad/s, 2) are so wide that random commands fold the chain at once.
+POLICY_BOX = np.array([0.4, 1.0, 0.6, 0.6, 0.3, 0.3])
 TRAIN_RANDOMISATION = Randomisation(obstacle_shift=0.3, lateral_offset=(-0.1, 0.1),
                                     heading_offset=(-0.15, 0.15))
 
@@ -35,15 +40,14 @@ class BatchVecEnv(VecEnv):
 
     SB3 resets an ended row within the same step and keeps the last
     observation in ``terminal_observation``; the batch resets ended rows with
-    its ``reset_mask``. Actions in [-1, 1] are mapped onto the action box.
+    its ``reset_mask``. Actions in [-1, 1] are mapped onto +-POLICY_BOX.
     """
 
     def __init__(self, venv: MarvFormationVectorEnv):
         import gymnasium as gym
         self.venv = venv
-        low, high = venv.single_action_space.low, venv.single_action_space.high
-        self._mid, self._half = 0.5 * (high + low), 0.5 * (high - low)
-        box = gym.spaces.Box(-1.0, 1.0, low.shape, np.float32)
+        self._mid, self._half = np.zeros(6), POLICY_BOX
+        box = gym.spaces.Box(-1.0, 1.0, POLICY_BOX.shape, np.float32)
         obs_space = gym.spaces.Box(-np.inf, np.inf, venv.single_observation_space.shape,
                                    np.float32)
         super().__init__(venv.num_envs, obs_space, box)
@@ -121,9 +125,11 @@ def main():
     vec = BatchVecEnv(MarvFormationVectorEnv(args.envs, randomisation=TRAIN_RANDOMISATION))
     vec.seed(args.seed)
     norm = VecNormalize(VecMonitor(vec), gamma=0.99)  # the monitor logs episode returns
+    # A small initial spread (std 0.22 of the half range): wide random commands fold
+    # the chain within half a second, and nothing is learnt from 5-step episodes.
     model = PPO("MlpPolicy", norm, n_steps=128, batch_size=2048, n_epochs=5, gamma=0.99,
                 gae_lambda=0.95, learning_rate=3e-4, ent_coef=0.0, seed=args.seed, verbose=1,
-                device="cpu")
+                policy_kwargs={"log_std_init": -1.5}, device="cpu")
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)
     train_s = time.perf_counter() - t0

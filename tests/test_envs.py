@@ -263,6 +263,9 @@ def test_bad_input_is_refused_with_a_clear_error():
         MarvFormationEnv(randomisation=Randomisation(command_drop_rate=(0.0, 1.5)))
     with pytest.raises(ScenarioError, match="wind"):
         MarvFormationEnv(backend="kinematic", randomisation=Randomisation(wind_speed=(0.0, 2.0)))
+    in_memory = dataclasses.replace(load("paper-circle"), raw={})
+    with pytest.raises(ScenarioError, match="randomisation needs a scenario loaded"):
+        MarvFormationEnv(in_memory, randomisation=Randomisation(obstacle_shift=0.1))
     env = MarvFormationEnv(backend="kinematic")
     with pytest.raises(RuntimeError, match="call reset"):
         env.step(np.zeros(6))

@@ -22,7 +22,7 @@ from marv_mujoco.controllers import ControllerMemory, chain, step
 from marv_mujoco.controllers.state import Commands
 from marv_mujoco.models import robots
 from marv_mujoco.runner import Plant
-from marv_mujoco.scenario import Scenario, check_backend_support, load
+from marv_mujoco.scenario import Scenario, ScenarioError, check_backend_support, load
 from marv_mujoco.status import RunStatus
 
 from .observation import ObservationSpec, observe
@@ -102,6 +102,9 @@ class MarvFormationEnv(gym.Env):
         if self.obs_spec.n_trailers != sc.controller.geometry.n_trailers:
             raise ValueError(f"observation n_trailers = {self.obs_spec.n_trailers}: the "
                              f"scenario has {sc.controller.geometry.n_trailers}")
+        if randomisation.active and not sc.raw:
+            raise ScenarioError("randomisation needs a scenario loaded from a file or a name "
+                                "(its draws are validated as the file's settings)")
         for corner in randomisation.corners():  # refused here as a scenario file would be
             if corner:
                 check_backend_support(episode_scenario(sc, corner, sc.run.seed))
@@ -147,17 +150,11 @@ class MarvFormationEnv(gym.Env):
         self.elapsed_steps = 0
         self._ended = None
         self._sense()
-        zero = Commands(np.zeros(2), np.zeros(4))
-        self._commands = zero
-        verdict = self._judge(zero)
+        verdict = self._judge(Commands(np.zeros(2), np.zeros(4)))
         if verdict is not None:  # the scenario starts in a failed state
             self._ended = verdict.reason
-        return self._obs.copy(), self._info(verdict, {}, self.scenario_settings(settings))
-
-    @staticmethod
-    def scenario_settings(settings: dict) -> dict:
-        """The drawn settings as info values (tuples become arrays)."""
-        return {k: np.asarray(v, float) for k, v in settings.items()}
+        drawn = {k: np.asarray(v, float) for k, v in settings.items()}
+        return self._obs.copy(), self._info(verdict, {}, drawn)
 
     def _sense(self) -> None:
         self.true_state = self.plant.backend.observe()

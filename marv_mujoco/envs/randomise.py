@@ -52,6 +52,11 @@ class Randomisation:
                     "(low, high) finite, low <= high"
                 raise ValueError(f"randomisation {f.name} = {v!r}: allowed {allowed}")
 
+    @property
+    def active(self) -> bool:
+        """Whether a reset draws anything."""
+        return self.obstacle_shift > 0 or any(True for _ in self._ranges())
+
     def _ranges(self):
         return ((f.name, getattr(self, f.name)) for f in fields(self)
                 if f.name != "obstacle_shift" and getattr(self, f.name) != (0.0, 0.0))
