@@ -118,7 +118,7 @@ def test_every_row_equals_a_single_env_with_its_seed_across_autoresets(variant):
     assert got["term"].sum() + got["trunc"].sum() >= 5
     assert must <= ends, ends
     if variant == "no-stop":  # the descending UAV touched obstacle 0 too
-        assert np.any(got["rew"][:, 2] <= -venv.single.reward_weights.collision)
+        assert np.any(got["rew"][:, 2] <= -venv.template.reward_weights.collision)
 
 
 def test_the_batch_refuses_what_it_cannot_simulate_and_bad_actions():
@@ -129,6 +129,10 @@ def test_the_batch_refuses_what_it_cannot_simulate_and_bad_actions():
     noisy = with_settings(load("paper-circle"), {"sensing.position_std": 0.01}, "test")
     with pytest.raises(ValueError, match="ideal sensing"):
         MarvFormationVectorEnv(2, noisy)
+    misplaced = with_settings(load("paper-circle"), {"sensing.obstacle_position_std": 0.05},
+                              "test")
+    with pytest.raises(ValueError, match="obstacle errors"):
+        MarvFormationVectorEnv(2, misplaced)
     venv = MarvFormationVectorEnv(3)
     with pytest.raises(RuntimeError, match="reset"):
         venv.step(np.zeros((3, 6)))

@@ -71,21 +71,25 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                              "in 'full' mode without rendering; use "
                              "gymnasium.make_vec(..., vectorization_mode='sync' or 'async') "
                              "for the others")
-        self.single = MarvFormationEnv(scenario, backend="kinematic", action_mode="full",
+        # One row's environment, never stepped: its scenario, spaces, layout and weights.
+        self.template = MarvFormationEnv(scenario, backend="kinematic", action_mode="full",
                                        randomisation=randomisation, reward=reward,
                                        observation=observation)
-        sc = self.single.base_scenario
-        rnd = self.single.randomisation
-        if sc.sensing.active or sc.sensing.command_drop_rate > 0 or sc.limits.enabled or \
+        sc = self.template.base_scenario
+        rnd = self.template.randomisation
+        se = sc.sensing
+        if se.active or se.command_drop_rate > 0 or se.obstacle_offsets or \
+                se.obstacle_position_std > 0 or sc.limits.enabled or \
                 rnd.position_std != (0.0, 0.0) or rnd.command_drop_rate != (0.0, 0.0):
             raise ValueError("the batched environment simulates ideal sensing and command links: "
-                             "drop [sensing] faults, command drops, [limits] and their "
+                             "drop [sensing] faults (obstacle errors included), command "
+                             "drops, [limits] and their "
                              "randomisation, or vectorise MarvFormationEnv with "
                              "gymnasium.vector.SyncVectorEnv")
         self.num_envs = B = num_envs
         self.render_mode = None
-        self.single_observation_space = self.single.observation_space
-        self.single_action_space = self.single.action_space
+        self.single_observation_space = self.template.observation_space
+        self.single_action_space = self.template.action_space
         self.observation_space = batch_space(self.single_observation_space, B)
         self.action_space = batch_space(self.single_action_space, B)
         c = sc.controller
@@ -106,7 +110,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         self.hint = np.zeros(B)
         self.truth_hint = np.zeros(B)
         self.elapsed = np.zeros(B, int)
-        self.obs = np.zeros((B, self.single.obs_spec.size))
+        self.obs = np.zeros((B, self.template.obs_spec.size))
         self._autoreset = np.zeros(B, bool)
         self._path_s = np.zeros(B)
         self._path_error = np.zeros(B)
@@ -119,8 +123,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
             self._rngs[i], _ = seeding.np_random(seed)
         rng = self._rngs[i]
         run_seed = int(seed) if seed is not None else int(rng.integers(2**31))
-        base = self.single.base_scenario
-        sc, _ = draw_scenario(self.single.randomisation, rng, base, run_seed)
+        base = self.template.base_scenario
+        sc, _ = draw_scenario(self.template.randomisation, rng, base, run_seed)
         be = make_backend(sc)
         self._bodies = be.bodies
         self.X[i] = be.x
@@ -144,7 +148,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         X = self.X[rows]
         st, axles = self._state(X)
         obs, s = observe_batch(st, self.config, self.obstacles[rows, :, :3],
-                               self.single.obs_spec, self.hint[rows])
+                               self.template.obs_spec, self.hint[rows])
         self.obs[rows], self.hint[rows] = obs, s
         path_s, err = self._truth(rows, st)
         marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[rows], axles)
@@ -266,22 +270,22 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         X = self.X[rows]
         st, axles = self._state(X)
         obs, s = observe_batch(st, self.config, self.obstacles[rows, :, :3],
-                               self.single.obs_spec, self.hint[rows])
+                               self.template.obs_spec, self.hint[rows])
         self.obs[rows], self.hint[rows] = obs, s
         path_s, err = self._truth(rows, st)
         marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[rows], axles)
         before = self.judge.last_progress(rows)
         code, final = self.judge.check(rows, st.psi, path_s, err, marv | uav)
         progress = self.judge.last_progress(rows) - before
-        w = self.single.reward_weights
-        sc = self.single.base_scenario
+        w = self.template.reward_weights
+        sc = self.template.base_scenario
         gamma = np.abs(hitch_angles_batch(st.psi)).max(axis=1)
         c = C[rows]
-        e = obs[:, self.single.obs_spec.slices["uav_position_error"]]
+        e = obs[:, self.template.obs_spec.slices["uav_position_error"]]
         d = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] + e[:, 2] * e[:, 2])
         effort = np.sum((c[:, :2] / self._tractor_half) ** 2, axis=1) + \
             np.sum((c[:, 2:] / self._uav_half) ** 2, axis=1)
-        t = {"progress": w.progress * progress / self.single.step_length,
+        t = {"progress": w.progress * progress / self.template.step_length,
              "path_error": -w.path_error * (err / PATH_ERROR_SCALE) ** 2,
              "hitch_margin": -w.hitch_margin * (gamma / sc.run.jackknife_limit) ** 2,
              "effort": -w.effort * effort,
