@@ -32,11 +32,11 @@ class MarvUavParallelEnv(ParallelEnv):
     """
 
     metadata = {"name": "marv_uav_v0", "render_modes": ["rgb_array"], "render_fps": 10}
-    possible_agents = ["marv", "uav"]
 
     def __init__(self, uav_reward: UavRewardWeights | None = None, **kwargs):
         if "action_mode" in kwargs:
             raise ValueError("the two-agent environment has its own actions; drop action_mode")
+        self.possible_agents = ["marv", "uav"]
         self.env = MarvFormationEnv(action_mode="full", **kwargs)
         self.uav_reward = uav_reward or UavRewardWeights()
         self.marv_reward: RewardWeights = self.env.reward_weights
