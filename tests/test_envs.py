@@ -319,7 +319,7 @@ def test_two_agent_rewards_split_the_terms():
     assert info["uav"]["reward_terms"]["effort"] == 0.0  # the UAV asked for nothing
     o = pz.env.outcome
     assert info["uav"]["reward_terms"]["formation"] == pytest.approx(
-        -(o.uav_formation_error / 0.1) ** 2)
+        -min((o.uav_formation_error / 0.1) ** 2, 4.0))
     assert rew["marv"] == pytest.approx(sum(info["marv"]["reward_terms"].values()))
     with pytest.raises(ValueError, match="no action for agent.*uav"):
         pz.step({"marv": acts["marv"]})
@@ -354,7 +354,7 @@ def test_single_agent_terms_are_the_documented_ones_and_sum_to_the_reward():
     assert list(terms) == list(TERMS)
     d = np.linalg.norm(obs[env.obs_spec.slices["uav_position_error"]])
     assert d > 0.01  # the UAV left its formation point
-    assert terms["formation"] == pytest.approx(-(d / FORMATION_SCALE) ** 2, rel=1e-12)
+    assert terms["formation"] == pytest.approx(-min((d / FORMATION_SCALE) ** 2, 4.0), rel=1e-12)
     lo, hi = env.action_space.low, env.action_space.high
     assert terms["effort"] == pytest.approx(-0.01 * np.sum((a / (0.5 * (hi - lo))) ** 2))
     assert r == pytest.approx(sum(terms.values()), abs=1e-12)
@@ -402,3 +402,13 @@ def test_async_vector_env_of_mujoco_envs_equals_single_envs():
             o, r, *_ = env.step(a[i])
         np.testing.assert_array_equal(obs[i], o)
         assert rew[i] == r
+
+
+def test_error_terms_stop_growing_at_their_cap():
+    env = MarvFormationEnv(backend="kinematic")
+    env.reset(seed=0)
+    for _ in range(40):  # the UAV flies off sideways
+        obs, _, _, _, info = env.step(np.array([-0.1, 0.0, 0.0, 1.0, 0.0, 0.0]))
+    d = np.linalg.norm(obs[env.obs_spec.slices["uav_position_error"]])
+    assert d > 0.3
+    assert info["reward_terms"]["formation"] == -4.0 * env.reward_weights.formation

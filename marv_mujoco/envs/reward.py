@@ -13,20 +13,26 @@ from marv_mujoco.status import RunStatus
 # the path speed earns; so the paper's 0.5 m avoidance detours about break even.
 PATH_ERROR_SCALE = 0.5
 FORMATION_SCALE = 0.1  # m: a UAV this far from its formation point costs `formation`
+# The squared-error measures stop growing here (at 1 m of path error, 0.2 m of
+# formation error): a UAV or a PoI far off then costs a bounded amount per step,
+# and the returns stay on the scale of the episode's length.
+ERROR_CAP = 4.0
 
 # Term -> what it measures, per step (the weight multiplies it; penalties are negative).
 TERMS = MappingProxyType({
     "progress": "arc length the true PoI advanced along the path in the direction of travel, "
                 "per \\|V_e\\| T_s (1 at the path speed)",
-    "path_error": "-(e / 0.5 m)^2, e the true PoI's distance to the path",
+    "path_error": "-min((e / 0.5 m)^2, 4), e the true PoI's distance to the path",
     "hitch_margin": "-(max \\|gamma_i\\| / run.jackknife_limit)^2",
     "effort": "-(sum of the squared commands, each as a fraction of its ctrlrange half-width)",
     "jackknife": "-1 at the step a hitch angle passes run.jackknife_limit",
     "collision": "-1 at every step a vehicle touches an obstacle",
-    "formation": "-(d / 0.1 m)^2, d the UAV's measured distance to its formation point",
+    "formation": "-min((d / 0.1 m)^2, 4), d the UAV's measured distance to its formation "
+                 "point",
 })
 UAV_TERMS = MappingProxyType({
-    "formation": "-(d / 0.1 m)^2, d the UAV's measured distance to its formation point",
+    "formation": "-min((d / 0.1 m)^2, 4), d the UAV's measured distance to its formation "
+                 "point",
     "effort": "-(sum of the squared UAV commands, each as a fraction of its ctrlrange "
               "half-width)",
     "collision": "-1 at every step the UAV touches an obstacle",
@@ -40,13 +46,14 @@ class RewardWeights:
     Attributes:
         progress: per |V_e| T_s of arc length the PoI advanced along the path in
             the direction of travel during the step (1 at the path speed).
-        path_error: per (e / 0.5 m)^2, e the true PoI's distance to the path.
+        path_error: per min((e / 0.5 m)^2, ERROR_CAP), e the true PoI's distance
+            to the path.
         hitch_margin: per (max |gamma_i| / run.jackknife_limit)^2.
         effort: per sum of squared commands, each as a fraction of its
             actuator's ctrlrange half-width.
         jackknife: once, when a hitch angle passes run.jackknife_limit.
         collision: once per step with a vehicle touching an obstacle.
-        formation: per (d / 0.1 m)^2, d the UAV's measured distance to its
+        formation: per min((d / 0.1 m)^2, ERROR_CAP), d the UAV's measured distance to its
             formation point (the single-agent reward only; the two-agent
             environment gives it to the ``uav`` agent).
     """
@@ -71,7 +78,8 @@ class UavRewardWeights:
     """Weights of the ``uav`` agent's reward terms (the two-agent environment).
 
     Attributes:
-        formation: per (d / 0.1 m)^2, d the UAV's distance to its formation point.
+        formation: per min((d / 0.1 m)^2, ERROR_CAP), d the UAV's distance to its
+            formation point.
         effort: per sum of squared UAV commands, each as a fraction of its
             ctrlrange half-width.
         collision: once per step with the UAV touching an obstacle.
@@ -126,7 +134,7 @@ def marv_terms(o: StepOutcome, w: RewardWeights, step_length: float,
     """
     return {
         "progress": w.progress * o.progress / step_length,
-        "path_error": -w.path_error * (o.path_error / PATH_ERROR_SCALE) ** 2,
+        "path_error": -w.path_error * min((o.path_error / PATH_ERROR_SCALE) ** 2, ERROR_CAP),
         "hitch_margin": -w.hitch_margin * (o.max_gamma / jackknife_limit) ** 2,
         "effort": -w.effort * o.tractor_effort,
         "jackknife": -w.jackknife if o.status is RunStatus.JACKKNIFE else 0.0,
@@ -137,7 +145,8 @@ def marv_terms(o: StepOutcome, w: RewardWeights, step_length: float,
 def uav_terms(o: StepOutcome, w: UavRewardWeights) -> dict[str, float]:
     """The ``uav`` agent's signed terms: its formation error, effort and contacts."""
     return {
-        "formation": -w.formation * (o.uav_formation_error / FORMATION_SCALE) ** 2,
+        "formation": -w.formation * min((o.uav_formation_error / FORMATION_SCALE) ** 2,
+                                        ERROR_CAP),
         "effort": -w.effort * o.uav_effort,
         "collision": -w.collision if o.uav_contact else 0.0,
     }
@@ -153,5 +162,6 @@ def reward_terms(o: StepOutcome, w: RewardWeights, step_length: float,
     terms = marv_terms(o, w, step_length, jackknife_limit)
     terms["effort"] = -w.effort * (o.tractor_effort + o.uav_effort)
     terms["collision"] = -w.collision if (o.marv_contact or o.uav_contact) else 0.0
-    terms["formation"] = -w.formation * (o.uav_formation_error / FORMATION_SCALE) ** 2
+    terms["formation"] = -w.formation * min((o.uav_formation_error / FORMATION_SCALE) ** 2,
+                                            ERROR_CAP)
     return terms

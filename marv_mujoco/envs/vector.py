@@ -34,7 +34,7 @@ from . import batch_judge as bj
 from .formation_env import MarvFormationEnv
 from .observation import BatchState, ObservationSpec, observe_batch
 from .randomise import Randomisation, draw_scenario
-from .reward import FORMATION_SCALE, PATH_ERROR_SCALE, TERMS, RewardWeights
+from .reward import ERROR_CAP, FORMATION_SCALE, PATH_ERROR_SCALE, TERMS, RewardWeights
 
 _STATUS = np.array(["", *(c.value for c in bj.CODES)], dtype=object)  # by code + 1
 
@@ -286,12 +286,12 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         effort = np.sum((c[:, :2] / self._tractor_half) ** 2, axis=1) + \
             np.sum((c[:, 2:] / self._uav_half) ** 2, axis=1)
         t = {"progress": w.progress * progress / self.template.step_length,
-             "path_error": -w.path_error * (err / PATH_ERROR_SCALE) ** 2,
+             "path_error": -w.path_error * np.minimum((err / PATH_ERROR_SCALE) ** 2, ERROR_CAP),
              "hitch_margin": -w.hitch_margin * (gamma / sc.run.jackknife_limit) ** 2,
              "effort": -w.effort * effort,
              "jackknife": np.where(code == bj.JACKKNIFE, -w.jackknife, 0.0),
              "collision": np.where(marv | uav, -w.collision, 0.0),
-             "formation": -w.formation * (d / FORMATION_SCALE) ** 2}
+             "formation": -w.formation * np.minimum((d / FORMATION_SCALE) ** 2, ERROR_CAP)}
         total = np.zeros(len(rows))
         for name, v in t.items():
             terms[name][rows] = v
