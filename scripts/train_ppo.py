@@ -9,7 +9,8 @@ and the obstacles drawn at every reset, normalising observations and rewards,
 and then drives
 the nominal ``paper-circle`` once with the trained policy and once with
 ``PaperPolicy``, on the kinematic backend, and writes both outcomes to
-OUT/ppo.json (and the policy to OUT/ppo.zip).
+OUT/ppo.json (and the policy to OUT/ppo.zip, its observation normalisation to
+OUT/vecnormalize.pkl).
 """
 
 from __future__ import annotations
@@ -134,6 +135,7 @@ def main():
     model.learn(total_timesteps=args.timesteps)
     train_s = time.perf_counter() - t0
     model.save(out / "ppo.zip")
+    norm.save(str(out / "vecnormalize.pkl"))  # the observation statistics the policy needs
     norm.training = False
 
     low_mid, half = vec._mid, vec._half
