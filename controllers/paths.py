@@ -181,13 +181,13 @@ class _SampledPath:
         object.__setattr__(self, "_phi", phi)
         object.__setattr__(self, "_kappa", kappa)
         # Segment midpoints' arc lengths, and a band of consecutive segments wider
-        # than any search window's run (``closest_batch``).
+        # than any search window's run (``closest_batch``): midpoints lie at least
+        # the shortest segment apart, so a window of 2 search_window holds at
+        # most 2 search_window / min(ds) + 1 of them.
         mid = 0.5 * (s[:-1] + s[1:])
-        ext = np.concatenate([mid, mid + s[-1]]) if self.closed else mid
-        run = np.searchsorted(ext, ext[:len(mid)] + 2 * self.search_window, side="right") - \
-            np.arange(len(mid))
         object.__setattr__(self, "_mid", mid)
-        object.__setattr__(self, "_band", int(min(run.max() + 4, len(mid))))
+        object.__setattr__(self, "_band", min(int(2 * self.search_window / ds.min()) + 4,
+                                              len(mid)))
 
     @property
     def length(self) -> float:
@@ -261,8 +261,11 @@ class _SampledPath:
         lo = (np.mod(hint - self.search_window, L) if self.closed
               else hint - self.search_window)
         start = np.searchsorted(mid, lo, side="left") - 2
+        if not self.closed:  # keep the whole band on the path: clipping would shorten it
+            start = np.clip(start, 0, n_seg - band)
         idx = start[:, None] + np.arange(band)
-        idx = np.sort(np.mod(idx, n_seg) if self.closed else np.clip(idx, 0, n_seg - 1), axis=1)
+        if self.closed:
+            idx = np.sort(np.mod(idx, n_seg), axis=1)
         d = mid[idx] - hint[:, None]
         if self.closed:
             d = (d + 0.5 * L) % L - 0.5 * L

@@ -89,7 +89,39 @@ SPECIFIC = (
      "endpoint=None is falsy, the same as endpoint=False"),
     (r"x_polyline_path__[\s\S]*\+.*np\.vstack\(\[wp, wp\[:2\]\]\)",
      "the extra point repeats the first segment, which the same check has already passed"),
+    (r"x_hitch_angles_batch__[\s\S]*\+.*wrap = ~\(np\.abs\(d\) <= math\.pi\)",
+     "at |d| = pi exactly math.remainder(d, 2 pi) is d itself (the half-way case rounds to "
+     "n = 0): wrapping it or not gives the same value"),
+    (r"CirclePathǁclosest_batch__[\s\S]*\+\s+(None, len\(x\)\)|float, \))",
+     "np.fromiter's dtype None is float64, and its count only sizes the array in advance"),
+    (r"_SampledPathǁat_batch__[\s\S]*\+.*np\.clip\(np\.searchsorted\(self\._s, s, "
+     r"side=\"right\"\) - 1, None,",
+     "s is clamped to [0, L] first, so searchsorted(..., side='right') - 1 is never below 0"),
+    (r"_SampledPathǁat_batch__[\s\S]*\+.*t = np\.where\(seg (>=? 0, .*(None|2\.0|1\.0\), 1\.0)"
+     r"\)|>= 0)|_SampledPathǁat_batch__[\s\S]*\+.*np\.where\(seg >= 0, seg, 1\.0\)",
+     "every segment has a positive length (polyline_path rejects repeated waypoints; the "
+     "sampled curves have distinct consecutive samples), so the else branch is never taken"),
+    (r"_SampledPathǁ__post_init____[\s\S]*\+.*\"_band\", min\(int\((3 \* self\.search_window "
+     r"/ ds\.min\(\)\) \+ 4|2 \* self\.search_window / ds\.min\(\)\) \+ 5)",
+     "a wider band only costs time: the mask selects exactly the segments of the window"),
+    (r"_SampledPathǁclosest_batch__[\s\S]*\+.*np\.searchsorted\(mid, lo, \) - 2",
+     "side='left' is searchsorted's default"),
+    (r"_SampledPathǁclosest_batch__[\s\S]*\+.*np\.searchsorted\(mid, lo, side=\"left\"\) - 3",
+     "a band that starts one segment lower still holds the window's run: its margin is 4"),
+    (r"_SampledPathǁclosest_batch__[\s\S]*\+.*np\.sort\(np\.mod\(idx, n_seg\), \)$",
+     "np.sort's default axis is the last, the rows' axis here"),
+    (r"_SampledPathǁclosest_batch__[\s\S]*\+\s+d = \(d (- 0\.5|\+ 1\.5) \* L\) % L - 0\.5 \* L",
+     "wrapping to (-L/2, L/2]: adding -L/2 or 3L/2 instead of L/2 is the same modulo L"),
+    (r"_SampledPathǁclosest_batch__[\s\S]*\+\s+inside = np\.abs\(d\) < self\.search_window",
+     "strict against non-strict: they differ only where the two sides are equal to the last "
+     "bit (a guard's threshold, a hysteresis level, a window's edge, a 2^-53 draw), which no "
+     "state reaches"),
+    (r"_SampledPathǁclosest_batch__[\s\S]*\+.*self\.closest\(float\(x\[r\]\), "
+     r"float\(y\[r\]\), \)",
+     "closest's hint defaults to None"),
     # stack.py
+    (r"x_step__[\s\S]*\+.*np\.array\(poi_velocity, (None)?\)",
+     "the PoI velocity arrives as floats, so the array is float64 without the dtype too"),
     (r"x_step__[\s\S]*\+.*if nv >= v_cap",
      "at |v| = v_cap the scale factor v_cap / |v| is 1.0 exactly"),
     # sensing.py

@@ -188,16 +188,45 @@ def test_closest_on_a_closed_path_searches_across_the_seam():
     assert back.s == pytest.approx(c.length - 0.5)
 
 
-@pytest.mark.parametrize("name", list(PATHS))
+T = np.linspace(0, 2 * np.pi, 800, endpoint=False)
+U = np.linspace(-1, 1, 400, endpoint=False)
+# Built inside the test (so that a change to a path's construction is seen by
+# the tests that use it), with a long open polyline whose search window holds
+# only part of it.
+BATCH_PATHS = {
+    "circle": lambda: paths.CirclePath(0.5, -0.2, 2.0),
+    "line": lambda: paths.LinePath(1.0, 2.0, 0.6),
+    "figure-eight": lambda: paths.figure_eight_path(0.0, 0.0, 3.0),
+    "polyline": lambda: paths.polyline_path([(0, 0), (3, 0), (3, 2), (-1, 3)]),
+    "closed-polyline": lambda: paths.polyline_path([(0, 0), (3, 0), (3, 2)], closed=True),
+    "open-wave": lambda: paths.polyline_path(
+        np.column_stack([np.linspace(-4, 4, 300), 1.5 * np.sin(np.linspace(0, 12, 300))])),
+    # Shorter than its window, with its ends close: every segment is searched.
+    "short-u": lambda: paths.polyline_path([(0, 0), (0.5, 0), (0.5, 0.5), (0, 0.5)]),
+    # A window of 2 m, and a closed path whose densest samples straddle its seam.
+    "wide-window": lambda: paths._SampledPath(
+        np.column_stack([3 * np.sin(T), 3 * np.sin(T) * np.cos(T)]), True, search_window=2.0),
+    "dense-seam": lambda: paths.polyline_path(np.roll(
+        3 * np.column_stack([np.cos(np.pi * U ** 3), np.sin(np.pi * U ** 3)]), -200, axis=0),
+        closed=True),
+}
+
+
+@pytest.mark.parametrize("name", list(BATCH_PATHS))
 def test_batch_path_queries_equal_the_single_ones(name):
-    path = PATHS[name]
+    path = BATCH_PATHS[name]()
     rng = np.random.default_rng(1)
     n = 600
     x, y = rng.uniform(-4, 4, n), rng.uniform(-3, 3, n)
     length = path.length if math.isfinite(path.length) else 20.0
-    hint = rng.uniform(0, length, n)
+    # Hints near the true closest point, as a tracked PoI gives, and anywhere.
+    near = np.array([path.closest(a, b, None).s for a, b in zip(x, y, strict=True)])
+    hint = np.where(np.arange(n) % 2 == 0, near + rng.normal(0, 0.3, n),
+                    rng.uniform(0, length, n))
     got = path.closest_batch(x, y, hint)
     s = rng.uniform(-2 * length, 2 * length, n)
+    if hasattr(path, "_s"):  # exactly on the samples too, where a segment begins
+        s[:50] = path._s[rng.integers(0, len(path._s), 50)]
     at = path.at_batch(s)
     for i in range(n):
         want, want_at = path.closest(x[i], y[i], hint[i]), path.at(s[i])
