@@ -160,9 +160,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                                "randomisation")
         return path_s, err
 
-    def _truth(self, rows: np.ndarray, st: BatchState) -> tuple[np.ndarray, np.ndarray]:
-        cp = self.config.path.closest_batch(st.poi[:, 0], st.poi[:, 1],
-                                                         self.truth_hint[rows])
+    def _truth(self, rows, st: BatchState) -> tuple[np.ndarray, np.ndarray]:
+        cp = self.config.path.closest_batch(st.poi[:, 0], st.poi[:, 1], self.truth_hint[rows])
         self.truth_hint[rows] = cp.s
         return cp.s, np.hypot(cp.x - st.poi[:, 0], cp.y - st.poi[:, 1])
 
@@ -267,20 +266,22 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         return self.obs.copy(), rewards, term, trunc, infos
 
     def _live_step(self, rows, C, rewards, term, trunc, status, terms):
-        X = self.X[rows]
+        # All rows live is the common case: views instead of fancy-indexed copies.
+        sel = slice(None) if len(rows) == self.num_envs else rows
+        X = self.X[sel]
         st, axles = self._state(X)
-        obs, s = observe_batch(st, self.config, self.obstacles[rows, :, :3],
-                               self.template.obs_spec, self.hint[rows])
-        self.obs[rows], self.hint[rows] = obs, s
-        path_s, err = self._truth(rows, st)
-        marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[rows], axles)
+        obs, s = observe_batch(st, self.config, self.obstacles[sel, :, :3],
+                               self.template.obs_spec, self.hint[sel])
+        self.obs[sel], self.hint[sel] = obs, s
+        path_s, err = self._truth(sel, st)
+        marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[sel], axles)
         before = self.judge.last_progress(rows)
         code, final = self.judge.check(rows, st.psi, path_s, err, marv | uav)
         progress = self.judge.last_progress(rows) - before
         w = self.template.reward_weights
         sc = self.template.base_scenario
         gamma = np.abs(hitch_angles_batch(st.psi)).max(axis=1)
-        c = C[rows]
+        c = C[sel]
         e = obs[:, self.template.obs_spec.slices["uav_position_error"]]
         d = np.sqrt(e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1] + e[:, 2] * e[:, 2])
         effort = np.sum((c[:, :2] / self._tractor_half) ** 2, axis=1) + \
@@ -294,13 +295,13 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
              "formation": -w.formation * np.minimum((d / FORMATION_SCALE) ** 2, ERROR_CAP)}
         total = np.zeros(len(rows))
         for name, v in t.items():
-            terms[name][rows] = v
+            terms[name][sel] = v
             total = total + v
-        rewards[rows] = total
+        rewards[sel] = total
         ended = code != bj.NONE
-        term[rows] = ended
-        tr = ~ended & (self.elapsed[rows] >= self.n_steps)
-        trunc[rows] = tr
+        term[sel] = ended
+        tr = ~ended & (self.elapsed[sel] >= self.n_steps)
+        trunc[sel] = tr
         fin = np.where(ended, final, np.where(tr, self.judge.final(rows), bj.NONE))
-        status[rows] = _STATUS[fin + 1]
+        status[sel] = _STATUS[fin + 1]
         return path_s, err
