@@ -201,7 +201,7 @@ class MarvFormationEnv(gym.Env):
             self._ended = f"diverged: {exc}"
             info = {"status": RunStatus.DIVERGED.value, "reason": self._ended,
                     "reward_terms": {}}
-            return np.nan_to_num(self._obs_or_zero()), 0.0, True, False, info
+            return np.nan_to_num(self._obs), 0.0, True, False, info
         verdict = self._judge(commands)
         err = self._obs[self.obs_spec.slices["uav_position_error"]]
         self.outcome = StepOutcome(
@@ -225,9 +225,6 @@ class MarvFormationEnv(gym.Env):
             status, self._ended = p.judge.final(f"ran the full {p.n_steps * p.sample_time:g} s")
             info.update(status=status.value, reason=self._ended)
         return self._obs.copy(), float(sum(terms.values())), terminated, truncated, info
-
-    def _obs_or_zero(self) -> np.ndarray:
-        return self._obs.copy() if hasattr(self, "_obs") else np.zeros(self.obs_spec.size)
 
     def _info(self, verdict, terms: dict, drawn: dict, executed: Commands | None = None) -> dict:
         info = {"status": "" if verdict is None else verdict.status.value,

@@ -143,16 +143,26 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                         X[:, k + 4:k + 7], X[:, k + 3])
         return st, axles
 
+    def _observe_and_judge(self, rows: np.ndarray, sel):
+        """Observe rows (``sel`` indexes them: rows or a slice of all) and make their check.
+
+        Returns:
+            (states, observations, path_s, path_error, MARV contact, UAV contact,
+            verdict code, status code) of the rows.
+        """
+        X = self.X[sel]
+        st, axles = self._state(X)
+        obs, s = observe_batch(st, self.config, self.obstacles[sel, :, :3],
+                               self.template.obs_spec, self.hint[sel])
+        self.obs[sel], self.hint[sel] = obs, s
+        path_s, err = self._truth(sel, st)
+        marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[sel], axles)
+        code, final = self.judge.check(rows, st.psi, path_s, err, marv | uav)
+        return st, obs, path_s, err, marv, uav, code, final
+
     def _begin(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Observe and judge freshly reset rows (``MarvFormationEnv.reset``'s first check)."""
-        X = self.X[rows]
-        st, axles = self._state(X)
-        obs, s = observe_batch(st, self.config, self.obstacles[rows, :, :3],
-                               self.template.obs_spec, self.hint[rows])
-        self.obs[rows], self.hint[rows] = obs, s
-        path_s, err = self._truth(rows, st)
-        marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[rows], axles)
-        code, _ = self.judge.check(rows, st.psi, path_s, err, marv | uav)
+        _, _, path_s, err, _, _, code, _ = self._observe_and_judge(rows, rows)
         if np.any(code != bj.NONE):
             i = int(rows[np.argmax(code != bj.NONE)])
             what = bj.CODES[int(code[code != bj.NONE][0])].value
@@ -268,15 +278,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
     def _live_step(self, rows, C, rewards, term, trunc, status, terms):
         # All rows live is the common case: views instead of fancy-indexed copies.
         sel = slice(None) if len(rows) == self.num_envs else rows
-        X = self.X[sel]
-        st, axles = self._state(X)
-        obs, s = observe_batch(st, self.config, self.obstacles[sel, :, :3],
-                               self.template.obs_spec, self.hint[sel])
-        self.obs[sel], self.hint[sel] = obs, s
-        path_s, err = self._truth(sel, st)
-        marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[sel], axles)
         before = self.judge.last_progress(rows)
-        code, final = self.judge.check(rows, st.psi, path_s, err, marv | uav)
+        st, obs, path_s, err, marv, uav, code, final = self._observe_and_judge(rows, sel)
         progress = self.judge.last_progress(rows) - before
         w = self.template.reward_weights
         sc = self.template.base_scenario
