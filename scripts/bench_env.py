@@ -55,49 +55,9 @@ def env_episode(backend: str) -> tuple[float, float]:
             return t_env / n, t_pol / n
 
 
-def single_rate(steps: int) -> float:
-    """Steps per second of one kinematic env under a fixed action (autoreset by hand)."""
-    env = MarvFormationEnv("paper-circle", backend="kinematic")
-    env.reset(seed=0)
-    t = time.perf_counter()
-    for _ in range(steps):
-        _, _, term, trunc, _ = env.step(REVERSE)
-        if term or trunc:
-            env.reset()
-    return steps / (time.perf_counter() - t)
-
-
-def batch_rate(B: int, steps: int) -> float:
-    """Environment steps per second of the batched env (B per call)."""
-    venv = MarvFormationVectorEnv(B, "paper-circle")
-    venv.reset(seed=0)
-    actions = np.tile(REVERSE, (B, 1))
-    venv.step(actions)
-    t = time.perf_counter()
-    for _ in range(steps):
-        venv.step(actions)
-    return steps * B / (time.perf_counter() - t)
-
-
-def async_rate(workers: int, steps: int) -> float:
-    """Environment steps per second of MuJoCo envs in worker processes."""
-    import gymnasium as gym
-    venv = gym.vector.AsyncVectorEnv(
-        [lambda: MarvFormationEnv("paper-circle", backend="mujoco")] * workers)
-    try:
-        venv.reset(seed=0)
-        actions = np.tile(REVERSE, (workers, 1))
-        venv.step(actions)
-        t = time.perf_counter()
-        for _ in range(steps):
-            venv.step(actions)
-        return steps * workers / (time.perf_counter() - t)
-    finally:
-        venv.close()
-
-
-def mujoco_rate(steps: int) -> float:
-    env = MarvFormationEnv("paper-circle", backend="mujoco")
+def env_rate(backend: str, steps: int) -> float:
+    """Steps per second of one env under a fixed action (reset by hand at an end)."""
+    env = MarvFormationEnv("paper-circle", backend=backend)
     env.reset(seed=0)
     env.step(REVERSE)
     t = time.perf_counter()
@@ -106,6 +66,28 @@ def mujoco_rate(steps: int) -> float:
         if term or trunc:
             env.reset()
     return steps / (time.perf_counter() - t)
+
+
+def vector_rate(venv, steps: int) -> float:
+    """Environment steps per second of a vector env under a fixed action (it autoresets)."""
+    venv.reset(seed=0)
+    actions = np.tile(REVERSE, (venv.num_envs, 1))
+    venv.step(actions)
+    t = time.perf_counter()
+    for _ in range(steps):
+        venv.step(actions)
+    return steps * venv.num_envs / (time.perf_counter() - t)
+
+
+def async_rate(workers: int, steps: int) -> float:
+    """Environment steps per second of MuJoCo envs in worker processes."""
+    import gymnasium as gym
+    venv = gym.vector.AsyncVectorEnv(
+        [lambda: MarvFormationEnv("paper-circle", backend="mujoco")] * workers)
+    try:
+        return vector_rate(venv, steps)
+    finally:
+        venv.close()
 
 
 def main():
@@ -137,20 +119,21 @@ def main():
               f"{e / r:12.2f} {(e + p) / r:21.2f}")
 
     print("\n2. batched kinematic env against one kinematic env (steps/s, 1 core)")
-    single = max(single_rate(1000) for _ in range(args.repeats))
+    single = max(env_rate("kinematic", 1000) for _ in range(args.repeats))
     print(f"{'B':>6} {'steps/s':>10} {'x single':>9}   (single: {single:.0f} steps/s)")
     for B in (int(b) for b in args.batches.split(",")):
         steps = max(20, 4000 // B)
-        rate = max(batch_rate(B, steps) for _ in range(args.repeats))
+        rate = max(vector_rate(MarvFormationVectorEnv(B, "paper-circle"), steps)
+                   for _ in range(args.repeats))
         print(f"{B:6d} {rate:10.0f} {rate / single:9.1f}")
-    single_after = max(single_rate(1000) for _ in range(args.repeats))
+    single_after = max(env_rate("kinematic", 1000) for _ in range(args.repeats))
     print(f"(single again at the end: {single_after:.0f} steps/s)")
 
     if not args.no_async:
         if cores:
             os.sched_setaffinity(0, set(cores))
         print("\n3. MuJoCo env: AsyncVectorEnv with 2 workers against one env (steps/s)")
-        one = max(mujoco_rate(300) for _ in range(args.repeats))
+        one = max(env_rate("mujoco", 300) for _ in range(args.repeats))
         two = max(async_rate(2, 300) for _ in range(args.repeats))
         print(f"one env {one:.0f}, 2 workers {two:.0f}: x{two / one:.2f} (cores: {len(cores)})")
 
