@@ -58,9 +58,8 @@ def make_backend(sc: Scenario):
         return MujocoBackend(sc, tractor, gamma, uav_pos, uav_yaw)
     if sc.run.backend == "kinematic":
         c = sc.controller
-        pioneer, trailer, uav = robots.pioneer(), robots.trailer(), robots.bebop()
-        fps = [pioneer.footprint] + [trailer.footprint] * c.geometry.n_trailers
-        bodies = Bodies(sc.obstacles, tuple((f.rear, f.front, f.half_width) for f in fps),
+        uav = robots.bebop()
+        bodies = Bodies(sc.obstacles, robots.chain_hull(c.geometry.n_trailers),
                         (uav.footprint.rear, uav.footprint.front, uav.footprint.half_width),
                         uav.hull_half_height)
         return KinematicBackend(c.geometry, c.pioneer, c.bebop, tractor, gamma, uav_pos,

@@ -82,6 +82,7 @@ class Pioneer:
         track: m, wheel track d.
         footprint: the chassis between its ends, as wide as the tyres' outer faces.
         chassis_rear: m, x of the chassis' rear face (the hitch must lie behind it).
+        hull: the collision geoms seen from above (``collision_hull``), about the axle.
         servo_kv: (forward N s/m, turn N m s/rad) gains of the drive's velocity servos.
         ctrl_range: ((u low, w low), (u high, w high)): the drive's input range, the
             actuators' ctrlrange (m/s, rad/s of command).
@@ -91,6 +92,7 @@ class Pioneer:
     track: float
     footprint: Footprint
     chassis_rear: float
+    hull: tuple[Footprint, ...]
     servo_kv: tuple[float, float]
     ctrl_range: tuple[tuple[float, ...], tuple[float, ...]]
 
@@ -106,6 +108,7 @@ class Trailer:
         wheel_offset: m, lateral offset of each wheel from the centre line.
         hitch_height: m, height of the hitch (the model's origin) above the ground.
         footprint: the box, as wide as the tyres' outer faces, about the axle.
+        hull: the collision geoms seen from above (``collision_hull``), about the axle.
     """
 
     box_half_length: float
@@ -114,6 +117,7 @@ class Trailer:
     wheel_offset: float
     hitch_height: float
     footprint: Footprint
+    hull: tuple[Footprint, ...]
 
 
 @dataclass(frozen=True)
@@ -136,6 +140,43 @@ class Bebop:
     ctrl_range: tuple[tuple[float, ...], tuple[float, ...]]
 
 
+def collision_hull(root: ET.Element, body: str, collision_class: str,
+                   axle_x: float) -> tuple[Footprint, ...]:
+    """A body's collision geoms seen from above, as rectangles centred on its centre line.
+
+    A box is its own rectangle; a sphere (a tyre) its bounding square. Each is
+    mirrored about the centre line (the robots are symmetric) and a rectangle
+    inside another is dropped. Only unrotated box and sphere geoms occur.
+
+    Args:
+        root: the robot's MJCF.
+        body: the root body's name.
+        collision_class: the default class of its collision geoms.
+        axle_x: m, x of the axle midpoint in the body's frame.
+
+    Returns:
+        Rectangles (rear, front, half_width), m, about the axle midpoint.
+    """
+    rects = set()
+
+    def walk(el: ET.Element, x: float, y: float) -> None:
+        for child in el:
+            if child.tag == "body":
+                bx, by = _floats(child, "pos")[:2] if "pos" in child.attrib else (0.0, 0.0)
+                walk(child, x + bx, y + by)
+            elif child.tag == "geom" and child.get("class") == collision_class:
+                gx, gy = _floats(child, "pos")[:2] if "pos" in child.attrib else (0.0, 0.0)
+                size = _floats(child, "size")
+                sx, sy = (size[0], size[1]) if child.get("type") == "box" else (size[0], size[0])
+                cx, cy = x + gx - axle_x, abs(y + gy)
+                rects.add((round(cx - sx, 9), round(cx + sx, 9), round(cy + sy, 9)))
+
+    walk(_named(root, "body", body), 0.0, 0.0)
+    keep = [r for r in rects if not any(o != r and o[0] <= r[0] and r[1] <= o[1] and r[2] <= o[2]
+                                        for o in rects)]
+    return tuple(Footprint(*r) for r in sorted(keep))
+
+
 @functools.cache
 def pioneer() -> Pioneer:
     """The Pioneer's numbers, read from its MJCF."""
@@ -147,8 +188,10 @@ def pioneer() -> Pioneer:
     tyre_half = _floats(_named(root, "geom", "left_tire_visual"), "size")[1]
     kv = tuple(-_floats(_named(root, "general", a), "biasprm")[2] for a in ("drive_u", "drive_w"))
     rear = cx[0] - size[0]
+    axle_x = _floats(_named(root, "site", "axle"), "pos")[0]
     return Pioneer(r, left - right, Footprint(rear, cx[0] + size[0], left + tyre_half),
-                   rear, kv, _ctrl_range(root, ("drive_u", "drive_w")))
+                   rear, collision_hull(root, "tractor", "p3dx_collision", axle_x), kv,
+                   _ctrl_range(root, ("drive_u", "drive_w")))
 
 
 @functools.cache
@@ -158,9 +201,10 @@ def trailer() -> Trailer:
     box = _floats(_named(root, "geom", "box"), "size")
     r = _floats(_named(root, "geom", "left_tire"), "size")[0]
     y = _floats(_named(root, "body", "left_wheel"), "pos")[1]
-    axle_z = _floats(_named(root, "site", "axle"), "pos")[2]
+    axle = _floats(_named(root, "site", "axle"), "pos")
     tyre_half = _floats(_named(root, "geom", "left_tire_visual"), "size")[1]
-    return Trailer(box[0], box[1], r, y, r - axle_z, Footprint(-box[0], box[0], y + tyre_half))
+    return Trailer(box[0], box[1], r, y, r - axle[2], Footprint(-box[0], box[0], y + tyre_half),
+                   collision_hull(root, "body", "trailer_collision", axle[0]))
 
 
 @functools.cache
@@ -187,6 +231,25 @@ def scene_qpos_size(n_trailers: int) -> int:
     """Qpos size of a composed scene: the Pioneer, N trailers and the quadrotor."""
     return (_qpos_size(PIONEER_XML) + n_trailers * _qpos_size(TRAILER_XML)
             + _qpos_size(BEBOP_XML))
+
+
+def chain_hull(n_trailers: int) -> tuple[tuple[int, float, float, float], ...]:
+    """The chain's collision hull: (element, rear, front, half_width) rectangles, m.
+
+    Each rectangle is about its element's axle midpoint (x forward), element 0
+    the tractor and 1..N the trailers. Both backends' contact checks and the
+    controller's element tasks use these.
+
+    Args:
+        n_trailers: N.
+
+    Returns:
+        The parts, tractor first.
+    """
+    parts = [(0, f.rear, f.front, f.half_width) for f in pioneer().hull]
+    for i in range(1, n_trailers + 1):
+        parts += [(i, f.rear, f.front, f.half_width) for f in trailer().hull]
+    return tuple(parts)
 
 
 def chain_half_width() -> float:

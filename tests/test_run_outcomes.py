@@ -32,18 +32,21 @@ def test_driving_into_an_obstacle_is_a_collision_that_ends_the_run(backend):
         assert res.log.arrays()["obstacle_contact"][-1, 0]
 
 
-def test_the_kinematic_contact_is_the_footprint_reaching_the_obstacle():
+def test_the_kinematic_contact_is_the_hull_reaching_the_obstacle():
+    """The first contact row is the first where a rectangle of the collision hull (the
+    MJCF's collision geoms seen from above: chassis, box, tyres) reaches the obstacle."""
     sc = paper(**{"run.backend": "kinematic", "ablation.avoidance": False})
     log = simulate(sc).log.arrays()
     from marv_mujoco.models import robots
-    fps = [robots.pioneer().footprint] + [robots.trailer().footprint] * 2
-    fp = [(f.rear, f.front, f.half_width) for f in fps]
+    hull = robots.chain_hull(2)
+    elem, rects = [e for e, *_ in hull], [r for _, *r in hull]
     o = sc.obstacles[0]
 
     def gap(k):
         axles = np.vstack([log["tractor_pose"][k, :2], log["trailer_poses"][k, :, :2]])
         psi = np.concatenate([[log["tractor_pose"][k, 2]], log["trailer_poses"][k, :, 2]])
-        return chain.footprint_distances(axles, psi, fp, (o.x, o.y)).min() - o.radius
+        return chain.footprint_distances(axles[elem], psi[elem], rects, (o.x, o.y)).min() \
+            - o.radius
 
     assert gap(-1) < 0.0 < gap(-2)  # the last row is the first one touching
 

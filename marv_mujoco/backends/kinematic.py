@@ -29,14 +29,15 @@ class Bodies:
 
     Attributes:
         obstacles: the true obstacles.
-        footprints: (N+1) (rear, front, half_width) rectangles, m, tractor first,
-            each about its axle midpoint (``models.robots``).
+        hull: the chain's collision hull, (element, rear, front, half_width)
+            rectangles, m, each about its element's axle midpoint, element 0 the
+            tractor (``models.robots.chain_hull``).
         uav_footprint: (rear, front, half_width) of the UAV's hull about its centre, m.
         uav_half_height: m, half the UAV hull's height.
     """
 
     obstacles: tuple[Obstacle, ...] = ()
-    footprints: tuple[tuple[float, float, float], ...] = ()
+    hull: tuple[tuple[int, float, float, float], ...] = ()
     uav_footprint: tuple[float, float, float] = (0.0, 0.0, 0.0)
     uav_half_height: float = 0.0
 
@@ -44,9 +45,9 @@ class Bodies:
 def chain_reach(geometry: MarvGeometry, bodies: Bodies) -> float:
     """No part of the chain lies farther than this from the tractor's axle, m.
 
-    A cheap first test before the footprints in the contact checks.
+    A cheap first test before the hull in the contact checks.
     """
-    corners = [math.hypot(max(-r, f), w) for r, f, w in bodies.footprints]
+    corners = [math.hypot(max(-r, f), w) for _, r, f, w in bodies.hull]
     return sum(geometry.hitch_offsets) + sum(geometry.trailer_lengths) + \
         max(corners, default=0.0)
 
@@ -63,7 +64,7 @@ class KinematicBackend:
         uav_pos: (3,) initial UAV position, m.
         uav_yaw: initial UAV yaw, rad.
         dt: RK4 step, s (at most 0.01).
-        bodies: the footprints and obstacles of the contact check (none by default).
+        bodies: the hull and obstacles of the contact check (none by default).
     """
 
     name = "kinematic"
@@ -152,10 +153,11 @@ class KinematicBackend:
         return {}
 
     def obstacle_contacts(self) -> tuple[Contact, ...]:
-        """Footprints overlapping an obstacle's disc (the UAV: below its top, too).
+        """Hull rectangles overlapping an obstacle's disc (the UAV: below its top, too).
 
         The ideal backend has no bodies to collide; it reports a contact where a
-        body's footprint rectangle (``Bodies``) reaches into an obstacle.
+        rectangle of an element's collision hull (``Bodies``) reaches into an
+        obstacle, one per element.
         """
         b = self.bodies
         x, n, k = self.x, self._n, self._n + 5
@@ -168,10 +170,13 @@ class KinematicBackend:
         axles = chain.axle_positions(x[0], x[1], psi, self.geom)
         names = ["tractor", *(f"trailer {i}" for i in range(1, n + 1))]
         out = []
+        elem = [e for e, *_ in b.hull]
+        rects = [r for _, *r in b.hull]
         for j in near:
             o = b.obstacles[j]
-            d = chain.footprint_distances(axles, psi, b.footprints, (o.x, o.y))
-            out += [Contact(j, names[i]) for i in np.nonzero(d < o.radius)[0]]
+            d = chain.footprint_distances(axles[elem], np.asarray(psi)[elem], rects, (o.x, o.y))
+            hit = sorted({elem[i] for i in np.nonzero(d < o.radius)[0]})
+            out += [Contact(j, names[i]) for i in hit]
         for j in low:
             o = b.obstacles[j]
             if chain.footprint_distances([x[k:k + 2]], [x[k + 3]], [b.uav_footprint],

@@ -198,7 +198,7 @@ class BatchKinematics:
 
         Args:
             X: (B, size) states.
-            bodies: the footprints (its obstacles are ignored).
+            bodies: the hull (its obstacles are ignored).
             obstacles: (B, M, 4) per-row obstacles (x, y, radius, height).
             axles: the rows' axles, if computed already.
 
@@ -220,10 +220,11 @@ class BatchKinematics:
         if len(rows):
             axles = self.axles(X[rows]) if axles is None else axles[rows]
             psi = X[rows][:, self.layout.psi]
-            fp = np.asarray(bodies.footprints, float)
-            c, s = np.cos(psi)[:, None, :], np.sin(psi)[:, None, :]
-            dx = ox[rows, :, None] - axles[:, None, :, 0]
-            dy = oy[rows, :, None] - axles[:, None, :, 1]
+            elem = [e for e, *_ in bodies.hull]
+            fp = np.asarray([r for _, *r in bodies.hull], float)
+            c, s = np.cos(psi[:, elem])[:, None, :], np.sin(psi[:, elem])[:, None, :]
+            dx = ox[rows, :, None] - axles[:, None, elem, 0]
+            dy = oy[rows, :, None] - axles[:, None, elem, 1]
             d = _rect_distance(c * dx + s * dy, -s * dx + c * dy, fp)
             marv[rows] = (d < r[rows, :, None]).any(axis=(1, 2))
         rows = np.nonzero(low)[0]
