@@ -221,20 +221,21 @@ def footprint_distances(axles: np.ndarray, psi: np.ndarray, footprints,
     """Distance from a point to each element's footprint rectangle (0 inside), m.
 
     Args:
-        axles: (K, 2) axle midpoints (or body origins), m, world.
-        psi: (K,) headings, rad.
+        axles: (..., K, 2) axle midpoints (or body origins), m, world; leading
+            dimensions are batch dimensions (time, say).
+        psi: (..., K) headings, rad.
         footprints: K (rear, front, half_width) rectangles in each element's frame
             (x forward from the axle midpoint), m.
         point: (2,) the point, m, world.
 
     Returns:
-        (K,) distances, m.
+        (..., K) distances, m.
     """
     axles, psi = np.asarray(axles, float), np.asarray(psi, float)
     fp = np.asarray(footprints, float).reshape(-1, 3)
     d = np.asarray(point, float) - axles
     c, s = np.cos(psi), np.sin(psi)
-    along, across = c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]
+    along, across = c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]
     centre, half_len = 0.5 * (fp[:, 0] + fp[:, 1]), 0.5 * (fp[:, 1] - fp[:, 0])
     gx = np.maximum(np.abs(along - centre) - half_len, 0.0)
     gy = np.maximum(np.abs(across) - fp[:, 2], 0.0)
@@ -327,6 +328,60 @@ def poi_velocity(u_n: float, w_n: float, psi_n: float, b: float) -> tuple[float,
     """
     c, s = math.cos(psi_n), math.sin(psi_n)
     return u_n * c + b * w_n * s, u_n * s - b * w_n * c
+
+
+def element_velocity_maps(psi: np.ndarray, geom: MarvGeometry) -> np.ndarray:
+    """The linear maps from the PoI's world velocity V to every element's (u_i, w_i).
+
+    (u_N, w_N) = M V by eqs. (17)-(19), with M = [[c, s], [s / b, -c / b]] at
+    psi_N; then each step of the corrected eq. (5) backwards is linear in the
+    trailer's (u_i, w_i): (u_{i-1}, w_{i-1}) = A_i (u_i, w_i) with
+    A_i = [[cos g_i, L_i sin g_i], [sin g_i / L_{i-1,0}, -L_i cos g_i / L_{i-1,0}]].
+    ``inverse_transmission(*poi_inverse_kinematics(V))`` equals ``maps @ V``.
+
+    Args:
+        psi: (N+1,) headings, rad, tractor first.
+        geom: chain lengths.
+
+    Returns:
+        (N+1, 2, 2): row i maps V (m/s, world) to (u_i m/s, w_i rad/s).
+    """
+    n = geom.n_trailers
+    c, s = math.cos(psi[n]), math.sin(psi[n])
+    b = geom.poi_offset
+    out = np.empty((n + 1, 2, 2))
+    out[n] = ((c, s), (s / b, -c / b))
+    for i in range(n, 0, -1):
+        g = float(psi[i - 1]) - float(psi[i])
+        cg, sg = math.cos(g), math.sin(g)
+        l_prev, l_i = geom.hitch_offsets[i - 1], geom.trailer_lengths[i - 1]
+        a = np.array(((cg, l_i * sg), (sg / l_prev, -l_i * cg / l_prev)))
+        out[i - 1] = a @ out[i]
+    return out
+
+
+def body_point_jacobian(psi_i: float, along: float, across: float,
+                        velocity_map: np.ndarray) -> np.ndarray:
+    """Jacobian from the PoI velocity V to the world velocity of a point fixed on element i.
+
+    The point sits at (along, across) in the element's frame (x forward from the
+    axle midpoint). The axle midpoint cannot slip sideways, so it moves at
+    u_i e_i, and the point adds w_i x (along e_i + across n_i):
+
+        p_dot = [e_i, along n_i - across e_i] (u_i, w_i) = J V.
+
+    Args:
+        psi_i: the element's heading, rad.
+        along: m, forward of the axle midpoint.
+        across: m, to the left.
+        velocity_map: (2, 2) row i of ``element_velocity_maps``.
+
+    Returns:
+        (2, 2) J, (m/s) per (m/s), world.
+    """
+    c, s = math.cos(psi_i), math.sin(psi_i)
+    g = np.array(((c, -along * s - across * c), (s, along * c - across * s)))
+    return g @ velocity_map
 
 
 def steady_state_gammas(curvature: float, geom: MarvGeometry) -> np.ndarray:

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from marv_mujoco.controllers import chain
+from marv_mujoco.models import robots
 
 if TYPE_CHECKING:  # the runner sits above this module; only its type is named here
     from marv_mujoco.runner import RunResult
@@ -28,7 +29,8 @@ NON_SCALAR_KEYS = ("status", "reason", "scenario", "backend", "ablation", "figur
                    "collision_events", "path_error_after_avoidance_min_m")
 # Compared pairwise between runs that differ in one swept key (sweep reports).
 PAIRED_KEYS = ("max_abs_gamma_deg", "path_error_rms_m", "path_error_max_m",
-               "min_poi_obstacle_distance_m", "min_chain_obstacle_distance_m", "path_progress_m",
+               "min_poi_obstacle_distance_m", "min_chain_obstacle_distance_m",
+               "min_hull_obstacle_distance_m", "min_body_obstacle_distance_m", "path_progress_m",
                "max_abs_tractor_rate_command_rad_s", "gain_adjust_fraction")
 
 
@@ -83,6 +85,33 @@ def chain_obstacle_clearance(log: dict[str, np.ndarray], geometry) -> float:
     psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)
     line = chain.centre_line(axles, psi, geometry, poi=log["poi"][:, :2])
     return min(float(chain.polyline_distance(line, (ox, oy)).min() - r) for ox, oy, r in obs)
+
+
+def hull_obstacle_clearance(log: dict[str, np.ndarray], n_trailers: int) -> float:
+    """Smallest distance from an obstacle's surface to the chain's collision hull, m.
+
+    The hull is ``models.robots.chain_hull``'s rectangles (the collision geoms
+    seen from above), placed from the logged poses, so both backends report it.
+
+    Args:
+        log: trajectory arrays.
+        n_trailers: N.
+
+    Returns:
+        Minimum over time, obstacles and rectangles (inf without obstacles);
+        negative where a rectangle reached into an obstacle.
+    """
+    obs = log["obstacles"]
+    if not len(obs) or not len(log["t"]):
+        return math.inf
+    hull = robots.chain_hull(n_trailers)
+    elem = [e for e, *_ in hull]
+    tr, tp = log["tractor_pose"], log["trailer_poses"]
+    axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)[:, elem]
+    psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)[:, elem]
+    rects = [r for _, *r in hull]
+    return min(float(chain.footprint_distances(axles, psi, rects, (ox, oy)).min() - r)
+               for ox, oy, r in obs)
 
 
 def fault_fractions(log: dict[str, np.ndarray]) -> dict:
@@ -180,6 +209,8 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
         "min_poi_obstacle_distance_m": clearance,
         "min_poi_obstacle_center_distance_m": [float(v) for v in per_obs_center],
         "min_chain_obstacle_distance_m": chain_obstacle_clearance(log, sc.controller.geometry),
+        "min_hull_obstacle_distance_m": hull_obstacle_clearance(
+            log, sc.controller.geometry.n_trailers),
         "path_progress_m": progress,
         "laps": progress / path_length if math.isfinite(path_length) else None,
         "path_error_rms_m": _rms(log["path_error"]),

@@ -8,6 +8,7 @@ import pytest
 
 from marv_mujoco import scenario as scn
 from marv_mujoco.metrics import path_progress, run_summary, scalars
+from marv_mujoco.models import robots
 from marv_mujoco.status import RunStatus
 
 SC = scn.with_settings(scn.load("paper-circle"), {"run.backend": "kinematic"}, "test")
@@ -88,6 +89,11 @@ def test_clearances(s):
     assert s["min_poi_obstacle_distance_m"] == pytest.approx(centre - R_OBS)
     # The obstacle lies under the chain's span: its centre line passes at Y = 1.0.
     assert s["min_chain_obstacle_distance_m"] == pytest.approx(1.0 - Y_OBS - R_OBS)
+    # The hull's nearest corner: trailer 1's tyre rectangle at Y = 1.0.
+    g, tyres = SC.controller.geometry, robots.trailer().hull[1]
+    corner = (-g.hitch_offsets[0] - g.trailer_lengths[0] + tyres.rear, 1.0 - tyres.half_width)
+    assert s["min_hull_obstacle_distance_m"] == pytest.approx(
+        math.hypot(corner[0] - X_OBS, corner[1] - Y_OBS) - R_OBS, abs=1e-12)
 
 
 def test_progress_laps_and_path_error(s):
@@ -164,6 +170,7 @@ def test_no_obstacles_means_infinite_clearances():
     s = summary(log)
     assert s["min_poi_obstacle_distance_m"] == math.inf
     assert s["min_chain_obstacle_distance_m"] == math.inf
+    assert s["min_hull_obstacle_distance_m"] == math.inf
     assert s["min_poi_obstacle_center_distance_m"] == []
 
 
@@ -206,6 +213,7 @@ def test_an_empty_log_summarises_to_zeros():
                 "max_abs_tractor_speed_command_m_s"):
         assert s[key] == 0.0, key
     assert s["min_chain_obstacle_distance_m"] == math.inf
+    assert s["min_hull_obstacle_distance_m"] == math.inf
     assert s["avoidance_episodes"] == 0 and s["collisions"] == 0
     assert s["min_poi_obstacle_center_distance_m"] == [math.inf]
     assert s["axle_slip_rms_m_s"] == s["axle_slip_max_m_s"] == [0.0, 0.0, 0.0]
@@ -264,7 +272,8 @@ SCALAR_COLUMNS = {
     "max_abs_gamma_deg", "max_abs_gamma_1_deg", "max_abs_gamma_2_deg", "jackknife",
     "shape_rms_rho_m", "shape_rms_alpha_deg", "shape_rms_beta_deg",
     "min_poi_obstacle_distance_m", "min_poi_obstacle_1_center_distance_m",
-    "min_chain_obstacle_distance_m", "path_progress_m", "laps", "path_error_rms_m",
+    "min_chain_obstacle_distance_m", "min_hull_obstacle_distance_m", "path_progress_m",
+    "laps", "path_error_rms_m",
     "path_error_max_m", "avoidance_episodes", "gain_adjust_fraction",
     "max_abs_tractor_rate_command_rad_s", "max_abs_tractor_speed_command_m_s",
     "tractor_saturated_fraction", "uav_saturated_fraction", "measurement_held_fraction",
