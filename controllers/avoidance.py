@@ -194,6 +194,32 @@ def nsb_avoid(x: float, y: float, v_sec: np.ndarray, obstacles: tuple[Obstacle, 
     if sigma <= 0.0:
         return AvoidanceResult(np.asarray(v_sec, float), U, 0.0, k, side)
     J = potential_jacobian(x, y, obstacles[k], p)
+    out, side = compose(J, u_k, v_sec, sigma, side, p, v_min)
+    return AvoidanceResult(out, U, sigma, k, side)
+
+
+def compose(J: np.ndarray, u: float, v_sec: np.ndarray, sigma: float, side: int,
+            p: PotentialParams, v_min: float,
+            primary_cap: float = math.inf) -> tuple[np.ndarray, int]:
+    """One task of the repaired eq. (25): sigma J^+ K_obs min(U~, 0) + (I - sigma J^+ J) V_sec.
+
+    V_sec first gets the circulation floor tau . V_sec >= v_min on the
+    committed side (the module's docstring).
+
+    Args:
+        J: (2,) the task's gradient with respect to the PoI velocity.
+        u: the task's potential.
+        v_sec: (2,) the lower-priority velocity, m/s, world.
+        sigma: activation weight in (0, 1].
+        side: committed side (+1, -1) or 0 to choose it now.
+        p: potential parameters (U_d, K_obs).
+        v_min: tangential speed floor, m/s.
+        primary_cap: m/s: a finite cap damps the primary task's pseudo-inverse so
+            that its velocity stays below it (none by default: eq. (23) as printed).
+
+    Returns:
+        (2,) velocity, m/s, world, and the side.
+    """
     gn = math.sqrt(float(J @ J))
     v = np.asarray(v_sec, float).copy()
     if gn > 1e-12:
@@ -205,6 +231,13 @@ def nsb_avoid(x: float, y: float, v_sec: np.ndarray, obstacles: tuple[Obstacle, 
         if deficit > 0.0:
             v = v + sigma * deficit * side * tau
     # Only the repulsive part of eq. (23): U~ = U_d - max(U, U_d) <= 0.
-    primary = avoidance_law(J, max(u_k, p.U_d), p)
-    out = sigma * primary + null_space_projector(J, sigma) @ v
-    return AvoidanceResult(out, U, sigma, k, side)
+    if math.isinf(primary_cap):
+        primary = avoidance_law(J, max(u, p.U_d), p)
+    else:
+        # Damped least squares, J^T r / (J J^T + lambda^2) with lambda = |r| / (2 cap):
+        # at most `primary_cap` (at |J| = lambda), J^+ r where |J| >> lambda, and
+        # continuous through J = 0, where a capped J^+ r would flip.
+        r = p.K_obs * (p.U_d - max(u, p.U_d))
+        lam = abs(r) / (2.0 * primary_cap)
+        primary = J * (r / (float(J @ J) + lam * lam)) if r != 0.0 else np.zeros(2)
+    return sigma * primary + null_space_projector(J, sigma) @ v, side

@@ -185,6 +185,15 @@ class AvoidanceDesign:
             tighter than that overshoots towards jackknife.
         release_ratio: the committed side is kept until U < U_d / release_ratio
             (hysteresis).
+        elements: which points avoid the obstacles: "poi", the paper's law on
+            the PoI alone, or "all", which adds a task over every element's
+            footprint (``controllers/chain_avoidance.py``) above it.
+        element_clearance: m, the gap between an element's collision hull and an
+            obstacle's surface at which that task holds (its level set U = U_d).
+        hitch_hold: rad, with "all": the chain task also holds every |gamma_i|
+            at or below this, so that its pushes do not fold the chain (below
+            the run's 95 deg jackknife limit).
+        hitch_band: rad, the hitch terms fade in over this margin below hitch_hold.
     """
 
     onset_ratio: float = 10.0
@@ -192,6 +201,10 @@ class AvoidanceDesign:
     max_speed_ratio: float = 1.5
     steady_gamma_limit: float = 35.0 * DEG
     release_ratio: float = 20.0
+    elements: str = "poi"
+    element_clearance: float = 0.15
+    hitch_hold: float = 80.0 * DEG
+    hitch_band: float = 10.0 * DEG
 
 
 @dataclass(frozen=True)

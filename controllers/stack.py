@@ -7,7 +7,8 @@ Order within a step (period T_s, zero-order hold):
 3. gain adjustment, eqs. (31)-(33), triggered on the previous period's
    references (the current ones depend on the adjusted gains);
 4. formation law, eq. (9), and the PoI part of x_ref_dot, eqs. (11)-(13);
-5. NSB avoidance, eqs. (20)-(25), in the world frame (``avoidance.py``);
+5. NSB avoidance, eqs. (20)-(25), in the world frame (``avoidance.py``), and
+   with ``elements = "all"`` the chain task above it (``chain_avoidance.py``);
 6. PoI inverse kinematics, eqs. (17)-(19), and transmission to the tractor, eq. (5);
 7. Pioneer dynamic compensation, eqs. (26)-(30);
 8. UAV reference from the avoided PoI velocity plus the shape terms of eq. (13),
@@ -21,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import avoidance, chain, compensation, formation, gain_adjust, paths
+from . import avoidance, chain, chain_avoidance, compensation, formation, gain_adjust, paths
 from .params import ControllerParams, Obstacle
 from .state import Commands, SystemState
 
@@ -34,6 +35,10 @@ class ControllerConfig:
         params: gains and models.
         path: a path object of ``controllers.paths``.
         obstacles: static obstacles.
+        hull: the chain's collision hull, (element, rear, front, half_width)
+            rectangles, m, in each element's frame from its axle midpoint,
+            element 0 the tractor (the models' geoms, ``models.robots.chain_hull``);
+            needed by ``elements = "all"``.
         curvature_limit: kappa_max of the last trailer, 1/m, derived from
             params.avoidance.steady_gamma_limit.
     """
@@ -41,9 +46,15 @@ class ControllerConfig:
     params: ControllerParams
     path: object
     obstacles: tuple[Obstacle, ...] = ()
+    hull: tuple[tuple[int, float, float, float], ...] = ()
     curvature_limit: float = field(init=False)
 
     def __post_init__(self):
+        n = self.params.geometry.n_trailers
+        if self.params.avoidance.elements == "all" and \
+                {part[0] for part in self.hull} != set(range(n + 1)):
+            raise ValueError(f'elements = "all" needs a hull for each of the {n + 1} elements '
+                             f"(tractor and {n} trailers), got {self.hull!r}")
         object.__setattr__(self, "curvature_limit", chain.curvature_for_gamma_limit(
             self.params.avoidance.steady_gamma_limit, self.params.geometry))
 
@@ -60,6 +71,8 @@ class ControllerMemory:
         side: committed circulation side, see ``avoidance``.
         dominant: obstacle the side belongs to.
         started: False before the first step (derivatives taken as zero).
+        chain_side: the chain task's committed side (``chain_avoidance``).
+        chain_dominant: the obstacle that side belongs to.
     """
 
     path_s: float | None = None
@@ -69,6 +82,8 @@ class ControllerMemory:
     side: int = 0
     dominant: int = -1
     started: bool = False
+    chain_side: int = 0
+    chain_dominant: int = -1
 
 
 @dataclass(frozen=True)
@@ -93,6 +108,9 @@ class ControllerOutput:
         tractor_kinematic_ref: (2,) (u_0ref, w_0ref) before compensation.
         uav_velocity_ref: (4,) UAV world (vx, vy, vz, yaw rate) reference.
         memory: memory for the next step.
+        chain_weight: activation weight of the chain task (0 with ``elements = "poi"``).
+        chain_clearance: m, the smallest footprint-to-surface distance the chain
+            task saw (inf when no element was in range or with ``"poi"``).
     """
 
     commands: Commands
@@ -112,6 +130,8 @@ class ControllerOutput:
     tractor_kinematic_ref: np.ndarray
     uav_velocity_ref: np.ndarray
     memory: ControllerMemory = field(repr=False)
+    chain_weight: float = 0.0
+    chain_clearance: float = math.inf
 
 
 def _soft_limit(x: float, limit: float) -> float:
@@ -173,9 +193,10 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
         v_sec *= v_cap / nv
 
     # 5. NSB avoidance, eqs. (20)-(25).
-    if poi_velocity is None and P.ablation.avoidance and cfg.obstacles:
-        v_min = P.avoidance.min_tangential_speed
-        v_min = abs(Ve) if v_min is None else v_min
+    avoid = poi_velocity is None and P.ablation.avoidance and cfg.obstacles
+    v_min = P.avoidance.min_tangential_speed
+    v_min = abs(Ve) if v_min is None else v_min
+    if avoid:
         av = avoidance.nsb_avoid(px, py, v_sec, cfg.obstacles, P.potential, P.avoidance,
                                  v_min, memory.side, memory.dominant)
         V, U, sigma, side, dom = av.velocity, av.U, av.weight, av.side, av.dominant
@@ -183,6 +204,17 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
         V = v_sec if poi_velocity is None else np.array(poi_velocity, float)
         sigma, side, dom = 0.0, 0, -1
         U = np.array([avoidance.potential(px, py, o, P.potential) for o in cfg.obstacles])
+
+    # 5b. With elements = "all", the chain task above the PoI's (chain_avoidance.py).
+    chain_sigma, chain_side, chain_dom, chain_gap = 0.0, 0, -1, math.inf
+    if avoid and P.avoidance.elements == "all":
+        task = chain_avoidance.chain_task(m.x0, m.y0, psi, geom, cfg.hull, cfg.obstacles,
+                                          P.potential, P.avoidance)
+        ahead = np.array(paths.desired_velocity(cp, math.copysign(1.0, Ve)))
+        V, chain_sigma, chain_side = chain_avoidance.chain_avoid(
+            V, task, ahead, P.potential, P.avoidance, v_min, v_cap, memory.chain_side,
+            memory.chain_dominant)
+        chain_dom, chain_gap = task.dominant, task.clearance
 
     # 6. PoI inverse kinematics, eqs. (17)-(19), then eq. (5) to the tractor.
     uN, wN = chain.poi_inverse_kinematics(V[0], V[1], psi[-1], geom.poi_offset)
@@ -216,7 +248,7 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
         uav_cmd = uk
 
     new_mem = ControllerMemory(cp.s, (u0r, w0r), float(wN), tuple(float(v) for v in uk),
-                               side, dom, True)
+                               side, dom, True, chain_side, chain_dom)
     return ControllerOutput(
         commands=Commands(tractor_cmd, np.asarray(uav_cmd, float)),
         q=q, q_desired=q_d, q_tilde=q_t, desired_point=np.array([cp.x, cp.y]), path_s=cp.s,
@@ -224,4 +256,5 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
         avoidance_active=sigma > 0.0, gain_adjust_active=g.active,
         gains=np.array([*g.K1f_position, g.ku, g.kw]), poi_velocity_ref=np.asarray(V, float),
         trailer_ref=np.array([uN, wN]), tractor_kinematic_ref=np.array([u0r, w0r]),
-        uav_velocity_ref=uav_world, memory=new_mem)
+        uav_velocity_ref=uav_world, memory=new_mem, chain_weight=chain_sigma,
+        chain_clearance=chain_gap)

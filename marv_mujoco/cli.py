@@ -109,6 +109,9 @@ def _build_parser() -> argparse.ArgumentParser:
     r.add_argument("--duration", type=float, default=None, help="override run.duration, s")
     r.add_argument("--no-gain-adjustment", action="store_true", help="ablate eqs. (31)-(33)")
     r.add_argument("--no-avoidance", action="store_true", help="ablate eqs. (20)-(25)")
+    r.add_argument("--elements", choices=("poi", "all"), default=None,
+                   help="which points avoid the obstacles: the PoI (the paper's law) or "
+                        "every element's hull too (default: the scenario's)")
     r.add_argument("--no-dynamic-compensation", action="store_true",
                    help="ablate eqs. (26)-(30) and (34)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -176,6 +179,9 @@ def _scenario(args) -> scn.Scenario:
     if args.duration is not None:
         settings["run.duration"] = args.duration
         flags.append("--duration")
+    if getattr(args, "elements", None):
+        settings["avoidance.elements"] = args.elements
+        flags.append("--elements")
     for key in ("gain_adjustment", "avoidance", "dynamic_compensation"):
         if getattr(args, f"no_{key}", False):
             settings[f"ablation.{key}"] = False

@@ -30,6 +30,7 @@ EVERY_RUN = "every run"
 STATIC = "every run, once"   # no time axis
 MUJOCO = "MuJoCo backend"
 MUJOCO_WIND = "MuJoCo backend, with [wind]"
+CHAIN_TASK = 'with [avoidance] elements = "all"'
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ class Key:
         shape: per-row shape, in symbols N, N+1, M, nq or integers.
         unit: SI unit(s), rad for angles ("" for flags).
         meaning: what it holds.
-        source: which runs write it (EVERY_RUN, STATIC, MUJOCO, MUJOCO_WIND).
+        source: which runs write it (EVERY_RUN, STATIC, MUJOCO, MUJOCO_WIND, CHAIN_TASK).
         dtype: "float" or "bool".
         value: the row's value, from the runner's signals (keys of every run only).
     """
@@ -136,6 +137,8 @@ SCHEMA: tuple[Key, ...] = (
        lambda r: r.out.avoidance_active, "bool"),
     _k("avoidance_weight", (), "1", "avoidance weight sigma in [0, 1]",
        lambda r: r.out.avoidance_weight),
+    _k("chain_avoidance_weight", (), "1", "activation weight sigma_c of the chain task "
+       "(controllers/chain_avoidance.py)", lambda r: r.out.chain_weight, source=CHAIN_TASK),
     _k("gain_adjust_active", (), "", "eqs. (31)-(33) in force",
        lambda r: r.out.gain_adjust_active, "bool"),
     _k("gains", (5,), "m/s, m/s, m/s, 1/s, 1/s", "K_1f x, y, z; k_u; k_w in use",
@@ -194,10 +197,14 @@ def row_shape(key: Key, n_trailers: int, n_obstacles: int, nq: int | None = None
 
 
 def row_bytes(n_trailers: int, n_obstacles: int, nq: int | None) -> int:
-    """Bytes of one row of the log: every run's keys, and the MuJoCo backend's when nq is given."""
+    """Bytes of one row of the log, at most.
+
+    Every run's keys, the chain task's, and the MuJoCo backend's when nq is given.
+    """
     total = 0
     for k in SCHEMA:
-        if k.source == EVERY_RUN or (nq is not None and k.source in (MUJOCO, MUJOCO_WIND)):
+        if k.source in (EVERY_RUN, CHAIN_TASK) or (nq is not None
+                                                   and k.source in (MUJOCO, MUJOCO_WIND)):
             size = int(np.prod(row_shape(k, n_trailers, n_obstacles, nq), dtype=np.int64))
             total += size * (1 if k.dtype == "bool" else 8)
     return total
@@ -301,14 +308,16 @@ class TrajectoryLog:
         capacity: maximum number of rows.
         geom: chain lengths (for the trailer poses).
         obstacles: the scenario's obstacles.
+        chain_task: also the chain task's keys (``[avoidance] elements = "all"``).
     """
 
-    def __init__(self, capacity: int, geom, obstacles):
+    def __init__(self, capacity: int, geom, obstacles, chain_task: bool = False):
         n, m = geom.n_trailers, len(obstacles)
         self.geom = geom
         self.capacity = capacity
         self.n = 0
-        self._keys = tuple(k for k in SCHEMA if k.source == EVERY_RUN)
+        self._keys = tuple(k for k in SCHEMA if k.source == EVERY_RUN
+                           or (chain_task and k.source == CHAIN_TASK))
         self.data = {}
         for k in self._keys:
             shape = (capacity, *row_shape(k, n, m))

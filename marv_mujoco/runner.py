@@ -110,7 +110,8 @@ class Plant:
         self.backend = make_backend(sc) if backend is None else backend
         seed = sc.run.seed
         self.believed = believed_obstacles(sc.sensing, sc.obstacles, seed)
-        self.config = ControllerConfig(sc.controller, sc.path_geometry, self.believed)
+        self.config = ControllerConfig(sc.controller, sc.path_geometry, self.believed,
+                                       robots.chain_hull(sc.controller.geometry.n_trailers))
         self.sample_time = sc.controller.sample_time
         self.n_steps = int(round(sc.run.duration / self.sample_time))
         self.sensor = Sensor(sc.sensing, seed)
@@ -135,7 +136,8 @@ def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
     plant = Plant(sc, backend)
     backend, cfg, n_steps, Ts = plant.backend, plant.config, plant.n_steps, plant.sample_time
     sensor, channel, truth, judge = plant.sensor, plant.channel, plant.truth, plant.judge
-    log = TrajectoryLog(n_steps + 1, sc.controller.geometry, sc.obstacles)
+    log = TrajectoryLog(n_steps + 1, sc.controller.geometry, sc.obstacles,
+                        sc.controller.avoidance.elements == "all")
     log.set_believed_obstacles(plant.believed)
     # Seed the closest-point search where the PoI starts: on a self-crossing
     # path a global search could pick the other branch.

@@ -52,7 +52,7 @@ from marv_mujoco.models import robots
 from marv_mujoco.sensing import PRESETS, SensingSpec, with_preset
 from marv_mujoco.status import RunStatus
 
-BUILTIN = ("paper-circle", "tight-circle", "figure-eight")
+BUILTIN = ("paper-circle", "tight-circle", "figure-eight", "inside-corner")
 # Largest magnitude of any number in a scenario (m, s, gains): far beyond any
 # real set-up, and small enough that products and squares of a few of them
 # (potentials, chain positions, compensator terms) cannot overflow.
@@ -245,7 +245,8 @@ _POSITIVE = {
     "pioneer_gains": {"ku", "kw"},
     "gain_adjustment": {"w0_threshold", "psi_rate_threshold", "last_psi_rate_threshold"},
     "potential": {"n", "a_obs", "b_obs", "K_obs", "U_d"},
-    "avoidance": {"onset_ratio", "max_speed_ratio", "steady_gamma_limit", "release_ratio"},
+    "avoidance": {"onset_ratio", "max_speed_ratio", "steady_gamma_limit", "release_ratio",
+                  "element_clearance", "hitch_hold", "hitch_band"},
     "uav": {"Kd", "yaw_gain"},
     "control": {"sample_time"},
     "obstacles": {"radius", "height"},
@@ -273,6 +274,7 @@ _BELOW_ONE = {"sensing": {"drop_rate", "command_drop_rate"}, "run": {"stall_frac
 _LENGTHS = {("formation", "K1f"): 6, ("formation", "K2f"): 6}
 _CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline"),
             ("run", "backend"): ("mujoco", "kinematic"),
+            ("avoidance", "elements"): ("poi", "all"),
             ("run", "stop_on"): (RunStatus.COLLISION.value, RunStatus.STALLED.value),
             ("sensing", "preset"): tuple(PRESETS)}
 

@@ -15,7 +15,7 @@ def test_every_key_of_every_run_has_a_source_and_the_others_none():
     names = [k.name for k in log.SCHEMA]
     assert len(names) == len(set(names))
     for k in log.SCHEMA:
-        assert (k.value is not None) == (k.source == log.EVERY_RUN), k.name
+        assert (k.value is not None) == (k.source in (log.EVERY_RUN, log.CHAIN_TASK)), k.name
         assert k.dtype in ("float", "bool") and k.meaning
 
 
@@ -41,3 +41,14 @@ def test_a_kinematic_run_writes_exactly_the_common_keys(paper_run):
 def test_a_mujoco_run_writes_the_common_and_the_mujoco_keys(paper_run_mujoco):
     sc, result = paper_run_mujoco
     _check_against_schema(result.log.arrays(), sc, {log.EVERY_RUN, log.STATIC, log.MUJOCO})
+
+
+def test_a_run_with_the_chain_task_also_writes_its_keys():
+    from marv_mujoco import scenario as scn
+    from marv_mujoco.runner import simulate
+    sc = scn.with_settings(scn.load("inside-corner"),
+                           {"run.backend": "kinematic", "run.duration": 20.0}, "test")
+    arrays = simulate(sc).log.arrays()
+    _check_against_schema(arrays, sc, {log.EVERY_RUN, log.STATIC, log.CHAIN_TASK})
+    w = arrays["chain_avoidance_weight"]
+    assert w.min() == 0.0 and w.max() == 1.0  # the pillar engages the task fully

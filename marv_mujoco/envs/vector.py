@@ -26,6 +26,7 @@ from gymnasium.vector.utils import batch_space
 from marv_mujoco.backends.kinematic_batch import BatchKinematics
 from marv_mujoco.controllers import ControllerConfig
 from marv_mujoco.controllers.chain import hitch_angles_batch
+from marv_mujoco.models import robots
 from marv_mujoco.runner import make_backend
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
@@ -95,7 +96,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         c = sc.controller
         self.kin = BatchKinematics(c.geometry, c.pioneer, c.bebop, sc.run.dt)
         # The path and gains; each row's obstacles are its own (``self.obstacles``).
-        self.config = ControllerConfig(c, sc.path_geometry, ())
+        self.config = ControllerConfig(c, sc.path_geometry, (),
+                                       robots.chain_hull(c.geometry.n_trailers))
         self.sample_time = c.sample_time
         self.n_steps = int(round(sc.run.duration / c.sample_time))
         self.judge = bj.BatchJudge(sc, self.n_steps, B)

@@ -1,0 +1,265 @@
+"""Avoidance for every element: Jacobians, the hull, the summed task and its place in the stack."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from marv_mujoco.controllers import avoidance, chain, paths, stack
+from marv_mujoco.controllers import chain_avoidance as ca
+from marv_mujoco.controllers.params import AvoidanceDesign, ControllerParams, MarvGeometry, Obstacle
+from marv_mujoco.controllers.state import MarvState, SystemState, UavState
+from marv_mujoco.models import robots
+
+P0 = ControllerParams()
+ALL = dataclasses.replace(P0, avoidance=dataclasses.replace(P0.avoidance, elements="all"))
+PATH = paths.CirclePath(0.0, 0.0, 2.0)
+
+
+def random_chain(rng, n):
+    geom = MarvGeometry(tuple(rng.uniform(0.2, 0.4, n)), tuple(rng.uniform(0.3, 0.6, n)),
+                        float(rng.uniform(0.1, 0.3)))
+    psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-1.3, 1.3, n))
+    return geom, psi, rng.normal(size=2)
+
+
+def advanced(x0, y0, psi, geom, V, h):
+    """The chain after time h at PoI velocity V, through eqs. (17)-(19) and (5), to first order."""
+    un, wn = chain.poi_inverse_kinematics(V[0], V[1], psi[-1], geom.poi_offset)
+    u, w = chain.inverse_transmission(un, wn, chain.hitch_angles(psi), geom)
+    return (x0 + h * u[0] * math.cos(psi[0]), y0 + h * u[0] * math.sin(psi[0]),
+            psi + h * np.asarray(w))
+
+
+def body_point(x0, y0, psi, geom, i, along, across):
+    """World position of the point (along, across) of element i."""
+    ax = chain.axle_positions(x0, y0, psi, geom)[i]
+    c, s = math.cos(psi[i]), math.sin(psi[i])
+    return ax + along * np.array([c, s]) + across * np.array([-s, c])
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+def test_velocity_maps_are_the_inverse_transmission(n):
+    rng = np.random.default_rng(n)
+    for _ in range(20):
+        geom, psi, _ = random_chain(rng, n)
+        V = rng.normal(scale=0.2, size=2)
+        un, wn = chain.poi_inverse_kinematics(V[0], V[1], psi[-1], geom.poi_offset)
+        u, w = chain.inverse_transmission(un, wn, chain.hitch_angles(psi), geom)
+        np.testing.assert_allclose(chain.element_velocity_maps(psi, geom) @ V,
+                                   np.array([u, w]).T, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+def test_body_point_jacobians_match_finite_differences_of_the_chain(n):
+    """Any point fixed on any element: J V equals the central difference of its position."""
+    rng = np.random.default_rng(10 + n)
+    h = 1e-6
+    for _ in range(20):
+        geom, psi, (x0, y0) = random_chain(rng, n)
+        V = rng.normal(scale=0.2, size=2)
+        maps = chain.element_velocity_maps(psi, geom)
+        for i in range(n + 1):
+            along, across = rng.uniform(-0.3, 0.3), rng.uniform(-0.25, 0.25)
+
+            moved = [advanced(x0, y0, psi, geom, V, dt) for dt in (h, -h)]
+            fd = (body_point(*moved[0], geom, i, along, across)
+                  - body_point(*moved[1], geom, i, along, across)) / (2 * h)
+            J = chain.body_point_jacobian(psi[i], along, across, maps[i])
+            np.testing.assert_allclose(J @ V, fd, atol=1e-6)
+            # The axle midpoint cannot slip sideways: its Jacobian has rank 1.
+            J0 = chain.body_point_jacobian(psi[i], 0.0, 0.0, maps[i])
+            assert abs(np.linalg.det(J0)) < 1e-12
+
+
+def test_the_closest_footprint_point_is_on_the_rectangle_and_nearest():
+    rng = np.random.default_rng(3)
+    fp = (-0.27, 0.18, 0.13)
+    u, v = np.meshgrid(np.linspace(fp[0], fp[1], 181), np.linspace(-fp[2], fp[2], 105))
+    for _ in range(50):
+        axle, psi = rng.normal(size=2), rng.uniform(-3, 3)
+        centre = axle + rng.uniform(-0.8, 0.8, 2)
+        along, across, pt, d = ca.closest_footprint_point(axle, psi, fp, centre)
+        assert fp[0] <= along <= fp[1] and abs(across) <= fp[2]
+        assert d == pytest.approx(chain.footprint_distances([axle], [psi], [fp], centre)[0],
+                                  abs=1e-12)
+        c, s = math.cos(psi), math.sin(psi)
+        dense = np.hypot(axle[0] + c * u - s * v - centre[0], axle[1] + s * u + c * v - centre[1])
+        assert d <= dense.min() + 1e-12 and d >= dense.min() - 3e-3
+
+
+def test_the_hull_is_the_collision_geoms_seen_from_above():
+    """Box geoms give their rectangles, tyre spheres their bounding squares, from the MJCF."""
+    assert robots.pioneer().hull == (robots.Footprint(-0.2725, 0.1825, 0.13),
+                                     robots.Footprint(-0.0975, 0.0975, 0.165 + 0.0975))
+    assert robots.trailer().hull == (robots.Footprint(-0.2075, 0.2075, 0.1425),
+                                     robots.Footprint(-0.05, 0.05, 0.225))
+    hull = robots.chain_hull(3)
+    assert [e for e, *_ in hull] == [0, 0, 1, 1, 2, 2, 3, 3]
+
+
+def chain_state(x0, y0, psi, v=-0.15):
+    marv = MarvState(x0, y0, np.asarray(psi, float), v, 0.0, np.zeros(len(psi)))
+    uav = UavState(np.array([x0, y0, 1.3]), np.zeros(3), float(psi[-1]), 0.0)
+    return SystemState(0.0, marv, uav)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+def test_the_chain_task_gradient_matches_finite_differences(n):
+    """dU_c/dt along the chain's own motion at PoI velocity V equals J_c V (hull, hitch terms)."""
+    rng = np.random.default_rng(20 + n)
+    geom0 = MarvGeometry((0.30,) + (0.28,) * (n - 1), (0.455,) * n, 0.2)
+    hull = robots.chain_hull(n)
+    d = dataclasses.replace(AvoidanceDesign(), hitch_hold=math.radians(40.0))
+    checked = 0
+    for _ in range(200):
+        psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.8, 0.8, n))
+        axles = chain.axle_positions(0.0, 0.0, psi, geom0)
+        k = rng.integers(n + 1)
+        o = Obstacle(*(axles[k] + rng.uniform(-0.45, 0.45, 2)), rng.uniform(0.05, 0.3))
+        task = ca.chain_task(0.0, 0.0, psi, geom0, hull, (o,), P0.potential, d)
+        if task.terms == 0 or task.clearance <= 0.0:
+            continue
+        V = rng.normal(scale=0.2, size=2)
+        h = 1e-6
+        u_c = [ca.chain_task(*advanced(0.0, 0.0, psi, geom0, V, dt), geom0, hull, (o,),
+                             P0.potential, d).U for dt in (h, -h)]
+        fd = (u_c[0] - u_c[1]) / (2 * h)
+        assert task.J @ V == pytest.approx(fd, rel=1e-5, abs=1e-9)
+        checked += 1
+    assert checked >= 40
+
+
+def test_terms_out_of_range_are_pruned_exactly():
+    """The summed task equals a sum over every pair, unpruned (faded terms are exactly 0)."""
+    rng = np.random.default_rng(7)
+    geom = MarvGeometry()
+    hull = robots.chain_hull(2)
+    d = AvoidanceDesign()
+    for _ in range(40):
+        psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.6, 0.6, 2))
+        obs = tuple(Obstacle(*rng.uniform(-2.5, 1.0, 2), rng.uniform(0.1, 0.4)) for _ in range(3))
+        task = ca.chain_task(0.0, 0.0, psi, geom, hull, obs, P0.potential, d)
+        axles = chain.axle_positions(0.0, 0.0, psi, geom)
+        total = 0.0
+        for o in obs:
+            a = ca.element_scale(o.radius, d.element_clearance, P0.potential)
+            for e, *fp in hull:
+                dist = ca.closest_footprint_point(axles[e], psi[e], fp, (o.x, o.y))[3]
+                total += ca.faded(math.exp(-(dist / a) ** P0.potential.n), P0.potential, d)[0]
+        assert task.U == pytest.approx(total, rel=1e-12, abs=1e-300)
+
+
+def test_the_element_level_set_is_at_the_clearance():
+    p = P0.potential
+    for r, c in ((0.15, 0.15), (0.5, 0.1), (0.05, 0.3)):
+        a = ca.element_scale(r, c, p)
+        assert math.exp(-((r + c) / a) ** p.n) == pytest.approx(p.U_d, rel=1e-12)
+
+
+def placed(poi, psi_n, gamma=(0.0, 0.0)):
+    x0, psi = chain.place_by_poi(poi, psi_n, gamma, P0.geometry)
+    return chain_state(x0[0], x0[1], psi)
+
+
+def grid_poi_only():
+    """The avoidance tests' grid of PoI positions round an obstacle, the chain pointing away."""
+    obs = Obstacle(0.5, -0.3, 0.15)
+    r_d = avoidance.influence_radius(P0.potential)
+    for r in np.linspace(0.25, r_d * 0.999, 6):
+        for th in np.linspace(0, 2 * math.pi, 13)[:-1]:
+            poi = (obs.x + r * math.cos(th), obs.y + r * math.sin(th))
+            yield obs, placed(poi, th)
+
+
+def test_with_only_the_pois_task_active_the_output_is_the_papers_exactly():
+    cfg_poi = stack.ControllerConfig(P0, PATH, (), robots.chain_hull(2))
+    compared = 0
+    for obs, st in grid_poi_only():
+        cfg_p = dataclasses.replace(cfg_poi, obstacles=(obs,))
+        cfg_a = stack.ControllerConfig(ALL, PATH, (obs,), robots.chain_hull(2))
+        m = st.marv
+        task = ca.chain_task(m.x0, m.y0, m.psi, P0.geometry, cfg_a.hull, (obs,),
+                             P0.potential, ALL.avoidance)
+        a = stack.step(st, stack.ControllerMemory(), cfg_a)
+        b = stack.step(st, stack.ControllerMemory(), cfg_p)
+        if task.terms:
+            continue
+        compared += 1
+        assert a.avoidance_weight > 0.0 and a.chain_weight == 0.0
+        for f in dataclasses.fields(b):
+            if f.name in ("memory", "chain_weight", "chain_clearance"):
+                continue
+            x, y = getattr(a, f.name), getattr(b, f.name)
+            if f.name == "commands":
+                np.testing.assert_array_equal(x.tractor, y.tractor)
+                np.testing.assert_array_equal(x.uav, y.uav)
+            else:
+                np.testing.assert_array_equal(x, y)
+    assert compared >= 4 * 12
+
+
+def test_the_chain_task_never_approaches_where_it_holds():
+    """At sigma = 1, J_c V is the damped task rate r |J|^2 / (|J|^2 + lambda^2) <= 0, with
+    r = K_obs (U_d - U_c), lambda = |r| / (2 cap); below, never worse than V_in's."""
+    rng = np.random.default_rng(11)
+    p, d = P0.potential, ALL.avoidance
+    hull = robots.chain_hull(2)
+    held = 0
+    for _ in range(400):
+        psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.8, 0.8, 2))
+        axles = chain.axle_positions(0.0, 0.0, psi, P0.geometry)
+        o = Obstacle(*(axles[rng.integers(3)] + rng.uniform(-0.5, 0.5, 2)), 0.15)
+        task = ca.chain_task(0.0, 0.0, psi, P0.geometry, hull, (o,), p, d)
+        if not task.terms or task.clearance <= 0.0:
+            continue
+        v_in = rng.normal(scale=0.2, size=2)
+        ahead = rng.normal(size=2)
+        out, sigma, _ = ca.chain_avoid(v_in, task, ahead / np.linalg.norm(ahead), p, d,
+                                       0.15, 0.225)
+        if task.U >= p.U_d:
+            held += 1
+            r = p.K_obs * (p.U_d - task.U)
+            jj, lam = task.J @ task.J, abs(r) / (2 * 0.225)
+            assert task.J @ out == pytest.approx(r * jj / (jj + lam * lam), rel=1e-9, abs=1e-15)
+            assert task.J @ out <= 0.0
+        else:
+            assert task.J @ out <= max(task.J @ v_in, 0.0) + 1e-12
+    assert held >= 20
+
+
+def test_w0_is_lipschitz_as_each_element_meets_an_obstacle():
+    """An obstacle slid towards each element's side, through the activation band and past
+    U = U_d: the commanded w_0 has no jump (the PoI law's test, element by element).
+
+    A jump would show as a difference quotient that grows as the step shrinks; a
+    Lipschitz w_0 gives the same largest quotient at both resolutions.
+    """
+    hull = robots.chain_hull(2)
+    x0, psi = chain.place_by_poi((2.0, 0.0), math.pi / 2, (0.0, 0.0), P0.geometry)
+    st = chain_state(x0[0], x0[1], psi)
+    axles = chain.axle_positions(x0[0], x0[1], psi, P0.geometry)
+    for i in range(3):
+        largest = []
+        for points in (401, 1601):
+            gaps = np.linspace(0.30, 0.10, points)  # m, obstacle surface to the element's side
+            w0, weights = [], []
+            for g in gaps:
+                # Beside element i, 0.1 m ahead of its axle, outside (+x) the chain.
+                centre = axles[i] + (0.2625 + g + 0.15, 0.1)
+                cfg = stack.ControllerConfig(ALL, PATH, (Obstacle(*centre, 0.15),), hull)
+                out = stack.step(st, stack.ControllerMemory(), cfg)
+                w0.append(out.tractor_kinematic_ref[1])
+                weights.append(out.chain_weight)
+            assert weights[0] == 0.0 and weights[-1] == 1.0
+            largest.append(np.abs(np.diff(w0)).max() / abs(gaps[1] - gaps[0]))
+        assert largest[1] == pytest.approx(largest[0], rel=0.05), (i, largest)
+        assert largest[1] < 150.0  # rad/s per m (measured 16, 38 and 102)
+
+
+def test_elements_all_needs_the_hull():
+    with pytest.raises(ValueError, match="hull for each of the 3 elements"):
+        stack.ControllerConfig(ALL, PATH, ())
+    with pytest.raises(ValueError, match="hull for each"):
+        stack.ControllerConfig(ALL, PATH, (), robots.chain_hull(1))
