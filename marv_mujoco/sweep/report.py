@@ -134,7 +134,7 @@ def _paired_section(title: str, pairs, a: str, b: str, fig_path: Path) -> list[s
 
 
 def _paired_sections(rows, spec: SweepSpec, out: Path) -> list[str]:
-    """One section per two-valued grid key: the backend, or an on/off switch."""
+    """One section per two-valued grid key: the backend, an on/off switch, or two choices."""
     md = []
     for key, vals in spec.grid:
         if len(vals) != 2:
@@ -146,6 +146,11 @@ def _paired_sections(rows, spec: SweepSpec, out: Path) -> list[str]:
         elif all(isinstance(v, bool) for v in vals):
             pairs = pairs_over(rows, spec.swept_keys, key, False, True)
             md += _paired_section(f"`{key}` on against off", pairs, "off", "on",
+                                  out / f"paired_{_slug(key)}.png")
+        else:
+            a, b = vals
+            pairs = pairs_over(rows, spec.swept_keys, key, a, b)
+            md += _paired_section(f"`{key}` = {b!r} against {a!r}", pairs, repr(a), repr(b),
                                   out / f"paired_{_slug(key)}.png")
     return md
 

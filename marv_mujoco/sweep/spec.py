@@ -154,7 +154,8 @@ def check_value(src: str, where: str, key: str, value: Any, type_str: str) -> An
         raise SweepError(str(exc)) from None
     m = PLAIN_KEY.match(canonical(key))
     choices = scn.key_choices(m.group(1), m.group(2)) if m else None
-    if choices and v not in choices:
+    # A list key (run.stop_on) takes any of its choices, each at most once.
+    if choices and not (set(v) <= set(choices) if isinstance(v, tuple) else v in choices):
         raise _err(src, f"{where}.{key}", value, "allowed: " + ", ".join(choices))
     if key == N_TRAILERS_KEY and not 1 <= v <= MAX_TRAILERS:
         raise _err(src, f"{where}.{key}", value, f"must be an integer in 1..{MAX_TRAILERS}")
