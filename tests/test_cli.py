@@ -152,3 +152,20 @@ def test_duration_goes_through_the_scenario_validation(value, tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and "--duration" in err and "run.duration" in err
     assert not (tmp_path / "o").exists()
+
+
+def test_elements_flag_switches_the_chain_task(tmp_path):
+    """inside-corner: --elements poi is the paper's law, which lets a trailer hit the pillar."""
+    args = ("inside-corner", "--backend", "kinematic", "--no-plots", "--quiet")
+    r = run_cli(*args, "--elements", "poi", "--out", str(tmp_path / "poi"))
+    assert r.returncode == 1, r.stderr
+    s = json.loads((tmp_path / "poi" / "summary.json").read_text())
+    assert s["status"] == "collision" and "trailer" in s["reason"]
+    assert "chain_avoidance_weight" not in np.load(tmp_path / "poi" / "trajectory.npz")
+    r = run_cli(*args, "--out", str(tmp_path / "all"))  # the scenario's own: "all"
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "all" / "summary.json").read_text())
+    assert s["status"] == "completed" and s["min_hull_obstacle_distance_m"] > 0.1
+    assert np.load(tmp_path / "all" / "trajectory.npz")["chain_avoidance_weight"].max() == 1.0
+    scn_text = (tmp_path / "poi" / "scenario.toml").read_text()
+    assert 'elements = "poi"' in scn_text

@@ -56,6 +56,10 @@ CASES = {
     "zero speed": (lambda d: d["control"].update(path_speed=0.0), ["control.path_speed", "non-zero"]),
     "odd exponent": (lambda d: d["potential"].update(n=3), ["potential.n", "even"]),
     "coarse dt": (lambda d: d["run"].update(dt=0.05), ["run.dt", "0.01"]),
+    "unknown elements": (lambda d: d.update(avoidance={"elements": "body"}),
+                         ["avoidance.elements", "'body'", "poi, all"]),
+    "zero clearance": (lambda d: d.update(avoidance={"element_clearance": 0.0}),
+                       ["avoidance.element_clearance", "> 0"]),
 }
 
 

@@ -160,3 +160,25 @@ def test_a_journal_that_is_a_folder_is_a_clear_error(tmp_path):
     (tmp_path / "j.jsonl").mkdir()
     with pytest.raises(SweepError, match="not a regular file"):
         Journal(tmp_path / "j.jsonl").load()
+
+
+def test_a_two_choice_grid_key_gets_a_paired_section(tmp_path):
+    """Two string values ("poi", "all") are paired by sample and seed like an on/off switch."""
+    sweep = tmp_path / "c.toml"
+    sweep.write_text(textwrap.dedent("""
+        [sweep]
+        base = "paper-circle"
+        [grid]
+        "marv.n_trailers" = [1, 2]
+        "avoidance.elements" = ["poi", "all"]
+    """))
+    spec = load(sweep)
+    rows = [row(i, **{"marv.n_trailers": n, "avoidance.elements": e,
+                      "min_hull_obstacle_distance_m": 0.1 * n + (0.05 if e == "all" else 0.0)})
+            for i, (n, e) in enumerate([(1, "poi"), (1, "all"), (2, "poi"), (2, "all")])]
+    md = write_report(spec, rows, tmp_path).read_text()
+    assert "## `avoidance.elements` = 'all' against 'poi'" in md
+    assert "2 pairs of runs that differ only here" in md
+    line = next(s for s in md.splitlines() if s.startswith("| min_hull_obstacle_distance_m"))
+    assert line.split("|")[2:4] == [" 2 ", " 0.05 "]  # pairs, mean of all - poi
+    assert (tmp_path / "paired_avoidance_elements.png").is_file()

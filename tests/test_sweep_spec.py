@@ -34,6 +34,9 @@ def write(tmp_path, body, name="s.toml"):
     (HEAD + '[grid]\n"ablation.avoidance" = [1]\n', "grid.ablation.avoidance", "true or false"),
     (HEAD + '[grid]\n"control.path_speed" = -0.1\n', "grid.control.path_speed", "list of values"),
     (HEAD + '[grid]\n"run.backend" = ["bullet"]\n', "grid.run.backend", "allowed: mujoco, kinematic"),
+    (HEAD + '[set]\n"run.stop_on" = ["crash"]\n', "set.run.stop_on", "allowed: collision, stalled"),
+    (HEAD + '[grid]\n"avoidance.elements" = ["some"]\n', "grid.avoidance.elements",
+     "allowed: poi, all"),
     (HEAD + '[grid]\n"marv.n_trailers" = [0, 2]\n', "grid.marv.n_trailers", "1..8"),
     ('[sweep]\nrepetitions = -2\n', "sweep.repetitions", "must be >= 1"),
     ('[sweep]\nrepetitions = 1.5\n', "sweep.repetitions", "expected an integer"),
@@ -179,3 +182,13 @@ def test_two_spellings_of_one_key_are_one_key(tmp_path, body):
     p.write_text(body)
     with pytest.raises(SweepError, match="set more than once"):
         load(p)
+
+
+def test_a_list_key_takes_any_of_its_choices(tmp_path):
+    """run.stop_on is a list: [], ["stalled"] and both are all valid settings."""
+    for value, want in (("[]", ()), ('["stalled"]', ("stalled",)),
+                        ('["collision", "stalled"]', ("collision", "stalled"))):
+        spec = load(write(tmp_path, HEAD + f'[set]\n"run.stop_on" = {value}\n'
+                          '[grid]\n"control.path_speed" = [-0.15]\n'))
+        (job,) = expand(spec)
+        assert scn.parse(job.doc).run.stop_on == want

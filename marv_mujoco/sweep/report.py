@@ -121,7 +121,12 @@ def _paired_section(title: str, pairs, a: str, b: str, fig_path: Path) -> list[s
         for ax in axes.flat[len(show):]:
             ax.axis("off")
         for ax, d in zip(axes.flat, show, strict=False):
-            ax.hist(d.diffs, bins=min(20, max(5, len(d.diffs) // 2)), color="tab:blue")
+            # Equal differences (to rounding) get one bin: a range of a few ulp
+            # cannot be cut into five.
+            lo, hi = float(d.diffs.min()), float(d.diffs.max())
+            pad = 0.0 if hi - lo > 1e-9 * max(1.0, abs(hi)) else 0.5 * max(1e-9, abs(hi))
+            ax.hist(d.diffs, bins=min(20, max(5, len(d.diffs) // 2)) if pad == 0.0 else 1,
+                    range=(lo - pad, hi + pad), color="tab:blue")
             ax.axvline(0.0, color="k", lw=0.8)
             ax.set_title(d.metric, fontsize=7)
             ax.set_xlabel(f"{b} - {a}", fontsize=7)
@@ -134,7 +139,7 @@ def _paired_section(title: str, pairs, a: str, b: str, fig_path: Path) -> list[s
 
 
 def _paired_sections(rows, spec: SweepSpec, out: Path) -> list[str]:
-    """One section per two-valued grid key: the backend, an on/off switch, or two choices."""
+    """One section per two-valued grid key: the backend, an on/off switch, or two named choices."""
     md = []
     for key, vals in spec.grid:
         if len(vals) != 2:
@@ -147,7 +152,7 @@ def _paired_sections(rows, spec: SweepSpec, out: Path) -> list[str]:
             pairs = pairs_over(rows, spec.swept_keys, key, False, True)
             md += _paired_section(f"`{key}` on against off", pairs, "off", "on",
                                   out / f"paired_{_slug(key)}.png")
-        else:
+        elif all(isinstance(v, str) for v in vals):
             a, b = vals
             pairs = pairs_over(rows, spec.swept_keys, key, a, b)
             md += _paired_section(f"`{key}` = {b!r} against {a!r}", pairs, repr(a), repr(b),
