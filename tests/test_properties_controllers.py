@@ -39,6 +39,7 @@ from marv_mujoco.controllers.params import (
     PotentialParams,
 )
 from marv_mujoco.controllers.paths import CirclePath, LinePath, desired_velocity
+from marv_mujoco.models import robots
 
 PROPERTY = settings(max_examples=200, derandomize=True, database=None, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -95,8 +96,10 @@ def setups(draw):
     """(state, memory, cfg) for a random chain, path, obstacles and ablation."""
     geom = draw(geometries())
     speed = draw(reals(0.05, 0.5)) * draw(st.sampled_from((-1.0, 1.0)))
+    elements = draw(st.sampled_from(("poi", "all")))
     params = ControllerParams(path_speed=speed, geometry=geom, ablation=Ablation(
-        draw(st.booleans()), draw(st.booleans()), draw(st.booleans())))
+        draw(st.booleans()), draw(st.booleans()), draw(st.booleans())),
+        avoidance=AvoidanceDesign(elements=elements))
     path = draw(st.sampled_from((CirclePath(0.0, 0.0, 2.0), CirclePath(1.0, -1.0, 0.7),
                                  LinePath(0.0, 0.5, 0.3))))
     state = draw(states(geom.n_trailers))
@@ -110,7 +113,7 @@ def setups(draw):
         span = 0.7 if near else 4.0
         obstacles.append(Obstacle(cx + draw(reals(-span, span)), cy + draw(reals(-span, span)),
                                   0.15))
-    cfg = ControllerConfig(params, path, tuple(obstacles))
+    cfg = ControllerConfig(params, path, tuple(obstacles), robots.chain_hull(geom.n_trailers))
     return state, draw(memories(len(obstacles))), cfg
 
 
@@ -142,6 +145,11 @@ def test_step_outputs_are_finite_and_every_saturation_holds(setup):
     assert np.all(np.abs(out.q_tilde[4:]) <= math.pi)
     assert 0.0 <= out.avoidance_weight <= 1.0
     assert out.avoidance_active == (out.avoidance_weight > 0.0)
+    # The chain task acts only with elements = "all" (and avoidance on), sigma_c in [0, 1].
+    event(f"chain task active: {out.chain_weight > 0.0}")
+    assert 0.0 <= out.chain_weight <= 1.0
+    if P.avoidance.elements == "poi" or not P.ablation.avoidance:
+        assert out.chain_weight == 0.0
     assert np.all((out.U >= 0.0) & (out.U <= 1.0))
     # Eqs. (31)-(33) only ever divide the nominal gains by 1 + lambda |w| >= 1.
     nominal = np.array([*P.formation.K1f[:3], P.pioneer_gains.ku, P.pioneer_gains.kw])
