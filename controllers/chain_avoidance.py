@@ -49,7 +49,7 @@ max_speed_ratio |V_e| (|J_c| is small where an obstacle lies beside an axle).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -138,7 +138,35 @@ class ChainTask:
     clearance: float
 
 
-def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull,
+@dataclass(frozen=True, eq=False)
+class Hull:
+    """A chain's collision hull, with the arrays the chain task reads.
+
+    Attributes:
+        parts: (element, rear, front, half_width) rectangles, m, each about its
+            element's axle midpoint (element 0 the tractor), as
+            ``models.robots.chain_hull`` gives them.
+        element: (P,) element of each rectangle.
+        rect: (P, 3) rear, front, half_width, m.
+        reach: (P,) radius of each rectangle's bounding circle about its axle
+            midpoint, m.
+    """
+
+    parts: tuple[tuple[int, float, float, float], ...]
+    element: np.ndarray = field(init=False, repr=False)
+    rect: np.ndarray = field(init=False, repr=False)
+    reach: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        parts = np.asarray(self.parts, float).reshape(-1, 4)
+        rect = parts[:, 1:]
+        reach = np.hypot(np.maximum(-rect[:, 0], rect[:, 1]), rect[:, 2])
+        for name, a in (("element", parts[:, 0].astype(int)), ("rect", rect), ("reach", reach)):
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
+
+
+def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull: Hull,
                obstacles: tuple[Obstacle, ...], p: PotentialParams,
                d: AvoidanceDesign) -> ChainTask:
     """Sum the element tasks of every hull rectangle and obstacle in range (module docstring).
@@ -151,8 +179,7 @@ def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull,
         y0: tractor axle midpoint y, m, world.
         psi: (N+1,) headings, rad, tractor first.
         geom: chain lengths.
-        hull: (element, rear, front, half_width) rectangles, m, each about its
-            element's axle midpoint (element 0 the tractor).
+        hull: the chain's collision hull.
         obstacles: static obstacles.
         p: potential parameters.
         d: design parameters (element_clearance, onset_ratio).
@@ -161,12 +188,7 @@ def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull,
         The chain task.
     """
     axles = chain.axle_positions(x0, y0, psi, geom)
-    parts = np.asarray(hull, float)
-    elem = parts[:, 0].astype(int)
-    fp = parts[:, 1:]
-    # Each rectangle's bounding circle about its element's axle midpoint, against each
-    # obstacle's onset radius (U = U_d / onset_ratio): the pairs that can be in range.
-    reach = np.hypot(np.maximum(-fp[:, 0], fp[:, 1]), fp[:, 2])
+    elem, fp, reach = hull.element, hull.rect, hull.reach
     lo = -math.log(p.U_d / d.onset_ratio)
     c = d.element_clearance
     maps = None
@@ -175,6 +197,8 @@ def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull,
     if obstacles:
         obs = np.array([(o.x, o.y, o.radius) for o in obstacles])
         scale = element_scale(obs[:, 2], c, p)
+        # Bounding circles against each obstacle's onset radius (U = U_d / onset_ratio):
+        # the pairs that can be in range.
         ax = axles[elem]
         gap = np.hypot(ax[:, 0, None] - obs[None, :, 0], ax[:, 1, None] - obs[None, :, 1])
         near = np.argwhere(gap - reach[:, None] < scale * lo ** (1.0 / p.n))

@@ -41,6 +41,7 @@ class ControllerConfig:
             needed by ``elements = "all"``.
         curvature_limit: kappa_max of the last trailer, 1/m, derived from
             params.avoidance.steady_gamma_limit.
+        hull_arrays: the hull as the chain task reads it, derived from `hull`.
     """
 
     params: ControllerParams
@@ -48,6 +49,7 @@ class ControllerConfig:
     obstacles: tuple[Obstacle, ...] = ()
     hull: tuple[tuple[int, float, float, float], ...] = ()
     curvature_limit: float = field(init=False)
+    hull_arrays: chain_avoidance.Hull = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         n = self.params.geometry.n_trailers
@@ -55,6 +57,7 @@ class ControllerConfig:
                 {part[0] for part in self.hull} != set(range(n + 1)):
             raise ValueError(f'elements = "all" needs a hull for each of the {n + 1} elements '
                              f"(tractor and {n} trailers), got {self.hull!r}")
+        object.__setattr__(self, "hull_arrays", chain_avoidance.Hull(self.hull))
         object.__setattr__(self, "curvature_limit", chain.curvature_for_gamma_limit(
             self.params.avoidance.steady_gamma_limit, self.params.geometry))
 
@@ -208,7 +211,7 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
     # 5b. With elements = "all", the chain task above the PoI's (chain_avoidance.py).
     chain_sigma, chain_side, chain_dom, chain_gap = 0.0, 0, -1, math.inf
     if avoid and P.avoidance.elements == "all":
-        task = chain_avoidance.chain_task(m.x0, m.y0, psi, geom, cfg.hull, cfg.obstacles,
+        task = chain_avoidance.chain_task(m.x0, m.y0, psi, geom, cfg.hull_arrays, cfg.obstacles,
                                           P.potential, P.avoidance)
         ahead = np.array(paths.desired_velocity(cp, math.copysign(1.0, Ve)))
         V, chain_sigma, chain_side = chain_avoidance.chain_avoid(

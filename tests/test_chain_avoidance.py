@@ -110,7 +110,7 @@ def test_the_chain_task_gradient_matches_finite_differences(n):
     """dU_c/dt along the chain's own motion at PoI velocity V equals J_c V (hull, hitch terms)."""
     rng = np.random.default_rng(20 + n)
     geom0 = MarvGeometry((0.30,) + (0.28,) * (n - 1), (0.455,) * n, 0.2)
-    hull = robots.chain_hull(n)
+    hull = ca.Hull(robots.chain_hull(n))
     d = dataclasses.replace(AvoidanceDesign(), hitch_hold=math.radians(40.0))
     checked = 0
     for _ in range(200):
@@ -135,7 +135,7 @@ def test_terms_out_of_range_are_pruned_exactly():
     """The summed task equals a sum over every pair, unpruned (faded terms are exactly 0)."""
     rng = np.random.default_rng(7)
     geom = MarvGeometry()
-    hull = robots.chain_hull(2)
+    hull = ca.Hull(robots.chain_hull(2))
     d = AvoidanceDesign()
     for _ in range(40):
         psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.6, 0.6, 2))
@@ -145,7 +145,7 @@ def test_terms_out_of_range_are_pruned_exactly():
         total = 0.0
         for o in obs:
             a = ca.element_scale(o.radius, d.element_clearance, P0.potential)
-            for e, *fp in hull:
+            for e, *fp in hull.parts:
                 dist = ca.closest_footprint_point(axles[e], psi[e], fp, (o.x, o.y))[3]
                 total += ca.faded(math.exp(-(dist / a) ** P0.potential.n), P0.potential, d)[0]
         assert task.U == pytest.approx(total, rel=1e-12, abs=1e-300)
@@ -180,7 +180,7 @@ def test_with_only_the_pois_task_active_the_output_is_the_papers_exactly():
         cfg_p = dataclasses.replace(cfg_poi, obstacles=(obs,))
         cfg_a = stack.ControllerConfig(ALL, PATH, (obs,), robots.chain_hull(2))
         m = st.marv
-        task = ca.chain_task(m.x0, m.y0, m.psi, P0.geometry, cfg_a.hull, (obs,),
+        task = ca.chain_task(m.x0, m.y0, m.psi, P0.geometry, cfg_a.hull_arrays, (obs,),
                              P0.potential, ALL.avoidance)
         a = stack.step(st, stack.ControllerMemory(), cfg_a)
         b = stack.step(st, stack.ControllerMemory(), cfg_p)
@@ -205,7 +205,7 @@ def test_the_chain_task_never_approaches_where_it_holds():
     r = K_obs (U_d - U_c), lambda = |r| / (2 cap); below, never worse than V_in's."""
     rng = np.random.default_rng(11)
     p, d = P0.potential, ALL.avoidance
-    hull = robots.chain_hull(2)
+    hull = ca.Hull(robots.chain_hull(2))
     held = 0
     for _ in range(400):
         psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.8, 0.8, 2))
