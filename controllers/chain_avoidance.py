@@ -251,8 +251,9 @@ def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull: 
 
 
 def chain_avoid(v_in: np.ndarray, task: ChainTask, progress: np.ndarray, p: PotentialParams,
-                d: AvoidanceDesign, v_min: float, v_cap: float, prev_side: int = 0,
-                prev_dominant: int = -1) -> tuple[np.ndarray, float, int]:
+                d: AvoidanceDesign, v_min: float, v_cap: float,
+                prev_floor: tuple[float, float] = (0.0, 0.0),
+                prev_dominant: int = -1) -> tuple[np.ndarray, float, tuple[float, float]]:
     """Put the chain task above the PoI law's velocity (module docstring).
 
     Args:
@@ -263,28 +264,35 @@ def chain_avoid(v_in: np.ndarray, task: ChainTask, progress: np.ndarray, p: Pote
         d: design parameters.
         v_min: tangential speed floor while avoiding, m/s.
         v_cap: m/s, cap on the primary task's velocity.
-        prev_side: side committed at the previous call (0 for none).
-        prev_dominant: obstacle the side was committed for.
+        prev_floor: (2,) unit direction of the floor at the previous call, or zeros.
+        prev_dominant: obstacle that direction belongs to.
 
     Returns:
-        (2,) velocity, m/s, world; the activation weight; the committed side.
+        (2,) velocity, m/s, world; the activation weight; the floor's unit direction
+        (zeros when no floor acts).
     """
-    side = prev_side if prev_dominant == task.dominant else 0
-    if task.U < p.U_d / d.release_ratio:
-        side = 0
+    keep = np.asarray(prev_floor, float) if prev_dominant == task.dominant \
+        and task.U >= p.U_d / d.release_ratio else np.zeros(2)
     sigma = avoidance.activation_weight(task.U, p, d) if task.terms else 0.0
     if sigma <= 0.0:
-        return v_in, 0.0, side
-    # The floor's side is the way along the level set that advances along the path,
-    # so it never turns the chain back; where the level set runs (nearly) across the
-    # path, the committed side is kept (on entry, compose takes the PoI law's).
-    jn = math.sqrt(float(task.J @ task.J))
+        return v_in, 0.0, (float(keep[0]), float(keep[1]))
+    J = task.J
+    jn = math.sqrt(float(J @ J))
+    side = 0
     if jn > 1e-12:
-        ahead = (task.J[0] * progress[1] - task.J[1] * progress[0]) / jn
+        # The floor runs along the level set, tau = (-J_y, J_x) / |J|, the way that
+        # advances along the path; where tau is (nearly) across the path, it keeps
+        # its previous direction. (J flips sign as an obstacle passes an axle, where
+        # d_dot = -w_i along, so the sign of tau alone would not do.)
+        tau = np.array([-J[1], J[0]]) / jn
+        ahead = float(tau @ progress)
         if abs(ahead) > COMMIT_SINE:
             side = 1 if ahead > 0.0 else -1
+        elif keep @ keep > 0.0:
+            side = 1 if float(tau @ keep) >= 0.0 else -1
     # No floor while a hitch-angle term leads: sliding along that level set folds
     # the other hitches (measured: jackknifes with N = 5).
     floor = v_min if task.dominant >= 0 else 0.0
-    out, side = avoidance.compose(task.J, task.U, v_in, sigma, side, p, floor, v_cap)
-    return out, sigma, side
+    out, side = avoidance.compose(J, task.U, v_in, sigma, side, p, floor, v_cap)
+    f = side * tau if jn > 1e-12 and floor > 0.0 else np.zeros(2)
+    return out, sigma, (float(f[0]), float(f[1]))

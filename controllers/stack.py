@@ -74,8 +74,8 @@ class ControllerMemory:
         side: committed circulation side, see ``avoidance``.
         dominant: obstacle the side belongs to.
         started: False before the first step (derivatives taken as zero).
-        chain_side: the chain task's committed side (``chain_avoidance``).
-        chain_dominant: the obstacle that side belongs to.
+        chain_floor: the chain task's floor direction (``chain_avoidance``), unit, or zeros.
+        chain_dominant: the obstacle that direction belongs to.
     """
 
     path_s: float | None = None
@@ -85,7 +85,7 @@ class ControllerMemory:
     side: int = 0
     dominant: int = -1
     started: bool = False
-    chain_side: int = 0
+    chain_floor: tuple[float, float] = (0.0, 0.0)
     chain_dominant: int = -1
 
 
@@ -209,13 +209,13 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
         U = np.array([avoidance.potential(px, py, o, P.potential) for o in cfg.obstacles])
 
     # 5b. With elements = "all", the chain task above the PoI's (chain_avoidance.py).
-    chain_sigma, chain_side, chain_dom, chain_gap = 0.0, 0, -1, math.inf
+    chain_sigma, chain_floor, chain_dom, chain_gap = 0.0, (0.0, 0.0), -1, math.inf
     if avoid and P.avoidance.elements == "all":
         task = chain_avoidance.chain_task(m.x0, m.y0, psi, geom, cfg.hull_arrays, cfg.obstacles,
                                           P.potential, P.avoidance)
         ahead = np.array(paths.desired_velocity(cp, math.copysign(1.0, Ve)))
-        V, chain_sigma, chain_side = chain_avoidance.chain_avoid(
-            V, task, ahead, P.potential, P.avoidance, v_min, v_cap, memory.chain_side,
+        V, chain_sigma, chain_floor = chain_avoidance.chain_avoid(
+            V, task, ahead, P.potential, P.avoidance, v_min, v_cap, memory.chain_floor,
             memory.chain_dominant)
         chain_dom, chain_gap = task.dominant, task.clearance
 
@@ -251,7 +251,7 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
         uav_cmd = uk
 
     new_mem = ControllerMemory(cp.s, (u0r, w0r), float(wN), tuple(float(v) for v in uk),
-                               side, dom, True, chain_side, chain_dom)
+                               side, dom, True, chain_floor, chain_dom)
     return ControllerOutput(
         commands=Commands(tractor_cmd, np.asarray(uav_cmd, float)),
         q=q, q_desired=q_d, q_tilde=q_t, desired_point=np.array([cp.x, cp.y]), path_s=cp.s,

@@ -263,3 +263,25 @@ def test_elements_all_needs_the_hull():
         stack.ControllerConfig(ALL, PATH, ())
     with pytest.raises(ValueError, match="hull for each"):
         stack.ControllerConfig(ALL, PATH, (), robots.chain_hull(1))
+
+
+def test_the_floor_keeps_its_direction_when_the_gradient_changes_sign():
+    """Where the level set runs across the path, the floor keeps its previous direction,
+    whichever sign J has (J flips as an obstacle passes beside an axle); where it runs
+    along the path, the floor advances along it."""
+    p, d = P0.potential, ALL.avoidance
+    progress = np.array([1.0, 0.0])
+    v_in = np.array([0.0, 0.02])  # nearly straight into the task: the floor must act
+    for J, prev in ((np.array([0.0, 3.0]), (0.0, 0.0)), (np.array([0.0, -3.0]), (1.0, 0.0))):
+        task = ca.ChainTask(2 * p.U_d, J, 1, 0, 0.1)
+        out, sigma, f = ca.chain_avoid(v_in, task, progress, p, d, 0.15, 0.225, prev, 0)
+        assert sigma == 1.0 and f == (1.0, 0.0)  # along the path, either sign of J
+        assert out[0] == pytest.approx(0.15)
+    for J in (np.array([3.0, 0.0]), np.array([-3.0, 0.0])):
+        task = ca.ChainTask(2 * p.U_d, J, 1, 0, 0.1)
+        out, _, f = ca.chain_avoid(v_in, task, progress, p, d, 0.15, 0.225, (0.0, -1.0), 0)
+        assert f == (0.0, -1.0) and out[1] == pytest.approx(-0.15)  # kept, not flipped
+    # No floor while a hitch term leads (dominant < 0).
+    task = ca.ChainTask(2 * p.U_d, np.array([3.0, 0.0]), 1, -2, math.inf)
+    out, _, f = ca.chain_avoid(np.array([0.02, 0.0]), task, progress, p, d, 0.15, 0.225)
+    assert f == (0.0, 0.0) and out[1] == pytest.approx(0.0, abs=1e-12)
