@@ -35,10 +35,12 @@ clearance at c or more and every hitch below hitch_hold. The chain task gets
 the PoI law's repaired eq. (25) (``avoidance.compose``): continuous activation
 sigma(U_c), the repulsive part only, and the circulation floor along its level
 set, which escapes the local minimum where the PoI law drives straight into the
-task. The floor's side is the way along the level set that advances along the
-path, so it never turns the chain back (the sign of tau = (-J_y, J_x) would
-not do: J_c flips where an obstacle passes beside an axle, since there
-d_dot = -w_i along). There is no floor while a hitch term leads.
+task. The floor runs the way along the level set that advances along the
+path, so it never turns the chain back; where the level set runs nearly
+across the path it keeps its previous direction (the sign of
+tau = (-J_y, J_x) would not do: J_c flips where an obstacle passes beside an
+axle, since there d_dot = -w_i along). There is no floor while a hitch term
+leads.
 
 The chain task sits above the PoI's: its secondary input is the PoI law's
 output, so where no term is in range the result is that output exactly. Its

@@ -27,7 +27,8 @@ from marv_mujoco.runner import make_backend, simulate
 def split(sc):
     """Time controller and plant separately over one run (same steps)."""
     be = make_backend(sc)
-    cfg = ControllerConfig(sc.controller, sc.path_geometry, sc.obstacles)
+    cfg = ControllerConfig(sc.controller, sc.path_geometry, sc.obstacles,
+                           robots.chain_hull(sc.controller.geometry.n_trailers))
     mem = ControllerMemory()
     t_ctrl = t_plant = 0.0
     for _ in range(round(sc.run.duration / sc.controller.sample_time)):

@@ -55,7 +55,7 @@ TESTS = (
     "tests/test_limits.py", "tests/test_metrics.py", "tests/test_run_safety.py",
     "tests/test_sensing.py", "tests/test_sweep_report.py", "tests/test_sweep_spec.py",
     "tests/test_status.py", "tests/test_stack.py", "tests/test_sweep_stats.py",
-    "tests/test_sweep_results.py",
+    "tests/test_sweep_results.py", "tests/test_chain_avoidance.py",
 )
 # Modules whose score must reach THRESHOLD.
 GATED = ("marv_mujoco/controllers/", "marv_mujoco/metrics.py")
