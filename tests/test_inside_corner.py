@@ -74,3 +74,11 @@ def test_the_pillar_is_inside_the_turn_and_the_poi_passes_its_influence_edge():
     (o,) = sc.obstacles
     assert math.hypot(o.x, o.y) + o.radius < sc.path.radius  # wholly inside the circle
     assert sc.controller.avoidance.elements == "all"
+
+
+def test_a_rerun_of_the_chain_task_is_bit_identical(runs):
+    sc, _res, log, _s = runs["all"]
+    again = run(sc.run.backend, "all")[2]
+    assert set(again) == set(log)
+    for k in log:
+        assert np.array_equal(log[k], again[k], equal_nan=True), k
