@@ -4,6 +4,7 @@ Runs on both backends; also checks the chain's collision hull against MuJoCo's
 own geom distances along the run.
 """
 
+import functools
 import math
 
 import numpy as np
@@ -24,9 +25,14 @@ def run(backend, elements):
     return sc, res, log, metrics.run_summary(res, sc, log)
 
 
+@functools.cache
+def run_once(backend, elements):
+    return run(backend, elements)
+
+
 @pytest.fixture(scope="module", params=["kinematic", "mujoco"])
 def runs(request):
-    return {e: run(request.param, e) for e in ("poi", "all")}
+    return {e: run_once(request.param, e) for e in ("poi", "all")}
 
 
 def test_the_papers_law_clears_the_poi_but_a_trailer_hits_the_pillar(runs):
@@ -48,12 +54,10 @@ def test_the_chain_task_completes_the_lap_clear_of_the_pillar(runs):
         assert s["min_body_obstacle_distance_m"] >= 0.1
 
 
-def test_the_hull_bounds_mujocos_geoms_closely(runs):
+def test_the_hull_bounds_mujocos_geoms_closely():
     """Row by row, the hull is never farther from the pillar than MuJoCo's nearest MARV geom,
     and within 1 cm of it where they are close (the tyres' spheres fill their squares' sides)."""
-    sc, _res, log, _s = runs["all"]
-    if sc.run.backend != "mujoco":
-        pytest.skip("MuJoCo's distances")
+    sc, _res, log, _s = run_once("mujoco", "all")
     hull = robots.chain_hull(sc.controller.geometry.n_trailers)
     elem = [e for e, *_ in hull]
     tr, tp = log["tractor_pose"], log["trailer_poses"]
