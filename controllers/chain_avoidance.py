@@ -59,7 +59,7 @@ from . import avoidance, chain
 from .params import AvoidanceDesign, MarvGeometry, Obstacle, PotentialParams
 
 # Where |tau . path direction| is below this (the level set within about 12 deg of
-# across the path) the floor keeps its committed side.
+# across the path) the floor keeps its previous direction.
 COMMIT_SINE = 0.2
 
 
@@ -127,10 +127,10 @@ class ChainTask:
     Attributes:
         U: U_c, the summed faded potential (0 when no element is in range).
         J: (2,) its gradient with respect to the PoI velocity, s/m.
-        terms: number of (element, obstacle) pairs in range.
-        dominant: obstacle of the largest term, or -1.
-        clearance: m, smallest footprint-to-surface distance over the pairs in
-            range (inf with none).
+        terms: number of terms in range: (hull rectangle, obstacle) pairs and hitches.
+        dominant: obstacle of the largest term, -1 - i for hitch i's, or -1 for none.
+        clearance: m, smallest hull-to-surface distance over the pairs in range
+            (inf with none).
     """
 
     U: float
@@ -171,7 +171,7 @@ class Hull:
 def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull: Hull,
                obstacles: tuple[Obstacle, ...], p: PotentialParams,
                d: AvoidanceDesign) -> ChainTask:
-    """Sum the element tasks of every hull rectangle and obstacle in range (module docstring).
+    """Sum the terms of every hull rectangle and obstacle in range, and of the hitches.
 
     Pairs whose rectangle's bounding circle lies beyond the onset radius are
     pruned before any Jacobian is built; their faded potential is exactly 0.
