@@ -235,13 +235,9 @@ def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull: 
         g = math.remainder(float(psi[i - 1]) - float(psi[i]), 2 * math.pi)
         if abs(g) <= hold - d.hitch_band:  # margin >= band: U <= U_d / onset_ratio, sigma 0
             continue
-        z = (hold - abs(g)) / a + m0_a
-        if z <= 0.0:
-            z = 0.0
+        z = max((hold - abs(g)) / a + m0_a, 0.0)  # past the potential's centre: U = 1
         u = math.exp(-z ** p.n)
         su, slope = faded(u, p, d)
-        if su <= 0.0:
-            continue
         terms += 1
         total += su
         best, dominant = (su, -1 - i) if su > best else (best, dominant)

@@ -44,7 +44,7 @@ SPECIFIC = (
      "fsync flushes a file opened read-only too (POSIX); the mode does not change what is "
      "flushed"),
     # Comparisons whose two sides are equal only on a set of measure zero.
-    (r"x_pinv_row__[\s\S]*\+.*if nn >= 1e-300|x_nsb_avoid__[\s\S]*\+.*if gn >= 1e-12"
+    (r"x_pinv_row__[\s\S]*\+.*if nn >= 1e-300|x_(nsb_avoid|compose)__[\s\S]*\+.*if gn >= 1e-12"
      r"|x_nsb_avoid__[\s\S]*\+.*if u_k <= p\.U_d / d\.release_ratio"
      r"|x_polyline_path__[\s\S]*\) <= 1e-9\):|_SampledPathǁclosest__[\s\S]*\+.*np\.abs\(d\) < self"
      r"|Sensorǁmeasure__[\s\S]*\+.*self\._drop\.random\(\) <= self\.spec\.drop_rate",
@@ -58,10 +58,32 @@ SPECIFIC = (
     (r"x_nsb_avoid__[\s\S]*\+.*prev_side: int = -?\d+, prev_dominant: int = -1\)",
      "prev_side is read only when prev_dominant is the dominant obstacle's index (>= 0); "
      "beside the default -1 it is never read"),
-    (r"x_nsb_avoid__[\s\S]*\+.*if deficit >= 0\.0:",
+    (r"x_(nsb_avoid|compose)__[\s\S]*\+.*if deficit >= 0\.0:",
      "at deficit = 0 the tangential correction added is zero"),
-    (r"x_nsb_avoid__[\s\S]*\+.*deficit / side \* tau",
+    (r"x_(nsb_avoid|compose)__[\s\S]*\+.*deficit / side \* tau",
      "side is +1 or -1: dividing by it and multiplying by it are the same, exactly"),
+    # chain_avoidance.py
+    (r"x_faded__[\s\S]*\+.*if u > p\.U_d or"
+     r"|x_chain_task__[\s\S]*\n\+.*(gap - reach\[:, None\] <= scale|if dist < 1e-12"
+     r"|if su >= best|if abs\(g\) < hold - d\.hitch_band)"
+     r"|x_chain_avoid__[\s\S]*\n\+.*(task\.U > p\.U_d / d\.release_ratio|jn >= 1e-12"
+     r"|abs\(ahead\) >= COMMIT_SINE|ahead >= 0\.0|tau @ keep\) > 0\.0)",
+     "strict against non-strict: the two sides are equal only at a level set's edge (U = U_d, "
+     "where both branches give U_d and slope 1; U = U_d / onset_ratio, where sigma U is 0), "
+     "a tie between two terms or a zero that no state reaches"),
+    (r"x_chain_task__[\s\S]*\n\+.*gap - reach\[:, None\] < scale \* lo "
+     r"(\* \(1\.0 / p\.n\)|\*\* \(1\.0 \* p\.n\)|\*\* \(2\.0 / p\.n\))",
+     "a larger pruning radius keeps more pairs, whose faded terms are exactly 0: the same "
+     "task, more work (lo = 6.9 > 1, so lo / n, lo^n and lo^(2/n) all exceed lo^(1/n))"),
+    (r"x_chain_task__[\s\S]*\n\+.*\* du_dm / -math\.copysign",
+     "multiplying or dividing by +-1 is the same"),
+    (r"xǁHullǁ__post_init____[\s\S]*reshape\(-2, 4\)",
+     "numpy infers a negative dimension whatever its value"),
+    (r"xǁHullǁ__post_init____[\s\S]*\+\s+a\.flags\.writeable = None",
+     "numpy takes None as False: the arrays are read-only either way"),
+    (r"x_chain_avoid__[\s\S]*\n\+.*(else np\.zeros\(3\)|if \(task\.terms\) or True)",
+     "a third zero is never read (only keep @ keep, and entries 0 and 1, are); U_c is "
+     "exactly 0 when no term is in range, and sigma(0) = 0"),
     # chain.py
     (r"x_centre_line__[\s\S]*\+.*out\[\.\.\., 0:(3 \* n \+ 1|2 \* n \+ 2):2, :\] = axles",
      "the slice's stop only has to lie past row 2n: 2n + 2, or 3n + 1 clamped at the "

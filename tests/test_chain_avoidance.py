@@ -285,3 +285,131 @@ def test_the_floor_keeps_its_direction_when_the_gradient_changes_sign():
     task = ca.ChainTask(2 * p.U_d, np.array([3.0, 0.0]), 1, -2, math.inf)
     out, _, f = ca.chain_avoid(np.array([0.02, 0.0]), task, progress, p, d, 0.15, 0.225)
     assert f == (0.0, 0.0) and out[1] == pytest.approx(0.0, abs=1e-12)
+
+
+def hitch_task(gamma, p=P0.potential, obstacles=()):
+    psi = chain.headings(0.3, np.radians(gamma))
+    return ca.chain_task(0.0, 0.0, psi, P0.geometry, ca.Hull(robots.chain_hull(2)), obstacles,
+                         p, ALL.avoidance)
+
+
+def test_hitch_terms_sit_on_their_level_sets():
+    """U = U_d at |gamma_i| = hitch_hold, U_d / onset_ratio at hold - band, and in between
+    (-ln U)^(1/n) runs linearly in |gamma|; each hitch counts once, by its own index."""
+    d, p = ALL.avoidance, P0.potential
+    hold, band = math.degrees(d.hitch_hold), math.degrees(d.hitch_band)
+    assert hitch_task((0.0, 0.0)).terms == 0 and hitch_task((0.0, 0.0)).U == 0.0
+    for gamma, dominant in (((hold, 0.0), -2), ((0.0, hold), -3), ((-hold, 0.0), -2),
+                            ((0.0, -hold), -3)):
+        t = hitch_task(gamma)
+        assert t.U == pytest.approx(p.U_d, rel=1e-12) and t.terms == 1, gamma
+        assert t.dominant == dominant and t.clearance == math.inf
+    both = hitch_task((hold, hold - band / 2))
+    assert both.terms == 2 and both.dominant == -2  # hitch 1's term is the larger
+    s_d = (-math.log(p.U_d)) ** (1 / p.n)
+    s_on = (-math.log(p.U_d / d.onset_ratio)) ** (1 / p.n)
+    mid = math.exp(-((s_d + s_on) / 2) ** p.n)
+    assert hitch_task((0.0, hold - band / 2)).U == pytest.approx(ca.faded(mid, p, d)[0],
+                                                                   rel=1e-9)
+    assert both.U == pytest.approx(p.U_d + ca.faded(mid, p, d)[0], rel=1e-9)
+    assert hitch_task((hold - band - 1e-6, 0.0)).terms == 0
+    # Past the hold the line goes on, s = s_d - (s_on - s_d) (|gamma| - hold) / band, down
+    # to the potential's centre (s = 0), beyond which the term stays at U = 1.
+    s = s_d - (s_on - s_d) * (115.0 - hold) / band
+    assert hitch_task((115.0, 0.0)).U == pytest.approx(math.exp(-s ** p.n), rel=1e-9)
+    assert hitch_task((170.0, 0.0)).U == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("n", [2, 4])
+def test_hitch_and_element_gradients_hold_for_other_exponents(n):
+    """The gradient of U_c against central differences, for eq. (20)'s n = 2 and n = 4."""
+    p = dataclasses.replace(P0.potential, n=n)
+    d = dataclasses.replace(ALL.avoidance, hitch_hold=math.radians(40.0))
+    hull = ca.Hull(robots.chain_hull(2))
+    rng = np.random.default_rng(40 + n)
+    checked = 0
+    for _ in range(300):
+        psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.8, 0.8, 2))
+        axles = chain.axle_positions(0.0, 0.0, psi, P0.geometry)
+        o = Obstacle(*(axles[rng.integers(3)] + rng.uniform(-0.45, 0.45, 2)), 0.15)
+        task = ca.chain_task(0.0, 0.0, psi, P0.geometry, hull, (o,), p, d)
+        if not task.terms or task.clearance <= 0.0:
+            continue
+        V, h = rng.normal(scale=0.2, size=2), 1e-6
+        u_c = [ca.chain_task(*advanced(0.0, 0.0, psi, P0.geometry, V, dt), P0.geometry, hull,
+                             (o,), p, d).U for dt in (h, -h)]
+        assert task.J @ V == pytest.approx((u_c[0] - u_c[1]) / (2 * h), rel=1e-5, abs=1e-9)
+        checked += 1
+    assert checked >= 60
+
+
+def beside(gap, side=1.0, radius=0.15):
+    """An obstacle beside the tractor's tyres (chain straight along +x, tractor at 0)."""
+    return Obstacle(0.0, side * (robots.pioneer().hull[1].half_width + gap + radius), radius)
+
+
+def test_terms_count_pairs_in_range_and_the_largest_names_its_obstacle():
+    psi = np.zeros(3)
+    hull = ca.Hull(robots.chain_hull(2))
+    far = Obstacle(10.0, 10.0, 0.15)
+    t = ca.chain_task(0.0, 0.0, psi, P0.geometry, hull, (far, beside(0.16)), P0.potential,
+                      ALL.avoidance)
+    # The tyres' rectangle only: the chassis is 0.1325 m farther, out of range.
+    assert t.terms == 1 and t.dominant == 1
+    assert t.clearance == pytest.approx(0.16, abs=1e-12)
+    a = ca.element_scale(0.15, ALL.avoidance.element_clearance, P0.potential)
+    want = ca.faded(math.exp(-((0.16 + 0.15) / a) ** 2), P0.potential, ALL.avoidance)[0]
+    assert t.U == pytest.approx(want, rel=1e-12)
+    two = ca.chain_task(0.0, 0.0, psi, P0.geometry, hull, (beside(0.15), far, beside(0.2, -1)),
+                        P0.potential, ALL.avoidance)
+    assert two.terms == 2 and two.dominant == 0  # the nearer one, though listed first
+    assert two.clearance == pytest.approx(0.15, abs=1e-12)
+
+
+def test_hull_arrays_are_its_rectangles_bounding_circles_and_read_only():
+    hull = ca.Hull(robots.chain_hull(2))
+    for (e, rear, front, hw), el, reach in zip(hull.parts, hull.element, hull.reach, strict=True):
+        corners = [math.hypot(x, y) for x in (rear, front) for y in (-hw, hw)]
+        assert el == e and reach == pytest.approx(max(corners), rel=1e-15)
+    for a in (hull.element, hull.rect, hull.reach):
+        with pytest.raises(ValueError):
+            a[0] = 0
+
+
+def test_faded_is_zero_below_the_band_and_the_potential_above():
+    p, d = P0.potential, ALL.avoidance
+    assert ca.faded(p.U_d / d.onset_ratio * 0.5, p, d) == (0.0, 0.0)
+    assert ca.faded(p.U_d, p, d) == (p.U_d, 1.0)
+    assert ca.faded(0.5, p, d) == (0.5, 1.0)
+    u, h = p.U_d / 3, 1e-9
+    slope = (ca.faded(u + h, p, d)[0] - ca.faded(u - h, p, d)[0]) / (2 * h)
+    assert ca.faded(u, p, d)[1] == pytest.approx(slope, rel=1e-6)
+
+
+def test_the_floors_memory_follows_its_obstacle_and_its_release():
+    p, d = P0.potential, ALL.avoidance
+    progress = np.array([1.0, 0.0])  # tau = (0, +-1) runs across the path
+    J = np.array([3.0, 0.0])
+    task = ca.ChainTask(2 * p.U_d, J, 1, 0, 0.1)
+    # Another obstacle's direction is not kept: compose takes the PoI law's side.
+    _, _, f = ca.chain_avoid(np.array([0.0, 0.02]), task, progress, p, d, 0.15, 0.225,
+                             (0.0, -1.0), 5)
+    assert f == (0.0, 1.0)
+    _, _, f = ca.chain_avoid(np.array([0.0, -0.02]), task, progress, p, d, 0.15, 0.225)
+    assert f == (0.0, -1.0)
+    # A kept direction partly along tau keeps its side.
+    _, _, f = ca.chain_avoid(np.array([0.0, -0.02]), task, progress, p, d, 0.15, 0.225,
+                             (0.6, 0.8), 0)
+    assert f == (0.0, 1.0)
+    # A small |J| still gives the floor its direction.
+    small = ca.ChainTask(2 * p.U_d, np.array([0.5, 0.0]), 1, 0, 0.1)
+    assert ca.chain_avoid(np.array([0.0, 0.02]), small, progress, p, d, 0.15, 0.225)[2] \
+        == (0.0, 1.0)
+    # Inactive (sigma = 0): v_in itself; the direction is kept above the release level
+    # and dropped below it.
+    v = np.array([0.01, 0.02])
+    between = ca.ChainTask(p.U_d / 15, J, 1, 0, 0.3)  # U_d / release < U < U_d / onset
+    out, sigma, f = ca.chain_avoid(v, between, progress, p, d, 0.15, 0.225, (0.6, 0.8), 0)
+    assert out is v and sigma == 0.0 and f == (0.6, 0.8)
+    below = ca.ChainTask(p.U_d / 30, J, 1, 0, 0.3)
+    assert ca.chain_avoid(v, below, progress, p, d, 0.15, 0.225, (0.6, 0.8), 0)[2] == (0.0, 0.0)
