@@ -257,7 +257,7 @@ def chain_avoid(v_in: np.ndarray, task: ChainTask, progress: np.ndarray, p: Pote
     Args:
         v_in: (2,) the PoI law's velocity, m/s, world.
         task: the chain task.
-        progress: (2,) unit PoI velocity along the path in the direction of V_e.
+        progress: (2,) PoI velocity along the path in the direction of V_e (any length).
         p: potential parameters.
         d: design parameters.
         v_min: tangential speed floor while avoiding, m/s.
@@ -277,6 +277,7 @@ def chain_avoid(v_in: np.ndarray, task: ChainTask, progress: np.ndarray, p: Pote
     J = task.J
     jn = math.sqrt(float(J @ J))
     side = 0
+    progress = np.asarray(progress, float) / math.hypot(progress[0], progress[1])
     if jn > 1e-12:
         # The floor runs along the level set, tau = (-J_y, J_x) / |J|, the way that
         # advances along the path; where tau is (nearly) across the path, it keeps

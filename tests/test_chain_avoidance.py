@@ -298,7 +298,14 @@ def test_hitch_terms_sit_on_their_level_sets():
     (-ln U)^(1/n) runs linearly in |gamma|; each hitch counts once, by its own index."""
     d, p = ALL.avoidance, P0.potential
     hold, band = math.degrees(d.hitch_hold), math.degrees(d.hitch_band)
-    assert hitch_task((0.0, 0.0)).terms == 0 and hitch_task((0.0, 0.0)).U == 0.0
+    none = hitch_task((0.0, 0.0))
+    assert none.terms == 0 and none.U == 0.0 and none.dominant == -1
+    # Headings a whole turn apart: the hitch angle is the wrapped difference.
+    psi = chain.headings(0.3, np.radians((0.0, 0.0)))
+    psi[0] += 2 * math.pi + d.hitch_hold
+    wrapped = ca.chain_task(0.0, 0.0, psi, P0.geometry, ca.Hull(robots.chain_hull(2)), (),
+                            p, d)
+    assert wrapped.U == pytest.approx(p.U_d, rel=1e-9) and wrapped.dominant == -2
     for gamma, dominant in (((hold, 0.0), -2), ((0.0, hold), -3), ((-hold, 0.0), -2),
                             ((0.0, -hold), -3)):
         t = hitch_task(gamma)
@@ -413,3 +420,89 @@ def test_the_floors_memory_follows_its_obstacle_and_its_release():
     assert out is v and sigma == 0.0 and f == (0.6, 0.8)
     below = ca.ChainTask(p.U_d / 30, J, 1, 0, 0.3)
     assert ca.chain_avoid(v, below, progress, p, d, 0.15, 0.225, (0.6, 0.8), 0)[2] == (0.0, 0.0)
+
+
+def test_the_stack_feeds_the_chain_task_the_paper_laws_velocity_and_its_memory():
+    """Step 5b, recomputed: chain_avoid on the PoI law's V with the memory's floor and
+    obstacle, and the memory of the next step holds what it returned."""
+    obs = Obstacle(*(chain.axle_positions(0.0, 0.0, np.zeros(3), P0.geometry)[1]
+                     + (0.0, 0.2625 + 0.14 + 0.15)), 0.15)  # beside trailer 1, in range
+    st = chain_state(0.0, 0.0, np.zeros(3))
+    cfg = stack.ControllerConfig(ALL, PATH, (obs,), robots.chain_hull(2))
+    for memory in (stack.ControllerMemory(),
+                   stack.ControllerMemory(chain_floor=(0.6, -0.8), chain_dominant=0)):
+        out = stack.step(st, memory, cfg)
+        base = stack.step(st, memory, dataclasses.replace(cfg, params=P0))  # the paper's law
+        m = st.marv
+        task = ca.chain_task(m.x0, m.y0, m.psi, P0.geometry, cfg.hull_arrays, (obs,),
+                             P0.potential, ALL.avoidance)
+        cp = PATH.closest(*chain.poi_of(m.x0, m.y0, m.psi, P0.geometry), memory.path_s)
+        v_cap = ALL.avoidance.max_speed_ratio * abs(ALL.path_speed)
+        V, sigma, floor = ca.chain_avoid(base.poi_velocity_ref, task,
+                                         np.array(paths.desired_velocity(cp, -1.0)),
+                                         P0.potential, ALL.avoidance, abs(ALL.path_speed),
+                                         v_cap, memory.chain_floor, memory.chain_dominant)
+        assert sigma > 0.0 and out.chain_weight == sigma
+        np.testing.assert_array_equal(out.poi_velocity_ref, V)
+        assert out.memory.chain_floor == floor and out.memory.chain_dominant == 0
+        assert out.chain_clearance == task.clearance
+
+
+def test_with_the_papers_law_the_memory_carries_no_chain_state():
+    obs = Obstacle(0.5, 0.5, 0.15)
+    for params in (P0, ALL):
+        cfg = stack.ControllerConfig(params, PATH, (obs,) if params is P0 else (),
+                                     robots.chain_hull(2))
+        out = stack.step(chain_state(0.0, 0.0, np.zeros(3)), stack.ControllerMemory(), cfg)
+        assert out.memory.chain_floor == (0.0, 0.0) and out.memory.chain_dominant == -1
+        assert out.chain_weight == 0.0 and out.chain_clearance == math.inf
+
+
+def test_compose_with_a_finite_cap_and_a_zero_gradient_stays_finite():
+    """Below U_d the primary rate is 0; with J = 0 too, the damped pseudo-inverse must not
+    divide 0 by 0."""
+    out, _ = avoidance.compose(np.zeros(2), 0.5 * P0.potential.U_d, np.array([0.1, 0.0]), 0.5,
+                               1, P0.potential, 0.15, 0.225)
+    np.testing.assert_array_equal(out, [0.1, 0.0])
+
+
+def test_the_path_direction_counts_by_its_direction_only():
+    """chain_avoid normalises `progress`: 0.1x, 1x or 10x it, and the 12 deg band edge
+    (sin 11.4 deg = 0.198 < 0.2 < tan 11.4 deg), give one answer."""
+    p, d = P0.potential, ALL.avoidance
+    task = ca.ChainTask(2 * p.U_d, np.array([3.0, 0.0]), 1, 0, 0.1)  # tau = (0, 1)
+    v_in = np.array([0.02, 0.0])
+    for deg, want in ((17.5, (0.0, 1.0)), (11.4, (0.0, -1.0))):
+        th = math.radians(deg)
+        for scale in (0.1, 1.0, 10.0):
+            progress = scale * np.array([math.cos(th), math.sin(th)])
+            f = ca.chain_avoid(v_in, task, progress, p, d, 0.15, 0.225, (0.0, -1.0), 0)[2]
+            assert f == want, (deg, scale)
+
+
+def test_the_stack_hands_the_chain_task_its_memory_where_the_level_set_crosses_the_path():
+    """Where the level set runs across the path, the floor's direction comes from the
+    memory: the stack must pass the memory's floor and obstacle to chain_avoid. (A state
+    found by a random search: trailer 1 against an obstacle, its level set nearly across
+    the path.)"""
+    psi = np.array([0.3157, -0.2352, -0.0785])
+    st = chain_state(0.0, 0.0, psi)
+    obs = Obstacle(-0.6149, 0.4309, 0.15)
+    task = ca.chain_task(0.0, 0.0, psi, P0.geometry, ca.Hull(robots.chain_hull(2)), (obs,),
+                         P0.potential, ALL.avoidance)
+    poi = chain.poi_of(0.0, 0.0, psi, P0.geometry)
+    ahead = np.array(paths.desired_velocity(PATH.closest(*poi, None), -1.0))
+    jn = math.hypot(*task.J)
+    tau = np.array([-task.J[1], task.J[0]]) / jn
+    assert task.U > P0.potential.U_d and task.dominant == 0 and abs(tau @ ahead) < 0.1
+    cfg = stack.ControllerConfig(ALL, PATH, (obs,), robots.chain_hull(2))
+    outs = [stack.step(st, stack.ControllerMemory(chain_floor=tuple(s * tau), chain_dominant=0),
+                       cfg) for s in (1.0, -1.0)]
+    assert outs[0].memory.chain_floor == pytest.approx(tuple(tau))
+    assert outs[1].memory.chain_floor == pytest.approx(tuple(-tau))
+    assert not np.allclose(outs[0].poi_velocity_ref, outs[1].poi_velocity_ref)
+    # Another obstacle's memory is not this one's: the PoI law's side is taken instead.
+    other = stack.step(st, stack.ControllerMemory(chain_floor=tuple(-tau), chain_dominant=3),
+                       cfg)
+    fresh = stack.step(st, stack.ControllerMemory(), cfg)
+    np.testing.assert_array_equal(other.poi_velocity_ref, fresh.poi_velocity_ref)
