@@ -8,7 +8,7 @@ that cover the changed function; a mutant that no test notices "survives".
 The script prints the score per module and writes DIR/report.md with every
 survivor's diff. Exit 1 when the score of a GATED module falls below
 THRESHOLD, or when a survivor matches no rule of mutation_equivalents.py. It
-is a tool for the test author, not part of CI (16 minutes on 2 cores from
+is a tool for the test author, not part of CI (20 minutes on 2 cores from
 scratch).
 
 mutmut imports the mutated copy of the package from its own work folder, so
