@@ -22,6 +22,7 @@ and, solving the same two equations the other way,
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -240,6 +241,50 @@ def footprint_distances(axles: np.ndarray, psi: np.ndarray, footprints,
     gx = np.maximum(np.abs(along - centre) - half_len, 0.0)
     gy = np.maximum(np.abs(across) - fp[:, 2], 0.0)
     return np.hypot(gx, gy)
+
+
+@dataclass(frozen=True, eq=False)
+class Hull:
+    """A chain's collision hull, with the arrays its distance checks read.
+
+    Attributes:
+        parts: (element, rear, front, half_width) rectangles, m, each about its
+            element's axle midpoint (element 0 the tractor), as
+            ``models.robots.chain_hull`` gives them.
+        element: (P,) element of each rectangle.
+        rect: (P, 3) rear, front, half_width, m.
+        reach: (P,) radius of each rectangle's bounding circle about its axle
+            midpoint, m.
+    """
+
+    parts: tuple[tuple[int, float, float, float], ...]
+    element: np.ndarray = field(init=False, repr=False)
+    rect: np.ndarray = field(init=False, repr=False)
+    reach: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        parts = np.asarray(self.parts, float).reshape(-1, 4)
+        rect = parts[:, 1:]
+        reach = np.hypot(np.maximum(-rect[:, 0], rect[:, 1]), rect[:, 2])
+        for name, a in (("element", parts[:, 0].astype(int)), ("rect", rect), ("reach", reach)):
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
+
+    def distances(self, axles: np.ndarray, psi: np.ndarray, point) -> np.ndarray:
+        """Distance from a point to each rectangle (0 inside), m (``footprint_distances``).
+
+        Args:
+            axles: (..., N+1, 2) axle midpoints, m, world, tractor first; leading
+                dimensions are batch dimensions (time, say).
+            psi: (..., N+1) headings, rad.
+            point: (2,) the point, m, world.
+
+        Returns:
+            (..., P) distances, m, one per rectangle.
+        """
+        axles, psi = np.asarray(axles, float), np.asarray(psi, float)
+        return footprint_distances(axles[..., self.element, :], psi[..., self.element],
+                                   self.rect, point)
 
 
 def forward_transmission(u0: float, w0: float, gamma,

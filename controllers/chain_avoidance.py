@@ -51,7 +51,7 @@ max_speed_ratio |V_e| (|J_c| is small where an obstacle lies beside an axle).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -140,35 +140,7 @@ class ChainTask:
     clearance: float
 
 
-@dataclass(frozen=True, eq=False)
-class Hull:
-    """A chain's collision hull, with the arrays the chain task reads.
-
-    Attributes:
-        parts: (element, rear, front, half_width) rectangles, m, each about its
-            element's axle midpoint (element 0 the tractor), as
-            ``models.robots.chain_hull`` gives them.
-        element: (P,) element of each rectangle.
-        rect: (P, 3) rear, front, half_width, m.
-        reach: (P,) radius of each rectangle's bounding circle about its axle
-            midpoint, m.
-    """
-
-    parts: tuple[tuple[int, float, float, float], ...]
-    element: np.ndarray = field(init=False, repr=False)
-    rect: np.ndarray = field(init=False, repr=False)
-    reach: np.ndarray = field(init=False, repr=False)
-
-    def __post_init__(self):
-        parts = np.asarray(self.parts, float).reshape(-1, 4)
-        rect = parts[:, 1:]
-        reach = np.hypot(np.maximum(-rect[:, 0], rect[:, 1]), rect[:, 2])
-        for name, a in (("element", parts[:, 0].astype(int)), ("rect", rect), ("reach", reach)):
-            a.flags.writeable = False
-            object.__setattr__(self, name, a)
-
-
-def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull: Hull,
+def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull: chain.Hull,
                obstacles: tuple[Obstacle, ...], p: PotentialParams,
                d: AvoidanceDesign) -> ChainTask:
     """Sum the terms of every hull rectangle and obstacle in range, and of the hitches.

@@ -49,7 +49,7 @@ class ControllerConfig:
     obstacles: tuple[Obstacle, ...] = ()
     hull: tuple[tuple[int, float, float, float], ...] = ()
     curvature_limit: float = field(init=False)
-    hull_arrays: chain_avoidance.Hull = field(init=False, repr=False, compare=False)
+    hull_arrays: chain.Hull = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         n = self.params.geometry.n_trailers
@@ -57,7 +57,7 @@ class ControllerConfig:
                 {part[0] for part in self.hull} != set(range(n + 1)):
             raise ValueError(f'elements = "all" needs a hull for each of the {n + 1} elements '
                              f"(tractor and {n} trailers), got {self.hull!r}")
-        object.__setattr__(self, "hull_arrays", chain_avoidance.Hull(self.hull))
+        object.__setattr__(self, "hull_arrays", chain.Hull(self.hull))
         object.__setattr__(self, "curvature_limit", chain.curvature_for_gamma_limit(
             self.params.avoidance.steady_gamma_limit, self.params.geometry))
 
@@ -213,10 +213,9 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
     if avoid and P.avoidance.elements == "all":
         task = chain_avoidance.chain_task(m.x0, m.y0, psi, geom, cfg.hull_arrays, cfg.obstacles,
                                           P.potential, P.avoidance)
-        ahead = np.array(paths.desired_velocity(cp, math.copysign(1.0, Ve)))
         V, chain_sigma, chain_floor = chain_avoidance.chain_avoid(
-            V, task, ahead, P.potential, P.avoidance, v_min, v_cap, memory.chain_floor,
-            memory.chain_dominant)
+            V, task, paths.desired_velocity(cp, Ve), P.potential, P.avoidance, v_min, v_cap,
+            memory.chain_floor, memory.chain_dominant)
         chain_dom, chain_gap = task.dominant, task.clearance
 
     # 6. PoI inverse kinematics, eqs. (17)-(19), then eq. (5) to the tractor.

@@ -104,14 +104,11 @@ def hull_obstacle_clearance(log: dict[str, np.ndarray], n_trailers: int) -> floa
     obs = log["obstacles"]
     if not len(obs) or not len(log["t"]):
         return math.inf
-    hull = robots.chain_hull(n_trailers)
-    elem = [e for e, *_ in hull]
+    hull = chain.Hull(robots.chain_hull(n_trailers))
     tr, tp = log["tractor_pose"], log["trailer_poses"]
-    axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)[:, elem]
-    psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)[:, elem]
-    rects = [r for _, *r in hull]
-    return min(float(chain.footprint_distances(axles, psi, rects, (ox, oy)).min() - r)
-               for ox, oy, r in obs)
+    axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)
+    psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)
+    return min(float(hull.distances(axles, psi, (ox, oy)).min() - r) for ox, oy, r in obs)
 
 
 def fault_fractions(log: dict[str, np.ndarray]) -> dict:

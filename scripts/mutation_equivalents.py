@@ -84,8 +84,6 @@ SPECIFIC = (
     (r"x_chain_avoid__[\s\S]*\n\+.*(else np\.zeros\(3\)|if \(task\.terms\) or True)",
      "a third zero is never read (only keep @ keep, and entries 0 and 1, are); U_c is "
      "exactly 0 when no term is in range, and sigma(0) = 0"),
-    (r"x_step__[\s\S]*\n\+.*paths\.desired_velocity\(cp, math\.copysign\(\d\.0, Ve\)\)",
-     "chain_avoid normalises the path direction it is given: only its sign matters"),
     # chain.py
     (r"x_centre_line__[\s\S]*\+.*out\[\.\.\., 0:(3 \* n \+ 1|2 \* n \+ 2):2, :\] = axles",
      "the slice's stop only has to lie past row 2n: 2n + 2, or 3n + 1 clamped at the "

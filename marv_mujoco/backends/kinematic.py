@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import operator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,12 +34,17 @@ class Bodies:
             tractor (``models.robots.chain_hull``).
         uav_footprint: (rear, front, half_width) of the UAV's hull about its centre, m.
         uav_half_height: m, half the UAV hull's height.
+        hull_arrays: the hull as the contact checks read it, derived from `hull`.
     """
 
     obstacles: tuple[Obstacle, ...] = ()
     hull: tuple[tuple[int, float, float, float], ...] = ()
     uav_footprint: tuple[float, float, float] = (0.0, 0.0, 0.0)
     uav_half_height: float = 0.0
+    hull_arrays: chain.Hull = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "hull_arrays", chain.Hull(self.hull))
 
 
 def chain_reach(geometry: MarvGeometry, bodies: Bodies) -> float:
@@ -47,9 +52,8 @@ def chain_reach(geometry: MarvGeometry, bodies: Bodies) -> float:
 
     A cheap first test before the hull in the contact checks.
     """
-    corners = [math.hypot(max(-r, f), w) for _, r, f, w in bodies.hull]
     return sum(geometry.hitch_offsets) + sum(geometry.trailer_lengths) + \
-        max(corners, default=0.0)
+        float(bodies.hull_arrays.reach.max(initial=0.0))
 
 
 class KinematicBackend:
@@ -170,12 +174,10 @@ class KinematicBackend:
         axles = chain.axle_positions(x[0], x[1], psi, self.geom)
         names = ["tractor", *(f"trailer {i}" for i in range(1, n + 1))]
         out = []
-        elem = [e for e, *_ in b.hull]
-        rects = [r for _, *r in b.hull]
         for j in near:
             o = b.obstacles[j]
-            d = chain.footprint_distances(axles[elem], np.asarray(psi)[elem], rects, (o.x, o.y))
-            hit = sorted({elem[i] for i in np.nonzero(d < o.radius)[0]})
+            d = b.hull_arrays.distances(axles, psi, (o.x, o.y))
+            hit = sorted({int(e) for e in b.hull_arrays.element[d < o.radius]})
             out += [Contact(j, names[i]) for i in hit]
         for j in low:
             o = b.obstacles[j]

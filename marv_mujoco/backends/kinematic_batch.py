@@ -220,8 +220,7 @@ class BatchKinematics:
         if len(rows):
             axles = self.axles(X[rows]) if axles is None else axles[rows]
             psi = X[rows][:, self.layout.psi]
-            elem = [e for e, *_ in bodies.hull]
-            fp = np.asarray([r for _, *r in bodies.hull], float)
+            elem, fp = bodies.hull_arrays.element, bodies.hull_arrays.rect
             c, s = np.cos(psi[:, elem])[:, None, :], np.sin(psi[:, elem])[:, None, :]
             dx = ox[rows, :, None] - axles[:, None, elem, 0]
             dy = oy[rows, :, None] - axles[:, None, elem, 1]
