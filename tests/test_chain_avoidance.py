@@ -105,37 +105,41 @@ def chain_state(x0, y0, psi, v=-0.15):
     return SystemState(0.0, marv, uav)
 
 
+def gradient_checks(rng, geom, p, draws, radius):
+    """Central differences of U_c along the chain's own motion against J_c V, at random
+    states with one obstacle near a random element; returns how many had terms in range."""
+    n = geom.n_trailers
+    hull = chain.Hull(robots.chain_hull(n))
+    d = dataclasses.replace(ALL.avoidance, hitch_hold=math.radians(40.0))
+    checked = 0
+    for _ in range(draws):
+        psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.8, 0.8, n))
+        axles = chain.axle_positions(0.0, 0.0, psi, geom)
+        o = Obstacle(*(axles[rng.integers(n + 1)] + rng.uniform(-0.45, 0.45, 2)), radius(rng))
+        task = ca.chain_task(0.0, 0.0, psi, geom, hull, (o,), p, d)
+        if task.terms == 0 or task.clearance <= 0.0:
+            continue
+        V, h = rng.normal(scale=0.2, size=2), 1e-6
+        u_c = [ca.chain_task(*advanced(0.0, 0.0, psi, geom, V, dt), geom, hull, (o,), p, d).U
+               for dt in (h, -h)]
+        assert task.J @ V == pytest.approx((u_c[0] - u_c[1]) / (2 * h), rel=1e-5, abs=1e-9)
+        checked += 1
+    return checked
+
+
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
 def test_the_chain_task_gradient_matches_finite_differences(n):
     """dU_c/dt along the chain's own motion at PoI velocity V equals J_c V (hull, hitch terms)."""
-    rng = np.random.default_rng(20 + n)
-    geom0 = MarvGeometry((0.30,) + (0.28,) * (n - 1), (0.455,) * n, 0.2)
-    hull = ca.Hull(robots.chain_hull(n))
-    d = dataclasses.replace(AvoidanceDesign(), hitch_hold=math.radians(40.0))
-    checked = 0
-    for _ in range(200):
-        psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.8, 0.8, n))
-        axles = chain.axle_positions(0.0, 0.0, psi, geom0)
-        k = rng.integers(n + 1)
-        o = Obstacle(*(axles[k] + rng.uniform(-0.45, 0.45, 2)), rng.uniform(0.05, 0.3))
-        task = ca.chain_task(0.0, 0.0, psi, geom0, hull, (o,), P0.potential, d)
-        if task.terms == 0 or task.clearance <= 0.0:
-            continue
-        V = rng.normal(scale=0.2, size=2)
-        h = 1e-6
-        u_c = [ca.chain_task(*advanced(0.0, 0.0, psi, geom0, V, dt), geom0, hull, (o,),
-                             P0.potential, d).U for dt in (h, -h)]
-        fd = (u_c[0] - u_c[1]) / (2 * h)
-        assert task.J @ V == pytest.approx(fd, rel=1e-5, abs=1e-9)
-        checked += 1
-    assert checked >= 40
+    geom = MarvGeometry((0.30,) + (0.28,) * (n - 1), (0.455,) * n, 0.2)
+    assert gradient_checks(np.random.default_rng(20 + n), geom, P0.potential, 200,
+                           lambda rng: rng.uniform(0.05, 0.3)) >= 40
 
 
 def test_terms_out_of_range_are_pruned_exactly():
     """The summed task equals a sum over every pair, unpruned (faded terms are exactly 0)."""
     rng = np.random.default_rng(7)
     geom = MarvGeometry()
-    hull = ca.Hull(robots.chain_hull(2))
+    hull = chain.Hull(robots.chain_hull(2))
     d = AvoidanceDesign()
     for _ in range(40):
         psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.6, 0.6, 2))
@@ -205,7 +209,7 @@ def test_the_chain_task_never_approaches_where_it_holds():
     r = K_obs (U_d - U_c), lambda = |r| / (2 cap); below, never worse than V_in's."""
     rng = np.random.default_rng(11)
     p, d = P0.potential, ALL.avoidance
-    hull = ca.Hull(robots.chain_hull(2))
+    hull = chain.Hull(robots.chain_hull(2))
     held = 0
     for _ in range(400):
         psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.8, 0.8, 2))
@@ -289,7 +293,7 @@ def test_the_floor_keeps_its_direction_when_the_gradient_changes_sign():
 
 def hitch_task(gamma, p=P0.potential, obstacles=()):
     psi = chain.headings(0.3, np.radians(gamma))
-    return ca.chain_task(0.0, 0.0, psi, P0.geometry, ca.Hull(robots.chain_hull(2)), obstacles,
+    return ca.chain_task(0.0, 0.0, psi, P0.geometry, chain.Hull(robots.chain_hull(2)), obstacles,
                          p, ALL.avoidance)
 
 
@@ -303,7 +307,7 @@ def test_hitch_terms_sit_on_their_level_sets():
     # Headings a whole turn apart: the hitch angle is the wrapped difference.
     psi = chain.headings(0.3, np.radians((0.0, 0.0)))
     psi[0] += 2 * math.pi + d.hitch_hold
-    wrapped = ca.chain_task(0.0, 0.0, psi, P0.geometry, ca.Hull(robots.chain_hull(2)), (),
+    wrapped = ca.chain_task(0.0, 0.0, psi, P0.geometry, chain.Hull(robots.chain_hull(2)), (),
                             p, d)
     assert wrapped.U == pytest.approx(p.U_d, rel=1e-9) and wrapped.dominant == -2
     for gamma, dominant in (((hold, 0.0), -2), ((0.0, hold), -3), ((-hold, 0.0), -2),
@@ -331,23 +335,8 @@ def test_hitch_terms_sit_on_their_level_sets():
 def test_hitch_and_element_gradients_hold_for_other_exponents(n):
     """The gradient of U_c against central differences, for eq. (20)'s n = 2 and n = 4."""
     p = dataclasses.replace(P0.potential, n=n)
-    d = dataclasses.replace(ALL.avoidance, hitch_hold=math.radians(40.0))
-    hull = ca.Hull(robots.chain_hull(2))
-    rng = np.random.default_rng(40 + n)
-    checked = 0
-    for _ in range(300):
-        psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.8, 0.8, 2))
-        axles = chain.axle_positions(0.0, 0.0, psi, P0.geometry)
-        o = Obstacle(*(axles[rng.integers(3)] + rng.uniform(-0.45, 0.45, 2)), 0.15)
-        task = ca.chain_task(0.0, 0.0, psi, P0.geometry, hull, (o,), p, d)
-        if not task.terms or task.clearance <= 0.0:
-            continue
-        V, h = rng.normal(scale=0.2, size=2), 1e-6
-        u_c = [ca.chain_task(*advanced(0.0, 0.0, psi, P0.geometry, V, dt), P0.geometry, hull,
-                             (o,), p, d).U for dt in (h, -h)]
-        assert task.J @ V == pytest.approx((u_c[0] - u_c[1]) / (2 * h), rel=1e-5, abs=1e-9)
-        checked += 1
-    assert checked >= 60
+    assert gradient_checks(np.random.default_rng(40 + n), P0.geometry, p, 300,
+                           lambda rng: 0.15) >= 60
 
 
 def beside(gap, side=1.0, radius=0.15):
@@ -357,7 +346,7 @@ def beside(gap, side=1.0, radius=0.15):
 
 def test_terms_count_pairs_in_range_and_the_largest_names_its_obstacle():
     psi = np.zeros(3)
-    hull = ca.Hull(robots.chain_hull(2))
+    hull = chain.Hull(robots.chain_hull(2))
     far = Obstacle(10.0, 10.0, 0.15)
     t = ca.chain_task(0.0, 0.0, psi, P0.geometry, hull, (far, beside(0.16)), P0.potential,
                       ALL.avoidance)
@@ -374,7 +363,7 @@ def test_terms_count_pairs_in_range_and_the_largest_names_its_obstacle():
 
 
 def test_hull_arrays_are_its_rectangles_bounding_circles_and_read_only():
-    hull = ca.Hull(robots.chain_hull(2))
+    hull = chain.Hull(robots.chain_hull(2))
     for (e, rear, front, hw), el, reach in zip(hull.parts, hull.element, hull.reach, strict=True):
         corners = [math.hypot(x, y) for x in (rear, front) for y in (-hw, hw)]
         assert el == e and reach == pytest.approx(max(corners), rel=1e-15)
@@ -488,7 +477,7 @@ def test_the_stack_hands_the_chain_task_its_memory_where_the_level_set_crosses_t
     psi = np.array([0.3157, -0.2352, -0.0785])
     st = chain_state(0.0, 0.0, psi)
     obs = Obstacle(-0.6149, 0.4309, 0.15)
-    task = ca.chain_task(0.0, 0.0, psi, P0.geometry, ca.Hull(robots.chain_hull(2)), (obs,),
+    task = ca.chain_task(0.0, 0.0, psi, P0.geometry, chain.Hull(robots.chain_hull(2)), (obs,),
                          P0.potential, ALL.avoidance)
     poi = chain.poi_of(0.0, 0.0, psi, P0.geometry)
     ahead = np.array(paths.desired_velocity(PATH.closest(*poi, None), -1.0))
