@@ -88,16 +88,18 @@ def test_backend_pairs_match_sample_and_seed():
     assert d.diffs.tolist() == [1.0] and d.describe()["max_abs"] == 1.0
 
 
+def grid_spec(tmp_path, grid: str):
+    """A sweep of paper-circle over the given [grid] lines."""
+    sweep = tmp_path / "grid.toml"
+    sweep.write_text('[sweep]\nbase = "paper-circle"\n[grid]\n' + textwrap.dedent(grid))
+    return load(sweep)
+
+
 def test_report_rates_agree_with_rows_and_heat_map_is_written(tmp_path):
-    sweep = tmp_path / "r.toml"
-    sweep.write_text(textwrap.dedent("""
-        [sweep]
-        base = "paper-circle"
-        [grid]
+    spec = grid_spec(tmp_path, """
         "control.path_speed" = [-0.1, -0.2]
         "ablation.avoidance" = [true, false]
-    """))
-    spec = load(sweep)
+    """)
     rows = []
     for i, (v, a) in enumerate([(-0.1, True), (-0.1, False), (-0.2, True), (-0.2, False)] * 3):
         rows.append(row(i, **{"control.path_speed": v, "ablation.avoidance": a, "success": a}))
@@ -164,15 +166,10 @@ def test_a_journal_that_is_a_folder_is_a_clear_error(tmp_path):
 
 def test_a_two_choice_grid_key_gets_a_paired_section(tmp_path):
     """Two string values ("poi", "all") are paired by sample and seed like an on/off switch."""
-    sweep = tmp_path / "c.toml"
-    sweep.write_text(textwrap.dedent("""
-        [sweep]
-        base = "paper-circle"
-        [grid]
+    spec = grid_spec(tmp_path, """
         "marv.n_trailers" = [1, 2]
         "avoidance.elements" = ["poi", "all"]
-    """))
-    spec = load(sweep)
+    """)
     rows = [row(i, **{"marv.n_trailers": n, "avoidance.elements": e,
                       "min_hull_obstacle_distance_m": 0.1 * n + (0.05 if e == "all" else 0.0)})
             for i, (n, e) in enumerate([(1, "poi"), (1, "all"), (2, "poi"), (2, "all")])]
