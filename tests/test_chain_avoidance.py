@@ -495,3 +495,18 @@ def test_the_stack_hands_the_chain_task_its_memory_where_the_level_set_crosses_t
                        cfg)
     fresh = stack.step(st, stack.ControllerMemory(), cfg)
     np.testing.assert_array_equal(other.poi_velocity_ref, fresh.poi_velocity_ref)
+
+
+def test_hull_distances_are_each_rectangles_on_its_elements_pose():
+    """Hull.distances places each rectangle on its own element's axle and heading, with
+    leading batch dimensions, as footprint_distances does one rectangle at a time."""
+    hull = chain.Hull(robots.chain_hull(2))
+    rng = np.random.default_rng(9)
+    axles, psi = rng.normal(size=(4, 3, 2)), rng.uniform(-3, 3, (4, 3))
+    point = (0.3, -0.2)
+    d = hull.distances(axles, psi, point)
+    assert d.shape == (4, len(hull.parts))
+    for t in range(4):
+        for j, (e, *rect) in enumerate(hull.parts):
+            want = chain.footprint_distances([axles[t, e]], [psi[t, e]], [rect], point)[0]
+            assert d[t, j] == want
