@@ -99,7 +99,7 @@ def test_marv_pixel_centroid_follows_the_logged_trajectory():
     sc = short(12.0)
     log = simulate(sc).log.arrays()
     model, layout = scene_for(sc)
-    from marv_mujoco.video.poses import qpos_track
+    from marv_mujoco.backends.scene_pose import qpos_track
     track = qpos_track(log, layout)
     W, H = 640, 360
     r = FrameRenderer(model, W, H, "fast", segmentation=True)

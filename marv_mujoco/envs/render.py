@@ -49,16 +49,8 @@ class EnvRenderer:
         extra = env.plant.backend.extra_log()
         if "qpos" in extra:
             return np.asarray(extra["qpos"], float)
-        from marv_mujoco.video.poses import qpos_track
-        s, geom = env.true_state, env.scenario.controller.geometry
-        m = s.marv
-        psi = np.asarray(m.psi, float)
-        axles = chain.axle_positions(m.x0, m.y0, psi, geom)
-        log = {"t": np.array([s.t]), "tractor_pose": np.array([[m.x0, m.y0, psi[0]]]),
-               "gamma": chain.hitch_angles(psi)[None], "tractor_velocity": np.array([[m.u0, m.w0]]),
-               "trailer_poses": np.column_stack([axles[1:], psi[1:]])[None],
-               "uav_pos": np.asarray(s.uav.pos, float)[None], "uav_yaw": np.array([s.uav.yaw])}
-        return qpos_track(log, self.layout)[0]
+        from marv_mujoco.backends.scene_pose import qpos_of_state
+        return qpos_of_state(env.true_state, env.scenario.controller.geometry, self.layout)
 
     def frame(self, env) -> np.ndarray:
         """The frame of the environment's current true state (a copy)."""

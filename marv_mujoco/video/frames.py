@@ -13,10 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marv_mujoco.backends.scene_pose import Layout, qpos_track, scene_layout
 from marv_mujoco.scenario import Scenario
 
 from .options import CAMERAS, VideoOptions
-from .poses import Layout, frame_times, interpolate, qpos_track, smooth_chase
+from .poses import frame_times, interpolate, smooth_chase
 from .renderer import FrameRenderer, Overlay, View
 
 # The chase view looks at a point between the MARV's centre and the UAV, from
@@ -51,24 +52,10 @@ class FrameSpec:
 def scene_for(sc: Scenario):
     """The composed model of a scenario and its qpos layout (settled start as template)."""
     from marv_mujoco.backends.mujoco_backend import MujocoBackend
-    from marv_mujoco.models import robots
     from marv_mujoco.scenario import initial_conditions
 
     be = MujocoBackend(sc, *initial_conditions(sc))
-    m, n = be.model, be.names
-
-    def q(name):
-        return int(m.joint(name).qposadr[0])
-
-    pioneer = robots.pioneer()
-    layout = Layout(
-        template=be.initial_qpos.copy(), tractor_q=q(n.tractor_joint), uav_q=q(n.uav_joint),
-        hitch_q=tuple(q(j) for j in n.hitch_yaw_joints),
-        tractor_wheels_q=tuple(q(j) for j in n.drive_wheel_joints),
-        trailer_wheels_q=tuple(tuple(q(j) for j in pair) for pair in n.trailer_wheel_joints),
-        wheel_radius=pioneer.wheel_radius, track=pioneer.track,
-        trailer_wheel_radius=robots.trailer().wheel_radius)
-    return m, layout
+    return be.model, scene_layout(be)
 
 
 def _status_text(log: dict, k: int, t: float) -> str:

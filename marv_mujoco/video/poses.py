@@ -1,99 +1,15 @@
-"""From a trajectory log to one MuJoCo pose per video frame (pure numpy).
+"""From the log's poses to one MuJoCo pose per video frame (pure numpy).
 
-MuJoCo runs log their full qpos at every control instant. For kinematic runs
-the pose is rebuilt in the same composed scene: the tractor's free joint from
-its logged pose, the hitch hinges from gamma, the UAV from its position and
-yaw, and the wheels turned by the distance they rolled. Frames between the
-10 Hz log instants are interpolated (linear, quaternions normalised), so a
-log always renders to the same frames.
+The poses of the log instants come from ``backends.scene_pose.qpos_track``.
+Frames between the 10 Hz log instants are interpolated (linear, quaternions
+normalised), so a log always renders to the same frames.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
-
-
-@dataclass(frozen=True)
-class Layout:
-    """Where each part of the scene lives in qpos.
-
-    Attributes:
-        template: (nq,) settled initial qpos (z heights, pitch hinges).
-        tractor_q: first qpos index of the tractor's free joint.
-        uav_q: first qpos index of the UAV's free joint.
-        hitch_q: (N,) qpos indices of the yaw hinges (angle = gamma_i).
-        tractor_wheels_q: (left, right) qpos indices.
-        trailer_wheels_q: (N, 2) qpos indices.
-        wheel_radius: m, tractor tyres.
-        track: m, tractor wheel track.
-        trailer_wheel_radius: m.
-    """
-
-    template: np.ndarray
-    tractor_q: int
-    uav_q: int
-    hitch_q: tuple[int, ...]
-    tractor_wheels_q: tuple[int, int]
-    trailer_wheels_q: tuple[tuple[int, int], ...]
-    wheel_radius: float
-    track: float
-    trailer_wheel_radius: float
-
-    @property
-    def quat_slices(self) -> tuple[slice, slice]:
-        """Qpos slices of the two free joints' quaternions."""
-        return (slice(self.tractor_q + 3, self.tractor_q + 7),
-                slice(self.uav_q + 3, self.uav_q + 7))
-
-
-def _yaw_quat(yaw: np.ndarray) -> np.ndarray:
-    return np.stack([np.cos(yaw / 2), np.zeros_like(yaw), np.zeros_like(yaw), np.sin(yaw / 2)], 1)
-
-
-def _cumulative(v: np.ndarray, t: np.ndarray) -> np.ndarray:
-    return np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
-
-
-def qpos_track(log: dict, layout: Layout) -> np.ndarray:
-    """(T, nq) scene pose at every log instant.
-
-    Args:
-        log: trajectory arrays.
-        layout: the scene's qpos layout.
-
-    Returns:
-        The logged qpos for MuJoCo runs, a rebuilt one otherwise.
-    """
-    if "qpos" in log:
-        return np.asarray(log["qpos"], float)
-    t = log["t"]
-    T = len(t)
-    q = np.tile(layout.template, (T, 1))
-    tr = log["tractor_pose"]
-    a = layout.tractor_q
-    q[:, a] = tr[:, 0]
-    q[:, a + 1] = tr[:, 1]
-    q[:, a + 3:a + 7] = _yaw_quat(tr[:, 2])
-    for i, j in enumerate(layout.hitch_q):
-        q[:, j] = log["gamma"][:, i]
-    u, w = log["tractor_velocity"][:, 0], log["tractor_velocity"][:, 1]
-    half = 0.5 * layout.track
-    q[:, layout.tractor_wheels_q[0]] += _cumulative((u - w * half) / layout.wheel_radius, t)
-    q[:, layout.tractor_wheels_q[1]] += _cumulative((u + w * half) / layout.wheel_radius, t)
-    tp = log["trailer_poses"]
-    for i, (jl, jr) in enumerate(layout.trailer_wheels_q):
-        dxy = np.diff(tp[:, i, :2], axis=0)
-        fwd = dxy[:, 0] * np.cos(tp[1:, i, 2]) + dxy[:, 1] * np.sin(tp[1:, i, 2])
-        roll = np.concatenate([[0.0], np.cumsum(fwd)]) / layout.trailer_wheel_radius
-        q[:, jl] += roll
-        q[:, jr] += roll
-    b = layout.uav_q
-    q[:, b:b + 3] = log["uav_pos"]
-    q[:, b + 3:b + 7] = _yaw_quat(log["uav_yaw"])
-    return q
 
 
 def frame_times(duration: float, fps: float, speed: float) -> np.ndarray:
