@@ -17,6 +17,7 @@ Order within a step (period T_s, zero-order hold):
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -60,6 +61,16 @@ class ControllerConfig:
         object.__setattr__(self, "hull_arrays", chain.Hull(self.hull))
         object.__setattr__(self, "curvature_limit", chain.curvature_for_gamma_limit(
             self.params.avoidance.steady_gamma_limit, self.params.geometry))
+
+    def with_obstacles(self, obstacles: tuple[Obstacle, ...]) -> ControllerConfig:
+        """The same configuration with other obstacles (a map that grows during a run).
+
+        The derived fields depend on the parameters and the hull only, so they
+        are carried over rather than computed again.
+        """
+        new = copy.copy(self)
+        object.__setattr__(new, "obstacles", tuple(obstacles))
+        return new
 
 
 @dataclass(frozen=True)

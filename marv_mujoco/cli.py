@@ -24,6 +24,7 @@ from marv_mujoco import outdir
 from marv_mujoco import scenario as scn
 from marv_mujoco.backends import BACKENDS
 from marv_mujoco.log import LogError
+from marv_mujoco.perception import PerceptionSetupError
 from marv_mujoco.status import ExitCode, RunStatus, Terminated, exit_code
 from marv_mujoco.video.gl import RenderSetupError
 from marv_mujoco.video.options import CAMERAS, MAX_FRAMES, QUALITIES, VideoOptions
@@ -112,6 +113,9 @@ def _build_parser() -> argparse.ArgumentParser:
     r.add_argument("--elements", choices=("poi", "all"), default=None,
                    help="which points avoid the obstacles: the PoI (the paper's law) or "
                         "every element's hull too (default: the scenario's)")
+    r.add_argument("--obstacles", choices=("oracle", "perceived"), default=None,
+                   help="what the controller avoids: the scenario's obstacles, or only those "
+                        "the UAV's camera has confirmed (turns [perception] on)")
     r.add_argument("--no-dynamic-compensation", action="store_true",
                    help="ablate eqs. (26)-(30) and (34)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -182,6 +186,11 @@ def _scenario(args) -> scn.Scenario:
     if getattr(args, "elements", None):
         settings["avoidance.elements"] = args.elements
         flags.append("--elements")
+    if getattr(args, "obstacles", None):
+        settings["perception.obstacles"] = args.obstacles
+        if args.obstacles == "perceived":
+            settings["perception.enabled"] = True
+        flags.append("--obstacles")
     for key in ("gain_adjustment", "avoidance", "dynamic_compensation"):
         if getattr(args, f"no_{key}", False):
             settings[f"ablation.{key}"] = False
@@ -244,8 +253,9 @@ def _cmd_run(args) -> int:
         n = sc.controller.geometry.n_trailers
         nq = robots.scene_qpos_size(n) if sc.run.backend == "mujoco" else None
         rows = round(sc.run.duration / sc.controller.sample_time) + 1
-        outdir.check_space(out, rows * trajectory_log.row_bytes(n, len(sc.obstacles), nq))
-        if video is not None:
+        outdir.check_space(out, rows * trajectory_log.row_bytes(
+            n, len(sc.obstacles), nq, trajectory_log.widths(sc.perception)))
+        if video is not None or sc.perception.enabled:
             gl_backend = _select_gl()  # before anything imports mujoco
         with tqdm(total=sc.run.duration, desc="simulating", unit="s", disable=args.quiet,
                   file=sys.stderr, bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s "
@@ -391,7 +401,7 @@ def main(argv: list[str] | None = None) -> int:
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore", RuntimeWarning)
             code = _COMMANDS[args.command](args)
-    except (scn.ScenarioError, RenderSetupError, LogError) as exc:
+    except (scn.ScenarioError, RenderSetupError, PerceptionSetupError, LogError) as exc:
         print(f"marv-sim: error: {exc}", file=sys.stderr)
         code = ExitCode.BAD_INPUT
     except OSError as exc:

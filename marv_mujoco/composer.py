@@ -25,6 +25,7 @@ from marv_mujoco.scenario import Scenario, ScenarioError
 
 PATCH_THICKNESS = 0.002      # m, friction patches are sheets this thick on the floor
 MARKER_LIFT = 0.003          # m, markers float this high: above the patches, no z-fighting
+DECOY_THICKNESS = 0.002      # m, decoys are coloured sheets on the floor
 # Menagerie's geom groups, set by each robot's default classes: visual 2, collision 3.
 COLLISION_GROUP = 3
 # Contact priorities: the caster (frictionless, 2) over everything; the floor and
@@ -161,6 +162,16 @@ def _add_markers(arena: mjcf.RootElement, sc: Scenario) -> None:
                rgba=[0.9, 0.3, 0.2, 0.18])
 
 
+def _add_decoys(arena: mjcf.RootElement, sc: Scenario) -> None:
+    """[[decoys]]: flat patches that only a camera sees (no contact, not markers)."""
+    for i, p in enumerate(sc.decoys):
+        arena.worldbody.add(
+            "geom", name=f"decoy{i}", type="box",
+            size=[p.size[0] / 2, p.size[1] / 2, DECOY_THICKNESS / 2],
+            pos=[p.center[0], p.center[1], DECOY_THICKNESS / 2], euler=[0, 0, p.yaw],
+            contype=0, conaffinity=0, group=0, rgba=[*p.rgb, 1.0])
+
+
 def _add_ground(arena: mjcf.RootElement, sc: Scenario) -> tuple[str, ...]:
     """Floor friction from [ground] and the [[friction_patches]] sheets on it."""
     floor = arena.find("geom", "floor")
@@ -232,6 +243,7 @@ def compose(sc: Scenario) -> tuple[mjcf.RootElement, SceneNames]:
     uav_joint = bf.add("freejoint", name="uav_root")
     _add_markers(arena, sc)
     patches = _add_ground(arena, sc)
+    _add_decoys(arena, sc)
     path = sc.path_geometry
     path_pts = np.array([(p.x, p.y) for p in (
         path.at(float(s)) for s in np.linspace(0.0, min(path.length, 20.0), 50))])

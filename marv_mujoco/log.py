@@ -7,9 +7,10 @@ arrays are allocated from it, ``TrajectoryLog.record`` fills them from it,
 checks the two agree), and ``validate`` checks a loaded log against it.
 
 Shapes are per row, in symbols: N trailers, M obstacles, nq the MuJoCo scene's
-qpos size; T rows come first. State keys are the true plant; q, q_tilde, U
-and the references are the controller's, computed from what it measured.
-Without faults the two coincide.
+qpos size, D and K the logged detections and map tracks
+(``[perception] max_detections`` and ``max_tracks``); T rows come first.
+State keys are the true plant; q, q_tilde, U and the references are the
+controller's, computed from what it measured. Without faults the two coincide.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ STATIC = "every run, once"   # no time axis
 MUJOCO = "MuJoCo backend"
 MUJOCO_WIND = "MuJoCo backend, with [wind]"
 CHAIN_TASK = 'with [avoidance] elements = "all"'
+PERCEPTION = "with [perception] enabled"
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,8 @@ class LoopSignals:
         actuation: what the robots executed.
         poi: (2,) true PoI, m, world.
         path_error: true PoI-to-path distance, m.
+        perception: the period's ``perception.PerceptionRow``, or None without perception.
+        perceived: the controller avoids the perceived map, not the scenario's obstacles.
     """
 
     measured: SystemState
@@ -50,19 +54,58 @@ class LoopSignals:
     actuation: Actuation
     poi: np.ndarray
     path_error: float
+    perception: Any = None
+    perceived: bool = False
 
 
 class _Row:
     """The values one row is filled from, with the chain's geometry worked out once."""
 
-    __slots__ = ("state", "out", "loop", "psi", "axles", "measured_psi")
+    __slots__ = ("state", "out", "loop", "psi", "axles", "measured_psi", "widths", "n_obstacles")
 
-    def __init__(self, state: SystemState, out, loop: LoopSignals, geom):
+    def __init__(self, state: SystemState, out, loop: LoopSignals, geom, widths, n_obstacles):
         m = state.marv
         self.state, self.out, self.loop = state, out, loop
         self.psi = np.asarray(m.psi)
         self.axles = chain.axle_positions(m.x0, m.y0, self.psi, geom)
         self.measured_psi = np.asarray(loop.measured.marv.psi)
+        self.widths, self.n_obstacles = widths, n_obstacles
+
+    @property
+    def U(self) -> np.ndarray:
+        """The scenario's obstacles' potentials; NaN where the controller uses the map."""
+        return np.full(self.n_obstacles, np.nan) if self.loop.perceived else self.out.U
+
+    def _table(self, rows, width: int) -> np.ndarray:
+        t = np.full((width, 4), np.nan)
+        for i, r in enumerate(rows[:width]):
+            t[i] = r
+        return t
+
+    @property
+    def detections(self) -> np.ndarray:
+        """(D, 4) x, y, radius, pixels of this period's detections."""
+        res = self.loop.perception.result
+        return self._table([(d.x, d.y, d.radius, d.pixels) for d in res.detections],
+                           self.widths[0])
+
+    @property
+    def rejections(self) -> np.ndarray:
+        """(D, 4) x, y, reason, pixels of this period's rejected blobs."""
+        res = self.loop.perception.result
+        return self._table([(r.x, r.y, int(r.reason), r.pixels) for r in res.rejections],
+                           self.widths[0])
+
+    def map_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(K, 5) x, y, radius, sigma, hits; (K,) confirmed; (K,) the controller's U."""
+        k = self.widths[1]
+        rows, conf, u = np.full((k, 5), np.nan), np.zeros(k, bool), np.full(k, np.nan)
+        for tr in self.loop.perception.tracks:
+            rows[tr.slot] = (tr.x, tr.y, tr.radius, tr.sigma, tr.hits)
+            conf[tr.slot] = tr.order >= 0
+            if self.loop.perceived and 0 <= tr.order < len(self.out.U):
+                u[tr.slot] = self.out.U[tr.order]
+        return rows, conf, u
 
 
 @dataclass(frozen=True)
@@ -143,8 +186,8 @@ SCHEMA: tuple[Key, ...] = (
        lambda r: r.out.gain_adjust_active, "bool"),
     _k("gains", (5,), "m/s, m/s, m/s, 1/s, 1/s", "K_1f x, y, z; k_u; k_w in use",
        lambda r: r.out.gains),
-    _k("U", ("M",), "1", "potential of each obstacle at its believed position",
-       lambda r: r.out.U),
+    _k("U", ("M",), "1", "potential of each obstacle at its believed position (NaN with "
+       'perceived obstacles: see map_U)', lambda r: r.U),
     _k("measured_tractor_pose", (3,), "m, m, rad", "tractor_pose as the controller saw it",
        lambda r: (r.loop.measured.marv.x0, r.loop.measured.marv.y0, r.measured_psi[0])),
     _k("measured_gamma", ("N",), "rad", "gamma as the controller saw it",
@@ -166,10 +209,30 @@ SCHEMA: tuple[Key, ...] = (
        lambda r: r.loop.actuation.tractor_saturated, "bool"),
     _k("uav_saturated", (), "", "an actuator limit changed the UAV's command",
        lambda r: r.loop.actuation.uav_saturated, "bool"),
+    _k("frame_processed", (), "", "a camera frame was rendered and processed this period",
+       lambda r: r.loop.perception.frame, "bool", PERCEPTION),
+    _k("frame_dropped", (), "", "this period's camera frame was lost",
+       lambda r: r.loop.perception.dropped, "bool", PERCEPTION),
+    _k("detections", ("D", 4), "m, m, m, px", "x, y, radius and pixel count of each obstacle "
+       "detected in this period's frame (NaN rows: none)", lambda r: r.detections,
+       source=PERCEPTION),
+    _k("rejections", ("D", 4), "m, m, 1, px", "x, y (at the obstacles' top height), reason "
+       "(1 border, 2 MARV body, 3 size, 4 shape) and pixel count of each rejected blob",
+       lambda r: r.rejections, source=PERCEPTION),
+    _k("map", ("K", 5), "m, m, m, m, 1", "each map track's x, y, radius, centre sigma and "
+       "detections fused (NaN rows: free slots)", lambda r: r.map_rows()[0], source=PERCEPTION),
+    _k("map_confirmed", ("K",), "", "the track is confirmed (only these reach the controller)",
+       lambda r: r.map_rows()[1], "bool", PERCEPTION),
+    _k("map_U", ("K",), "1", "potential of each confirmed track as the controller computed it "
+       "(with perceived obstacles; NaN otherwise)", lambda r: r.map_rows()[2],
+       source=PERCEPTION),
+    _k("obstacles_in_view", ("M",), "", "ground truth: the obstacle's top lies wholly in the "
+       "frame, seen from the true UAV pose", lambda r: r.loop.perception.in_view, "bool",
+       PERCEPTION),
     _k("obstacles", ("M", 3), "m", "x, y and physical radius of each obstacle (true positions)",
        source=STATIC),
-    _k("obstacles_believed", ("M", 3), "m", "the obstacles as the controller knows them",
-       source=STATIC),
+    _k("obstacles_believed", ("M", 3), "m", "the obstacles as the controller knows them "
+       "(NaN with perceived obstacles: see map)", source=STATIC),
     _k("qpos", ("nq",), "MuJoCo", "the scene's full qpos (for replaying and video)",
        source=MUJOCO),
     _k("axle_lateral_slip", ("N+1",), "m/s",
@@ -189,23 +252,35 @@ SCHEMA: tuple[Key, ...] = (
 BY_NAME = {k.name: k for k in SCHEMA}
 
 
-def row_shape(key: Key, n_trailers: int, n_obstacles: int, nq: int | None = None) -> tuple:
-    """A key's per-row shape in numbers (nq None: that axis is left as -1)."""
+def row_shape(key: Key, n_trailers: int, n_obstacles: int, nq: int | None = None,
+              widths: tuple[int, int] = (0, 0)) -> tuple:
+    """A key's per-row shape in numbers (nq None: that axis is left as -1).
+
+    Args:
+        key: the key.
+        n_trailers: N.
+        n_obstacles: M.
+        nq: the scene's qpos size, or None.
+        widths: (D, K), the perception keys' widths.
+    """
     sizes = {"N": n_trailers, "N+1": n_trailers + 1, "M": n_obstacles,
-             "nq": -1 if nq is None else nq}
+             "nq": -1 if nq is None else nq, "D": widths[0], "K": widths[1]}
     return tuple(sizes[d] if isinstance(d, str) else d for d in key.shape)
 
 
-def row_bytes(n_trailers: int, n_obstacles: int, nq: int | None) -> int:
+def row_bytes(n_trailers: int, n_obstacles: int, nq: int | None,
+              widths: tuple[int, int] = (0, 0)) -> int:
     """Bytes of one row of the log, at most.
 
-    Every run's keys, the chain task's, and the MuJoCo backend's when nq is given.
+    Every run's keys, the chain task's, the MuJoCo backend's when nq is given,
+    and perception's (widths (D, K); zero-width without perception).
     """
     total = 0
     for k in SCHEMA:
-        if k.source in (EVERY_RUN, CHAIN_TASK) or (nq is not None
-                                                   and k.source in (MUJOCO, MUJOCO_WIND)):
-            size = int(np.prod(row_shape(k, n_trailers, n_obstacles, nq), dtype=np.int64))
+        if k.source in (EVERY_RUN, CHAIN_TASK, PERCEPTION) or (
+                nq is not None and k.source in (MUJOCO, MUJOCO_WIND)):
+            size = int(np.prod(row_shape(k, n_trailers, n_obstacles, nq, widths),
+                               dtype=np.int64))
             total += size * (1 if k.dtype == "bool" else 8)
     return total
 
@@ -224,17 +299,24 @@ def schema_markdown() -> str:
     return "\n".join(lines) + "\n"
 
 
+def widths(spec) -> tuple[int, int]:
+    """(D, K) of a ``[perception]`` table: the widths of the perception keys."""
+    return (spec.max_detections, spec.max_tracks)
+
+
 class LogError(ValueError):
     """A trajectory file that is not a log of this tool (the message says what is wrong)."""
 
 
-def validate(arrays: dict[str, np.ndarray], n_trailers: int, n_obstacles: int) -> list[str]:
+def validate(arrays: dict[str, np.ndarray], n_trailers: int, n_obstacles: int,
+             widths: tuple[int, int] = (0, 0)) -> list[str]:
     """What is wrong with a loaded log, against ``SCHEMA`` and the scenario's sizes.
 
     Args:
         arrays: the log's arrays.
         n_trailers: N of its scenario.
         n_obstacles: M of its scenario.
+        widths: (D, K) of its ``[perception]`` table.
 
     Returns:
         One line per problem; empty for a sound log.
@@ -253,7 +335,7 @@ def validate(arrays: dict[str, np.ndarray], n_trailers: int, n_obstacles: int) -
         if key is None:
             continue
         nq = a.shape[-1] if name == "qpos" and a.ndim == 2 else None
-        want = row_shape(key, n_trailers, n_obstacles, nq)
+        want = row_shape(key, n_trailers, n_obstacles, nq, widths)
         if key.source != STATIC:
             want = (rows if rows is not None else -1, *want)
         if a.shape != want:
@@ -294,7 +376,8 @@ def load(path, sc) -> dict[str, np.ndarray]:
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
         raise LogError(f"{path}: not a readable trajectory ({type(exc).__name__}: "
                        f"{exc})") from None
-    problems = validate(arrays, sc.controller.geometry.n_trailers, len(sc.obstacles))
+    problems = validate(arrays, sc.controller.geometry.n_trailers, len(sc.obstacles),
+                        widths(sc.perception))
     if problems:
         raise LogError(f"{path}: not a trajectory of this scenario: " + "; ".join(problems[:4])
                        + (f"; and {len(problems) - 4} more" if len(problems) > 4 else ""))
@@ -309,28 +392,38 @@ class TrajectoryLog:
         geom: chain lengths (for the trailer poses).
         obstacles: the scenario's obstacles.
         chain_task: also the chain task's keys (``[avoidance] elements = "all"``).
+        perception: the ``[perception]`` table: with it enabled, also its keys.
     """
 
-    def __init__(self, capacity: int, geom, obstacles, chain_task: bool = False):
+    def __init__(self, capacity: int, geom, obstacles, chain_task: bool = False,
+                 perception=None):
         n, m = geom.n_trailers, len(obstacles)
         self.geom = geom
         self.capacity = capacity
         self.n = 0
+        on = perception is not None and perception.enabled
+        self.widths = widths(perception) if on else (0, 0)
         self._keys = tuple(k for k in SCHEMA if k.source == EVERY_RUN
-                           or (chain_task and k.source == CHAIN_TASK))
+                           or (chain_task and k.source == CHAIN_TASK)
+                           or (on and k.source == PERCEPTION))
         self.data = {}
         for k in self._keys:
-            shape = (capacity, *row_shape(k, n, m))
+            shape = (capacity, *row_shape(k, n, m, None, self.widths))
             self.data[k.name] = (np.zeros(shape, bool) if k.dtype == "bool"
                                  else np.full(shape, np.nan))
         table = np.array([[o.x, o.y, o.radius] for o in obstacles], float).reshape(m, 3)
         self.static = {"obstacles": table, "obstacles_believed": table.copy()}
         self.extra: dict[str, np.ndarray] = {}
 
-    def set_believed_obstacles(self, obstacles) -> None:
-        """Record the obstacles as the controller knows them (default: the true ones)."""
-        self.static["obstacles_believed"] = np.array(
-            [[o.x, o.y, o.radius] for o in obstacles], float).reshape(-1, 3)
+    def set_believed_obstacles(self, obstacles, known: bool = True) -> None:
+        """Record the obstacles as the controller knows them (default: the true ones).
+
+        Args:
+            obstacles: the controller's obstacles, one per scenario obstacle.
+            known: False when the controller perceives them instead (rows of NaN).
+        """
+        table = np.array([[o.x, o.y, o.radius] for o in obstacles], float).reshape(-1, 3)
+        self.static["obstacles_believed"] = table if known else np.full_like(table, np.nan)
 
     def last_time(self) -> float:
         """Time of the last row, s (0 if empty)."""
@@ -346,7 +439,7 @@ class TrajectoryLog:
             loop: measured state, actuation and true PoI.
         """
         k = self.n
-        row = _Row(state, out, loop, self.geom)
+        row = _Row(state, out, loop, self.geom, self.widths, self.static["obstacles"].shape[0])
         for key in self._keys:
             self.data[key.name][k] = key.value(row)
         for name, v in extra.items():

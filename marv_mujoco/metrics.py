@@ -26,7 +26,7 @@ HEADLINE_KEYS = ("status", "max_abs_gamma_deg", "min_poi_obstacle_distance_m",
 TIMING_KEYS = ("wall_time_s", "realtime_factor")
 # Labels and nested or per-episode entries: not one number per run.
 NON_SCALAR_KEYS = ("status", "reason", "scenario", "backend", "ablation", "figures",
-                   "collision_events", "path_error_after_avoidance_min_m")
+                   "collision_events", "path_error_after_avoidance_min_m", "perception")
 # Compared pairwise between runs that differ in one swept key (sweep reports).
 PAIRED_KEYS = ("max_abs_gamma_deg", "path_error_rms_m", "path_error_max_m",
                "min_poi_obstacle_distance_m", "min_chain_obstacle_distance_m",
@@ -227,6 +227,85 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     }
 
 
+REJECTION_REASONS = ("border", "marv_body", "size", "shape")  # log codes 1..4
+
+
+def perception_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
+    """What the camera made of each obstacle and decoy (empty without perception).
+
+    A true obstacle counts as confirmed from the first row where a confirmed
+    track lies within ``[perception] gate`` of its centre. A confirmed track
+    with no true obstacle that near is a false track. A decoy counts the rows
+    where a rejected blob lies within its half-diagonal plus the gate of its
+    centre (blobs are placed at the obstacles' top height, so a flat decoy's
+    land nearer the camera's nadir).
+
+    Args:
+        log: the trajectory arrays.
+        sc: the run's scenario.
+
+    Returns:
+        {"perception": {...}} and the flat keys ``perception_obstacles_confirmed``,
+        ``perception_false_tracks`` and ``perception_max_centre_error_m``.
+    """
+    if "map" not in log:
+        return {}
+    gate = sc.perception.gate
+    maps, conf = log["map"], log["map_confirmed"]
+    t, poi = log["t"], log["poi"][:, :2]
+    obstacles = []
+    final = maps[-1][conf[-1]] if len(maps) else np.zeros((0, 5))
+    for o in sc.obstacles:
+        c = np.array([o.x, o.y])
+        near = conf & (np.hypot(maps[..., 0] - o.x, maps[..., 1] - o.y) <= gate)
+        rows = np.flatnonzero(near.any(axis=1))
+        entry = {"first_confirmed_s": None, "poi_distance_at_confirmation_m": None,
+                 "centre_error_m": None, "radius_error_m": None}
+        if len(rows):
+            k = int(rows[0])
+            entry["first_confirmed_s"] = float(t[k])
+            entry["poi_distance_at_confirmation_m"] = float(np.hypot(*(poi[k] - c)) - o.radius)
+        if len(final):
+            d = np.hypot(final[:, 0] - o.x, final[:, 1] - o.y)
+            j = int(np.argmin(d))
+            if d[j] <= gate:
+                entry["centre_error_m"] = float(d[j])
+                entry["radius_error_m"] = float(final[j, 2] - o.radius)
+        obstacles.append(entry)
+    true_xy = np.array([[o.x, o.y] for o in sc.obstacles]).reshape(-1, 2)
+    false_tracks = sum(1 for tr in final if not len(true_xy)
+                       or np.min(np.hypot(*(true_xy - tr[:2]).T)) > gate)
+    rej = log["rejections"]
+    decoys = []
+    for dcy in sc.decoys:
+        reach = 0.5 * math.hypot(*dcy.size) + gate
+        hit = (np.hypot(rej[..., 0] - dcy.center[0], rej[..., 1] - dcy.center[1]) <= reach)
+        reasons = {name: int(np.sum(hit & (rej[..., 2] == code)))
+                   for code, name in enumerate(REJECTION_REASONS, start=1)}
+        confirmed = bool(len(final)) and bool(np.any(
+            np.hypot(final[:, 0] - dcy.center[0], final[:, 1] - dcy.center[1]) <= reach))
+        decoys.append({"rejected_frames": int(hit.any(axis=1).sum()), "rejections": reasons,
+                       "confirmed_as_obstacle": confirmed})
+    codes = rej[..., 2]
+    errors = [e["centre_error_m"] for e in obstacles if e["centre_error_m"] is not None]
+    n_conf = sum(e["first_confirmed_s"] is not None for e in obstacles)
+    return {
+        "perception": {
+            "frames": int(log["frame_processed"].sum()),
+            "frames_dropped": int(log["frame_dropped"].sum()),
+            "detections": int(np.sum(~np.isnan(log["detections"][..., 0]))),
+            "rejections": {name: int(np.sum(codes == code))
+                           for code, name in enumerate(REJECTION_REASONS, start=1)},
+            "obstacles": obstacles,
+            "false_tracks": false_tracks,
+            "decoys": decoys,
+        },
+        "perception_obstacles_confirmed": n_conf,
+        "perception_false_tracks": false_tracks,
+        "perception_max_centre_error_m": max(errors) if errors else None,
+    }
+
+
 def run_summary(result: RunResult, sc: Scenario, log: dict[str, np.ndarray] | None = None
                 ) -> dict[str, Any]:
     """The summary.json content of a finished run (computed, not written).
@@ -254,6 +333,7 @@ def run_summary(result: RunResult, sc: Scenario, log: dict[str, np.ndarray] | No
         "ablation": {k: getattr(sc.controller.ablation, k)
                      for k in ("gain_adjustment", "avoidance", "dynamic_compensation")},
         **contact_summary(log, sc.controller.sample_time),
+        **perception_summary(log, sc),
     }
 
 

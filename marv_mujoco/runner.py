@@ -137,8 +137,16 @@ def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
     backend, cfg, n_steps, Ts = plant.backend, plant.config, plant.n_steps, plant.sample_time
     sensor, channel, truth, judge = plant.sensor, plant.channel, plant.truth, plant.judge
     log = TrajectoryLog(n_steps + 1, sc.controller.geometry, sc.obstacles,
-                        sc.controller.avoidance.elements == "all")
-    log.set_believed_obstacles(plant.believed)
+                        sc.controller.avoidance.elements == "all", sc.perception)
+    perceived = sc.perception.perceived
+    log.set_believed_obstacles(plant.believed, known=not perceived)
+    perception = None
+    if sc.perception.enabled:
+        from marv_mujoco.perception.pipeline import Perception
+        perception = Perception(sc, backend)
+    if perceived:  # what has not been seen does not exist for the controller
+        cfg = cfg.with_obstacles(())
+    prow = None
     # Seed the closest-point search where the PoI starts: on a self-crossing
     # path a global search could pick the other branch.
     mem = ControllerMemory(path_s=sc.initial.path_s)
@@ -149,6 +157,10 @@ def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
         for k in range(n_steps + 1):
             true_state = backend.observe()
             state, fresh = sensor.measure(true_state)
+            if perception is not None:
+                prow = perception.step(k, true_state, state)
+                if perceived and perception.obstacles() is not cfg.obstacles:
+                    cfg = cfg.with_obstacles(perception.obstacles())
             out = step(state, mem, cfg)
             mem = out.memory
             act = channel.transmit(out.commands)
@@ -156,7 +168,7 @@ def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
             poi, path_s, path_error = truth(true_state) if sensing_faults else \
                 (out.q[:2], out.path_s, out.path_error)
             log.record(true_state, out, backend.extra_log(),
-                       LoopSignals(state, fresh, act, poi, path_error))
+                       LoopSignals(state, fresh, act, poi, path_error, prow, perceived))
             # The run is judged on the plant, not on the measurement.
             verdict = judge.check(true_state, path_s, path_error, out.commands,
                                   backend.obstacle_contacts())
@@ -172,4 +184,7 @@ def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
     except KeyboardInterrupt as exc:
         what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
         status, reason = RunStatus.INTERRUPTED, f"{what} at t = {log.last_time():.1f} s"
+    finally:
+        if perception is not None:
+            perception.close()
     return RunResult(status, reason, log, time.perf_counter() - t0, backend)

@@ -49,10 +49,12 @@ from marv_mujoco.controllers.params import (
 from marv_mujoco.controllers.paths import CirclePath, LinePath, figure_eight_path, polyline_path
 from marv_mujoco.disturbances import FrictionPatch, GroundSpec, WindSpec
 from marv_mujoco.models import robots
+from marv_mujoco.perception.spec import MAX_RESOLUTION, SOURCES, Decoy, PerceptionSpec
 from marv_mujoco.sensing import PRESETS, SensingSpec, with_preset
 from marv_mujoco.status import RunStatus
 
-BUILTIN = ("paper-circle", "tight-circle", "figure-eight", "inside-corner")
+BUILTIN = ("paper-circle", "tight-circle", "figure-eight", "inside-corner",
+           "paper-circle-perceived")
 # Largest magnitude of any number in a scenario (m, s, gains): far beyond any
 # real set-up, and small enough that products and squares of a few of them
 # (potentials, chain positions, compensator terms) cannot overflow.
@@ -182,6 +184,8 @@ class Scenario:
         wind: wind on the UAV (MuJoCo backend).
         ground: floor friction (MuJoCo backend).
         friction_patches: low- (or high-) friction ground patches (MuJoCo backend).
+        perception: the UAV camera's detector and map (``marv_mujoco.perception``).
+        decoys: flat coloured patches on the floor that only the camera sees.
     """
 
     run: RunSpec
@@ -196,6 +200,8 @@ class Scenario:
     wind: WindSpec = field(default_factory=WindSpec)
     ground: GroundSpec = field(default_factory=GroundSpec)
     friction_patches: tuple[FrictionPatch, ...] = ()
+    perception: PerceptionSpec = field(default_factory=PerceptionSpec)
+    decoys: tuple[Decoy, ...] = ()
     path_geometry: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -226,10 +232,12 @@ _TABLES: dict[str, tuple[type, str | None]] = {
     "wind": (WindSpec, None),
     "ground": (GroundSpec, None),
     "friction_patches": (FrictionPatch, None),
+    "perception": (PerceptionSpec, None),
+    "decoys": (Decoy, None),
 }
 # Tables of the run set-up beside the controller's (resolved into Scenario fields).
-_SETUP_TABLES = ("sensing", "limits", "wind", "ground")
-_ARRAYS = ("obstacles", "friction_patches")
+_SETUP_TABLES = ("sensing", "limits", "wind", "ground", "perception")
+_ARRAYS = ("obstacles", "friction_patches", "decoys")
 _CONTROL_KEYS = {"path_speed": float, "sample_time": float}
 
 # Fields that must be > 0, by table. Everything else only has to be finite.
@@ -254,6 +262,10 @@ _POSITIVE = {
     "wind": {"gust_time_constant"},
     "ground": {"friction"},
     "friction_patches": {"size", "friction"},
+    "perception": {"rate_hz", "resolution", "hue_tolerance", "min_radius", "max_radius",
+                   "roundness", "obstacle_height", "self_mask_height", "confirm_after", "gate",
+                   "max_tracks", "max_detections"},
+    "decoys": {"size"},
 }
 _NON_NEGATIVE = {"run": {"stall_fraction"},
                  "gain_adjustment": {"lambda_K1f", "lambda_ku", "lambda_kw"},
@@ -262,7 +274,10 @@ _NON_NEGATIVE = {"run": {"stall_fraction"},
                              "delay_steps", "drop_rate", "command_drop_rate",
                              "obstacle_position_std"},
                  "limits": {"tractor_acceleration", "tractor_rotation_acceleration"},
-                 "wind": {"gust_std"}}
+                 "wind": {"gust_std"},
+                 "perception": {"min_saturation", "min_value", "border", "self_mask_margin",
+                                "forget_after", "pixel_noise", "drop_rate"},
+                 "decoys": {"rgb"}}
 _WHY_BELOW_ONE = {"drop_rate": "a probability per control period",
                   "command_drop_rate": "a probability per control period",
                   "U_d": "the potential of eq. (20) never exceeds 1, so U > U_d could never "
@@ -276,7 +291,8 @@ _CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline"),
             ("run", "backend"): ("mujoco", "kinematic"),
             ("avoidance", "elements"): ("poi", "all"),
             ("run", "stop_on"): (RunStatus.COLLISION.value, RunStatus.STALLED.value),
-            ("sensing", "preset"): tuple(PRESETS)}
+            ("sensing", "preset"): tuple(PRESETS),
+            ("perception", "obstacles"): SOURCES}
 
 
 def _show(value: Any) -> str:
@@ -334,6 +350,11 @@ def _coerce(src: str, key: str, value: Any, type_str: str):
         if not is_num:
             raise _err(src, key, value, f"expected a finite number within +-{MAX_MAGNITUDE:g}")
         return float(value)
+    if t == "tuple[int,int]":
+        if not isinstance(value, list) or len(value) != 2 or not all(
+                isinstance(c, int) and not isinstance(c, bool) for c in value):
+            raise _err(src, key, value, "expected exactly 2 integers")
+        return tuple(value)
     if t == "tuple[str,...]":
         if not isinstance(value, list) or not all(isinstance(c, str) for c in value):
             raise _err(src, key, value, "expected a list of strings")
@@ -545,9 +566,16 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
     obstacles = tuple(_build(source, "obstacles", Obstacle, o, f"obstacles[{i}]")
                       for i, o in enumerate(obstacles_raw))
     patches = _build_array(source, data, "friction_patches", FrictionPatch)
+    for i, o in enumerate(data.get("decoys", []) if isinstance(data.get("decoys"), list) else []):
+        if isinstance(o, dict) and "center" not in o:
+            raise _err(source, f"decoys[{i}]", o, "needs center = [x, y] (m)")
+    decoys = _build_array(source, data, "decoys", Decoy)
+    if "perception" in parts:
+        _check_perception(source, parts["perception"], ctrl.sample_time)
     rows = round(periods) + 1
     nq = robots.scene_qpos_size(geom.n_trailers) if run.backend == "mujoco" else None
-    size = rows * log.row_bytes(geom.n_trailers, len(obstacles), nq)
+    widths = log.widths(parts["perception"]) if "perception" in parts else (0, 0)
+    size = rows * log.row_bytes(geom.n_trailers, len(obstacles), nq, widths)
     if size > MAX_LOG_BYTES:
         raise _err(source, "run.duration", run.duration,
                    f"the log of {rows:,} rows would take {size / 2 ** 30:.1f} GiB with "
@@ -557,7 +585,7 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
     setup = {t: parts[t] for t in _SETUP_TABLES if t in parts}
     try:
         sc = Scenario(run, ctrl, path, init, obstacles, source, data, friction_patches=patches,
-                      **setup)
+                      decoys=decoys, **setup)
     except ValueError as exc:  # the path cannot be built
         raise _err(source, "path.waypoints", [list(w) for w in path.waypoints], str(exc)) from None
     length = sc.path_geometry.length
@@ -585,6 +613,48 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
                        f"overlaps the initial MARV pose (centre {d:.3f} m from the chain; "
                        f"needs > radius + {half_width:g} m, half the widest vehicle)")
     return sc
+
+
+def _check_perception(src: str, p: PerceptionSpec, sample_time: float) -> None:
+    """Ranges of [perception] that one field's sign cannot say."""
+    w, h = p.resolution
+    if not (1 <= w <= MAX_RESOLUTION and 1 <= h <= MAX_RESOLUTION):
+        raise _err(src, "perception.resolution", list(p.resolution),
+                   f"width and height must be 1..{MAX_RESOLUTION} px")
+    rate = 1.0 / sample_time
+    frames = rate / p.rate_hz
+    if p.rate_hz > rate * (1 + 1e-9) or abs(frames - round(frames)) > 1e-9 * frames:
+        raise _err(src, "perception.rate_hz", p.rate_hz,
+                   f"must divide the control rate {rate:g} Hz (1 / control.sample_time) into "
+                   f"whole periods, e.g. {rate:g}, {rate / 2:g} or {rate / 5:g}")
+    if p.hue_tolerance > math.pi:
+        raise _err(src, "perception.hue_tolerance", p.hue_tolerance, "must be <= pi rad (180 deg)")
+    for key in ("min_saturation", "min_value"):
+        if getattr(p, key) > 1.0:
+            raise _err(src, f"perception.{key}", getattr(p, key), "must be within 0..1 (HSV)")
+    if p.drop_rate > 1.0:
+        raise _err(src, "perception.drop_rate", p.drop_rate,
+                   "must be within 0..1 (a probability per frame; 1 blinds the camera)")
+    if p.max_radius <= p.min_radius:
+        raise _err(src, "perception.max_radius", p.max_radius,
+                   f"must exceed perception.min_radius = {p.min_radius:g} m")
+    if p.pixel_noise > 128.0:
+        raise _err(src, "perception.pixel_noise", p.pixel_noise, "must be <= 128 (8-bit levels)")
+    if 2 * p.border >= min(w, h):
+        raise _err(src, "perception.border", p.border,
+                   f"must leave pixels inside a {w} x {h} image")
+    for key in ("confirm_after", "max_tracks", "max_detections"):
+        if getattr(p, key) > 1000:
+            raise _err(src, f"perception.{key}", getattr(p, key), "must be <= 1000")
+    if p.obstacles == "perceived" and not p.enabled:
+        raise _err(src, "perception.obstacles", p.obstacles,
+                   "needs perception.enabled = true (without the camera nothing is perceived)")
+    if p.enabled:
+        try:
+            robots.bebop()
+        except (KeyError, ValueError) as exc:
+            raise _err(src, "perception.enabled", True,
+                       f"the UAV model has no usable down camera ({exc})") from None
 
 
 def _build_array(src: str, data: dict, name: str, cls) -> tuple:

@@ -16,6 +16,8 @@ TRACTOR_COMMAND_DROP = 3
 UAV_COMMAND_DROP = 4
 WIND_GUST = 5
 OBSTACLE_ERROR = 6
+PIXEL_NOISE = 7
+FRAME_DROP = 8
 
 
 def stream(seed: int, key: int) -> np.random.Generator:

@@ -15,6 +15,7 @@ robot's own XML holds the values for the paper's parameters.
 from __future__ import annotations
 
 import functools
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -131,6 +132,9 @@ class Bebop:
         hull_half_height: m, half the hull's height.
         ctrl_range: (lows, highs) of the (ux, uy, uz, uyaw) commands, the actuators'
             ctrlrange (normalised).
+        camera_pos: (3,) m, the ``down`` camera in the body frame (it looks along the
+            body's -z, image right along +x and image up along +y).
+        camera_fovy: rad, its vertical field of view.
     """
 
     mass: float
@@ -138,6 +142,8 @@ class Bebop:
     footprint: Footprint
     hull_half_height: float
     ctrl_range: tuple[tuple[float, ...], tuple[float, ...]]
+    camera_pos: tuple[float, float, float]
+    camera_fovy: float
 
 
 def collision_hull(root: ET.Element, body: str, collision_class: str,
@@ -213,9 +219,13 @@ def bebop() -> Bebop:
     root = ET.parse(BEBOP_XML).getroot()
     inertial = next(_named(root, "body", "bebop").iter("inertial"))
     hull = _floats(_named(root, "geom", "hull"), "size")
+    cam = _named(root, "camera", "down")
+    if any(k in cam.attrib for k in ("quat", "euler", "xyaxes", "zaxis", "axisangle")):
+        raise ValueError("the down camera must keep the body's axes (perception assumes it)")
     return Bebop(float(inertial.attrib["mass"]), _floats(inertial, "diaginertia")[2],
                  Footprint(-hull[0], hull[0], hull[1]), hull[2],
-                 _ctrl_range(root, ("ux", "uy", "uz", "uyaw")))
+                 _ctrl_range(root, ("ux", "uy", "uz", "uyaw")),
+                 _floats(cam, "pos"), math.radians(float(cam.attrib["fovy"])))
 
 
 _QPOS_SIZE = {"free": 7, "ball": 4, "hinge": 1, "slide": 1}

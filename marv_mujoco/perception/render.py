@@ -1,0 +1,113 @@
+"""The UAV's camera frames: one GL context and one renderer for a whole run.
+
+The scene is whatever composed model the run has: the MuJoCo backend's own
+(posed from its live state) or, for the kinematic backend, the same composed
+scene posed from the ideal state (``backends.scene_pose``). Either way a frame
+is qpos -> mj_kinematics -> mjv_updateScene -> mjr_render from the model's
+camera, so perception is the same in kind on both backends. Markers (geom
+group 1: the path, the influence discs) are not in the camera's view.
+
+The look is the fast one of a software renderer: no shadows, reflections or
+multisampling, coarse primitive meshes.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from . import PerceptionSetupError
+
+
+class CameraRenderer:
+    """Frames of one model camera at a fixed resolution.
+
+    Args:
+        model: the composed scene (its visual settings are adjusted in place;
+            they do not touch the physics).
+        camera: the model camera's name.
+        width: px.
+        height: px.
+    """
+
+    def __init__(self, model: mujoco.MjModel, camera: str, width: int, height: int):
+        m = self.model = model
+        self.width, self.height = width, height
+        m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
+        m.vis.global_.offheight = max(m.vis.global_.offheight, height)
+        m.vis.quality.offsamples = 0
+        m.vis.quality.numslices, m.vis.quality.numstacks = 12, 6
+        m.vis.quality.numquads = 1
+        self.data = mujoco.MjData(m)
+        try:
+            self.ctx = mujoco.GLContext(width, height)
+            self.ctx.make_current()
+            self.con = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_100)
+        except (mujoco.FatalError, RuntimeError) as exc:
+            raise PerceptionSetupError(
+                f"the UAV camera needs off-screen OpenGL, which failed ({exc}): set "
+                "MUJOCO_GL=egl (or osmesa) before mujoco is imported; marv-sim does so "
+                "itself") from None
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
+        self.scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 10)
+        self.seg_scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 10)
+        for s in (self.scn, self.seg_scn):
+            s.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+            s.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        self.seg_scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
+        self.seg_scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
+        self.opt = mujoco.MjvOption()
+        self.opt.geomgroup[1] = 0  # the camera sees the world, not the markers
+        self.pert = mujoco.MjvPerturb()
+        self.cam = mujoco.MjvCamera()
+        self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self.cam.fixedcamid = m.camera(camera).id
+        self.rect = mujoco.MjrRect(0, 0, width, height)
+        self._buf = np.empty((height, width, 3), np.uint8)
+
+    def close(self) -> None:
+        """Free the GL resources."""
+        self.con.free()
+        self.ctx.free()
+
+    def _draw(self, qpos: np.ndarray, scn: mujoco.MjvScene) -> np.ndarray:
+        m, d = self.model, self.data
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_camlight(m, d)
+        self.ctx.make_current()
+        mujoco.mjv_updateScene(m, d, self.opt, self.pert, self.cam, mujoco.mjtCatBit.mjCAT_ALL,
+                               scn)
+        mujoco.mjr_render(self.rect, scn, self.con)
+        mujoco.mjr_readPixels(self._buf, None, self.rect, self.con)
+        return self._buf[::-1]
+
+    def render(self, qpos: np.ndarray) -> np.ndarray:
+        """The camera's RGB frame of the scene at `qpos`.
+
+        Args:
+            qpos: (nq,) the scene's pose.
+
+        Returns:
+            (height, width, 3) uint8, top row first (a new array).
+        """
+        return self._draw(qpos, self.scn).copy()
+
+    def segment(self, qpos: np.ndarray) -> np.ndarray:
+        """Model geom id of every pixel, -1 for none (ground truth for evaluation only).
+
+        Args:
+            qpos: (nq,) the scene's pose.
+
+        Returns:
+            (height, width) int, top row first.
+        """
+        rgb = self._draw(qpos, self.seg_scn).astype(np.int64)
+        idx = rgb[..., 0] + 256 * rgb[..., 1] + 65536 * rgb[..., 2] - 1
+        n = self.seg_scn.ngeom
+        lut = np.full(n + 1, -1)
+        for i in range(n):
+            g = self.seg_scn.geoms[i]
+            if g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+                lut[i] = g.objid
+        return np.where((idx >= 0) & (idx < n), lut[np.clip(idx, 0, n)], -1)

@@ -1,0 +1,93 @@
+"""The ``[perception]`` table and the ``[[decoys]]`` of a scenario: what the UAV's camera does.
+
+The one module of ``perception/`` that ``scenario.py`` reads: definitions only,
+no imports from the rest of the package (it sits below the scenario loader).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+DEG = 0.017453292519943295  # rad per degree
+
+SOURCES = ("oracle", "perceived")
+MAX_RESOLUTION = 4096  # px, either side
+
+
+@dataclass(frozen=True)
+class PerceptionSpec:
+    """Camera, detector and map of the UAV's top view.
+
+    Attributes:
+        enabled: render the UAV's ``down`` camera and run the detector and map.
+        obstacles: what the controller avoids: "oracle" (the scenario's obstacles,
+            through ``[sensing]``) or "perceived" (the map's confirmed obstacles only).
+        rate_hz: Hz, frames per second; must divide the control rate 1 / T_s.
+        resolution: (width, height), px, 1..4096 each.
+        hue: rad, the obstacles' hue (their colour, 0.85 0.25 0.2, has 0.08 rad).
+        hue_tolerance: rad, accepted hue distance from `hue`.
+        min_saturation: HSV saturation a pixel needs, 0..1 (the floor has 0.1).
+        min_value: HSV value a pixel needs, 0..1 (shadowed walls keep about 0.3).
+        min_radius: m, smallest obstacle radius accepted.
+        max_radius: m, largest.
+        roundness: largest RMS distance of a blob's far rim from its fitted circle,
+            as a fraction of the radius (a square scores 0.15, a disc under 0.05).
+        border: px; a blob this close to the image's edge is cut off and rejected.
+        obstacle_height: m, the height of the obstacles' tops, where the camera
+            sees them (the scenario's default obstacle height).
+        self_mask_height: m, the MARV's bodies are masked up to this height from
+            its measured pose (chassis tops are at 0.24 m in the MJCF).
+        self_mask_margin: m, how far the mask reaches beyond the collision hull.
+        confirm_after: detections a track needs before the controller sees it.
+        gate: m, a detection farther than this from every track starts a new one.
+        forget_after: frames a tentative track may go unseen while in view.
+        max_tracks: tracks the map holds (also the width of the logged map).
+        max_detections: detections and rejections logged per frame.
+        pixel_noise: std of Gaussian noise added to every channel, 8-bit levels.
+        drop_rate: probability that a frame is lost, 0..1 (1: the camera is blind).
+    """
+
+    enabled: bool = False
+    obstacles: str = "oracle"
+    rate_hz: float = 5.0
+    resolution: tuple[int, int] = (160, 120)
+    hue: float = 0.08
+    hue_tolerance: float = 0.3
+    min_saturation: float = 0.45
+    min_value: float = 0.15
+    min_radius: float = 0.04
+    max_radius: float = 0.6
+    roundness: float = 0.08
+    border: int = 2
+    obstacle_height: float = 0.35
+    self_mask_height: float = 0.3
+    self_mask_margin: float = 0.03
+    confirm_after: int = 3
+    gate: float = 0.25
+    forget_after: int = 5
+    max_tracks: int = 16
+    max_detections: int = 8
+    pixel_noise: float = 0.0
+    drop_rate: float = 0.0
+
+    @property
+    def perceived(self) -> bool:
+        """The controller avoids the map's obstacles, not the scenario's."""
+        return self.enabled and self.obstacles == "perceived"
+
+
+@dataclass(frozen=True)
+class Decoy:
+    """A flat patch on the floor, seen by the camera and felt by nothing (a distractor).
+
+    Attributes:
+        center: (x, y), m, world.
+        size: (length, width), m.
+        yaw: rad.
+        rgb: colour, 0..1 each (by default the obstacles').
+    """
+
+    center: tuple[float, float]
+    size: tuple[float, float] = (0.3, 0.3)
+    yaw: float = 0.0
+    rgb: tuple[float, float, float] = (0.85, 0.25, 0.2)
