@@ -17,7 +17,6 @@ Order within a step (period T_s, zero-order hold):
 
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass, field
 
@@ -68,8 +67,8 @@ class ControllerConfig:
         The derived fields depend on the parameters and the hull only, so they
         are carried over rather than computed again.
         """
-        new = copy.copy(self)
-        object.__setattr__(new, "obstacles", tuple(obstacles))
+        new = object.__new__(ControllerConfig)
+        new.__dict__.update(self.__dict__, obstacles=tuple(obstacles))
         return new
 
 

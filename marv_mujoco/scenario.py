@@ -263,7 +263,7 @@ _POSITIVE = {
     "ground": {"friction"},
     "friction_patches": {"size", "friction"},
     "perception": {"rate_hz", "resolution", "hue_tolerance", "min_radius", "max_radius",
-                   "roundness", "obstacle_height", "self_mask_height", "confirm_after", "gate",
+                   "roundness", "obstacle_height", "confirm_after", "gate",
                    "max_tracks", "max_detections"},
     "decoys": {"size"},
 }
@@ -646,9 +646,6 @@ def _check_perception(src: str, p: PerceptionSpec, sample_time: float) -> None:
     for key in ("confirm_after", "max_tracks", "max_detections"):
         if getattr(p, key) > 1000:
             raise _err(src, f"perception.{key}", getattr(p, key), "must be <= 1000")
-    if p.obstacles == "perceived" and not p.enabled:
-        raise _err(src, "perception.obstacles", p.obstacles,
-                   "needs perception.enabled = true (without the camera nothing is perceived)")
     if p.enabled:
         try:
             robots.bebop()
@@ -841,7 +838,8 @@ def to_dict(sc: Scenario) -> dict:
             "path": conv(sc.path), "initial": conv(sc.initial),
             **{t: conv(getattr(sc, t)) for t in _SETUP_TABLES},
             "obstacles": [conv(o) for o in sc.obstacles],
-            "friction_patches": [conv(p) for p in sc.friction_patches]}
+            "friction_patches": [conv(p) for p in sc.friction_patches],
+            "decoys": [conv(d) for d in sc.decoys]}
 
 
 

@@ -85,6 +85,7 @@ class Pioneer:
         chassis_rear: m, x of the chassis' rear face (the hitch must lie behind it).
         hull: the collision geoms seen from above (``collision_hull``), about the axle.
         servo_kv: (forward N s/m, turn N m s/rad) gains of the drive's velocity servos.
+        top: m, the highest face of the tractor's boxes above the ground.
         ctrl_range: ((u low, w low), (u high, w high)): the drive's input range, the
             actuators' ctrlrange (m/s, rad/s of command).
     """
@@ -95,6 +96,7 @@ class Pioneer:
     chassis_rear: float
     hull: tuple[Footprint, ...]
     servo_kv: tuple[float, float]
+    top: float
     ctrl_range: tuple[tuple[float, ...], tuple[float, ...]]
 
 
@@ -110,6 +112,8 @@ class Trailer:
         hitch_height: m, height of the hitch (the model's origin) above the ground.
         footprint: the box, as wide as the tyres' outer faces, about the axle.
         hull: the collision geoms seen from above (``collision_hull``), about the axle.
+        bar_radius: m, the drawbar's and rear bar's radius (visual only: no contact).
+        top: m, the box's top face above the ground.
     """
 
     box_half_length: float
@@ -119,6 +123,8 @@ class Trailer:
     hitch_height: float
     footprint: Footprint
     hull: tuple[Footprint, ...]
+    bar_radius: float
+    top: float
 
 
 @dataclass(frozen=True)
@@ -195,8 +201,12 @@ def pioneer() -> Pioneer:
     kv = tuple(-_floats(_named(root, "general", a), "biasprm")[2] for a in ("drive_u", "drive_w"))
     rear = cx[0] - size[0]
     axle_x = _floats(_named(root, "site", "axle"), "pos")[0]
+    tractor = _named(root, "body", "tractor")
+    top = _floats(tractor, "pos")[2] + max(
+        _floats(g, "pos")[2] + _floats(g, "size")[2] for g in tractor.findall("geom")
+        if g.get("type") == "box")
     return Pioneer(r, left - right, Footprint(rear, cx[0] + size[0], left + tyre_half),
-                   rear, collision_hull(root, "tractor", "p3dx_collision", axle_x), kv,
+                   rear, collision_hull(root, "tractor", "p3dx_collision", axle_x), kv, top,
                    _ctrl_range(root, ("drive_u", "drive_w")))
 
 
@@ -210,7 +220,8 @@ def trailer() -> Trailer:
     axle = _floats(_named(root, "site", "axle"), "pos")
     tyre_half = _floats(_named(root, "geom", "left_tire_visual"), "size")[1]
     return Trailer(box[0], box[1], r, y, r - axle[2], Footprint(-box[0], box[0], y + tyre_half),
-                   collision_hull(root, "body", "trailer_collision", axle[0]))
+                   collision_hull(root, "body", "trailer_collision", axle[0]),
+                   _floats(_named(root, "geom", "drawbar"), "size")[0], r - axle[2] + box[2])
 
 
 @functools.cache

@@ -15,7 +15,8 @@ def test_every_key_of_every_run_has_a_source_and_the_others_none():
     names = [k.name for k in log.SCHEMA]
     assert len(names) == len(set(names))
     for k in log.SCHEMA:
-        assert (k.value is not None) == (k.source in (log.EVERY_RUN, log.CHAIN_TASK)), k.name
+        assert (k.value is not None) == (k.source in (log.EVERY_RUN, log.CHAIN_TASK,
+                                                      log.PERCEPTION)), k.name
         assert k.dtype in ("float", "bool") and k.meaning
 
 

@@ -28,6 +28,7 @@ from matplotlib.colors import rgb_to_hsv
 from scipy import ndimage
 
 from marv_mujoco.controllers import chain
+from marv_mujoco.models import robots
 
 from .camera import CameraPose, Intrinsics, footprint, to_plane
 from .spec import PerceptionSpec
@@ -118,25 +119,23 @@ def colour_mask(rgb: np.ndarray, spec: PerceptionSpec) -> np.ndarray:
 class SelfMask:
     """The MARV's own bodies in the image, from its measured pose.
 
-    A pixel is masked when its ray passes through any hull rectangle, inflated
-    by `margin`, at the floor, half the mask's height or its top (the bodies
-    are boxes up to that height; three planes catch their walls too). Only
-    the pixels asked about are tested.
+    A pixel is masked when its ray passes through any part, a box inflated by
+    `margin`: it is tested at the part's floor, half its height and its top
+    (three planes catch the walls too). Only the pixels asked about are tested.
 
     Args:
         intr: the image.
-        hull: (element, rear, front, half_width) rectangles (``models.robots.chain_hull``).
-        height: m, mask height.
+        parts: (element, rear, front, half_width, top) boxes (``body_parts``).
         margin: m.
     """
 
-    def __init__(self, intr: Intrinsics, hull, height: float, margin: float):
+    def __init__(self, intr: Intrinsics, parts, margin: float):
         self.intr = intr
-        self.planes = (0.0, 0.5 * height, height)
-        h = np.array([p[1:] for p in hull], float).reshape(-1, 3)
-        self.element = np.array([p[0] for p in hull], int)
+        h = np.array([p[1:] for p in parts], float).reshape(-1, 4)
+        self.element = np.array([p[0] for p in parts], int)
         self.rear, self.front = h[:, 0] - margin, h[:, 1] + margin
         self.half = h[:, 2] + margin
+        self.tops = h[:, 3] + margin
 
     def pose(self, x0: float, y0: float, psi, geom) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each hull rectangle's axle point (R, 2) and heading cos, sin (R,)."""
@@ -158,14 +157,37 @@ class SelfMask:
         """
         axles, c, s = chain_pose
         hit = np.zeros(len(cols), bool)
-        for z in self.planes:
-            p = to_plane(self.intr, camera, cols, rows, z)
-            dx = p[:, None, 0] - axles[None, :, 0]
-            dy = p[:, None, 1] - axles[None, :, 1]
+        ground = to_plane(self.intr, camera, cols, rows, 0.0)
+        ray = ground - np.asarray(camera.position[:2], float)  # xy run per height of fall
+        for f in (0.0, 0.5, 1.0):
+            # The ray at height f * top of each part: (P, R, 2).
+            back = (f * self.tops / camera.position[2])[None, :, None]
+            p = ground[:, None, :] - back * ray[:, None, :]
+            dx = p[..., 0] - axles[None, :, 0]
+            dy = p[..., 1] - axles[None, :, 1]
             along, across = dx * c + dy * s, -dx * s + dy * c
             hit |= np.any((along >= self.rear) & (along <= self.front)
                           & (np.abs(across) <= self.half), axis=1)
         return hit
+
+
+def body_parts(geom) -> tuple[tuple[int, float, float, float, float], ...]:
+    """What the camera can see of the MARV: (element, rear, front, half_width, top), m.
+
+    The collision hull (``models.robots.chain_hull``) and each trailer's bars,
+    from its rear hitch (or the PoI) to its front hitch, as rectangles about
+    each axle midpoint, each as high as its element's top (from the MJCF).
+
+    Args:
+        geom: the chain's lengths.
+    """
+    pio, tr = robots.pioneer(), robots.trailer()
+    n = geom.n_trailers
+    tops = (pio.top, *(tr.top,) * n)
+    rears = (*geom.hitch_offsets[1:], geom.poi_offset)
+    bars = [(0, -geom.hitch_offsets[0], 0.0, tr.bar_radius)]
+    bars += [(i + 1, -rears[i], geom.trailer_lengths[i], tr.bar_radius) for i in range(n)]
+    return tuple((*p, tops[p[0]]) for p in (*robots.chain_hull(n), *bars))
 
 
 def _fit_circle(p: np.ndarray) -> tuple[np.ndarray, float, float]:

@@ -21,7 +21,7 @@ from marv_mujoco.controllers.state import SystemState
 from marv_mujoco.models import robots
 
 from .camera import CameraPose, Intrinsics, project
-from .detect import FrameResult, SelfMask, detect
+from .detect import FrameResult, SelfMask, body_parts, detect
 from .obstacle_map import ObstacleMap, Track
 from .render import CameraRenderer
 
@@ -74,8 +74,7 @@ class Perception:
             scene = MujocoBackend(sc, *initial_conditions(sc))
             model, self._live, self._layout = scene.model, None, scene_layout(scene)
         self.renderer = CameraRenderer(model, CAMERA, w, h)
-        self.mask = SelfMask(self.intr, robots.chain_hull(self.geom.n_trailers),
-                             spec.self_mask_height, spec.self_mask_margin)
+        self.mask = SelfMask(self.intr, body_parts(self.geom), spec.self_mask_margin)
         self.map = ObstacleMap(spec)
         self._noise = streams.stream(sc.run.seed, streams.PIXEL_NOISE)
         self._drop = streams.stream(sc.run.seed, streams.FRAME_DROP)

@@ -21,7 +21,8 @@ class PerceptionSpec:
     Attributes:
         enabled: render the UAV's ``down`` camera and run the detector and map.
         obstacles: what the controller avoids: "oracle" (the scenario's obstacles,
-            through ``[sensing]``) or "perceived" (the map's confirmed obstacles only).
+            through ``[sensing]``) or "perceived" (the map's confirmed obstacles
+            only; with the camera off, none).
         rate_hz: Hz, frames per second; must divide the control rate 1 / T_s.
         resolution: (width, height), px, 1..4096 each.
         hue: rad, the obstacles' hue (their colour, 0.85 0.25 0.2, has 0.08 rad).
@@ -35,9 +36,8 @@ class PerceptionSpec:
         border: px; a blob this close to the image's edge is cut off and rejected.
         obstacle_height: m, the height of the obstacles' tops, where the camera
             sees them (the scenario's default obstacle height).
-        self_mask_height: m, the MARV's bodies are masked up to this height from
-            its measured pose (chassis tops are at 0.24 m in the MJCF).
-        self_mask_margin: m, how far the mask reaches beyond the collision hull.
+        self_mask_margin: m, how far the mask of the MARV's own bodies (from its
+            measured pose and the models' boxes) reaches beyond them.
         confirm_after: detections a track needs before the controller sees it.
         gate: m, a detection farther than this from every track starts a new one.
         forget_after: frames a tentative track may go unseen while in view.
@@ -60,7 +60,6 @@ class PerceptionSpec:
     roundness: float = 0.08
     border: int = 2
     obstacle_height: float = 0.35
-    self_mask_height: float = 0.3
     self_mask_margin: float = 0.03
     confirm_after: int = 3
     gate: float = 0.25
@@ -73,7 +72,7 @@ class PerceptionSpec:
     @property
     def perceived(self) -> bool:
         """The controller avoids the map's obstacles, not the scenario's."""
-        return self.enabled and self.obstacles == "perceived"
+        return self.obstacles == "perceived"
 
 
 @dataclass(frozen=True)
