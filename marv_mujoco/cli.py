@@ -335,6 +335,9 @@ def _cmd_sweep(args) -> int:
         spec = sweep.with_samples(spec, args.samples)
     if args.keep_outputs:
         spec = dataclasses.replace(spec, keep_outputs=True)
+    keys = [k for k, _ in (*spec.fixed, *spec.grid, *spec.random)]
+    if "perception" in spec.base_doc or any(k.startswith("perception.") for k in keys):
+        _select_gl()  # the workers inherit it: their cameras need off-screen GL
     workers = args.workers if args.workers is not None else os.cpu_count() or 1
     out = args.out if args.out is not None else Path("runs") / "sweeps" / spec.name
     with tqdm(desc="runs", unit="run", file=sys.stderr) as bar:
