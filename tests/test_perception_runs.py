@@ -258,3 +258,30 @@ def test_a_perception_run_writes_the_perception_keys_of_the_schema(perceived, ba
                           np.arange(0, len(log["t"]), 2))
     # Ground truth in view: each obstacle is wholly in view for a stretch before it is passed.
     assert log["obstacles_in_view"].any(axis=0).all()
+
+
+def test_the_video_boxes_the_detections_in_the_inset_and_draws_the_map(perceived):
+    from marv_mujoco.video.frames import frame_specs, open_renderer
+    from marv_mujoco.video.options import VideoOptions
+
+    sc, _r, log, _s = perceived["kinematic"]
+    opts = VideoOptions(width=640, height=480, fps=1, speed=1)
+    r, layout = open_renderer(sc, opts)
+    try:
+        specs = list(frame_specs(sc, log, opts, layout))
+        seen = [s for s in specs if len(s.overlay.detections)]
+        assert seen and all(len(s.overlay.tracks) for s in specs[-5:])
+        spec = seen[len(seen) // 2]
+        with_marks = r.render(spec.qpos, spec.view, spec.overlay).astype(int)
+        bare = dataclasses.replace(spec.overlay, detections=np.zeros((0, 3)),
+                                   tracks=np.zeros((0, 4)))
+        without = r.render(spec.qpos, spec.view, bare).astype(int)
+    finally:
+        r.close()
+    green = (with_marks[..., 1] > 200) & (with_marks[..., 0] < 90) & (with_marks[..., 2] < 120)
+    h, w = green.shape
+    inset = np.zeros_like(green)
+    inset[:h // 4 + 14, w - w // 4 - 14:] = True
+    assert green[inset].sum() >= 10 and not green[~inset].any()
+    changed = np.abs(with_marks - without).sum(axis=2) > 30
+    assert changed[~inset].sum() >= 10  # the map's discs in the main view

@@ -83,6 +83,22 @@ def _chase_views(sc: Scenario, log: dict, times: np.ndarray, opts: VideoOptions)
             for p, a in zip(target, azimuth, strict=True)]
 
 
+def _perception_marks(log: dict):
+    """A function of log row k: the last camera frame's detections and the map's tracks."""
+    if "detections" not in log:
+        return lambda _k: (np.zeros((0, 3)), np.zeros((0, 4)))
+    rows = np.arange(len(log["t"]))
+    # The row of the last processed frame at or before each row (-1: none yet).
+    last = np.maximum.accumulate(np.where(log["frame_processed"], rows, -1))
+
+    def marks(k: int):
+        dets = log["detections"][last[k], :, :3] if last[k] >= 0 else np.zeros((0, 3))
+        tracks = np.column_stack([log["map"][k, :, :3], log["map_confirmed"][k]])
+        return dets[~np.isnan(dets[:, 0])], tracks[~np.isnan(tracks[:, 0])]
+
+    return marks
+
+
 def frame_specs(sc: Scenario, log: dict, opts: VideoOptions, layout: Layout) -> Iterator[FrameSpec]:
     """The inputs of every frame of the video of a logged run, in order.
 
@@ -103,13 +119,14 @@ def frame_specs(sc: Scenario, log: dict, opts: VideoOptions, layout: Layout) -> 
     views = (_chase_views(sc, log, times, opts) if opts.camera == "chase"
              else [View("overview")] * len(times))
     step = max(1, int(round(0.2 / sc.controller.sample_time)))
+    seen = _perception_marks(log)
     for f, t in enumerate(times):
         k = int(np.clip(np.searchsorted(t_log, t, side="right") - 1, 0, len(t_log) - 1))
         lo = int(np.searchsorted(t_log, t - opts.trail))
         idx = list(range(lo, k + 1, step)) + [k]
         poi_tr = np.column_stack([log["poi"][idx, :2], np.full(len(idx), 0.01)])
         ov = Overlay(interpolate(log["desired_point"], t_log, t), poi_tr, log["uav_pos"][idx],
-                     _status_text(log, k, t))
+                     _status_text(log, k, t), *seen(k), sc.perception.obstacle_height)
         yield FrameSpec(float(t), interpolate(track, t_log, t, layout.quat_slices), views[f], ov)
 
 

@@ -10,7 +10,7 @@ the status line. Nothing is drawn by a second plotting library.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -46,12 +46,25 @@ class Overlay:
         poi_trail: (K, 3) m, recent PoI positions.
         uav_trail: (K, 3) m, recent UAV positions.
         text: status line, top left.
+        detections: (D, 3) x, y, radius, m, of the last camera frame's detections,
+            boxed in the UAV inset.
+        tracks: (K, 4) x, y, radius, confirmed (1 or 0) of the map's tracks, drawn
+            as discs in the main view beside the true obstacles.
+        top: m, the obstacles' top height (where detections and tracks are drawn).
     """
 
     desired_point: np.ndarray
     poi_trail: np.ndarray
     uav_trail: np.ndarray
     text: str
+    detections: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    tracks: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    top: float = 0.35
+
+
+DETECTION_RGBA = (0.1, 1.0, 0.2, 1.0)
+CONFIRMED_RGBA = (0.15, 0.45, 1.0, 0.75)
+TENTATIVE_RGBA = (0.8, 0.8, 0.8, 0.5)
 
 
 def _add_geom(scn, gtype, size, pos, rgba) -> mujoco.MjvGeom | None:
@@ -204,6 +217,10 @@ class FrameRenderer:
                       (0.1, 0.8, 0.2, 0.9))
             _add_trail(self.scn, overlay.poi_trail, (0.15, 0.35, 0.95, 1.0), 3.0)
             _add_trail(self.scn, overlay.uav_trail, (1.0, 0.55, 0.1, 1.0), 3.0)
+            for tx, ty, tr, confirmed in overlay.tracks:
+                _add_geom(self.scn, mujoco.mjtGeom.mjGEOM_CYLINDER, (tr, 0.004, 0),
+                          (tx, ty, overlay.top + 0.01),
+                          CONFIRMED_RGBA if confirmed else TENTATIVE_RGBA)
         full = mujoco.MjrRect(0, 0, self.width, self.height)
         mujoco.mjr_render(full, self.scn, self.con)
         if self.inset:
@@ -211,6 +228,13 @@ class FrameRenderer:
             x, y, b = self.width - w - 12, self.height - h - 12, 2
             mujoco.mjv_updateScene(m, d, self.inset_opt, self.pert, self.inset_cam,
                                    mujoco.mjtCatBit.mjCAT_ALL, self.inset_scn)
+            if overlay is not None and not self.segmentation:
+                for dx, dy, dr in overlay.detections:
+                    z = overlay.top + 0.005
+                    c = np.array([[dx - dr, dy - dr, z], [dx + dr, dy - dr, z],
+                                  [dx + dr, dy + dr, z], [dx - dr, dy + dr, z],
+                                  [dx - dr, dy - dr, z]])
+                    _add_trail(self.inset_scn, c, DETECTION_RGBA, 2.0)
             mujoco.mjr_rectangle(mujoco.MjrRect(x - b, y - b, w + 2 * b, h + 2 * b),
                                  1.0, 1.0, 1.0, 1.0)
             inset = mujoco.MjrRect(x, y, w, h)
