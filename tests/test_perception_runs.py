@@ -70,7 +70,7 @@ def test_each_obstacle_is_confirmed_before_it_matters_and_localised(perceived, b
     for o, e in zip(sc.obstacles, s["perception"]["obstacles"], strict=True):
         # Confirmed while the PoI was still outside the obstacle's influence region.
         assert e["poi_distance_at_confirmation_m"] + o.radius > reach
-        assert e["centre_error_m"] <= 0.03  # measured 0.1 mm (kinematic), 1 mm (MuJoCo)
+        assert e["centre_error_m"] <= 0.03  # measured 0.1 mm (kinematic), 0.3 mm (MuJoCo)
         assert abs(e["radius_error_m"]) <= 0.02  # measured -3 mm
 
 
@@ -127,7 +127,7 @@ def test_detections_match_segmentation_ground_truth(perceived):
             fp += len(dets) - len(matched)
     finally:
         r.close()
-    assert tp >= 100
+    assert tp >= 100  # measured: 126 frames, no false or missed detection
     assert tp / (tp + fp) >= 0.95 and tp / (tp + fn) >= 0.95, (tp, fp, fn)
 
 
