@@ -285,3 +285,10 @@ def test_the_video_boxes_the_detections_in_the_inset_and_draws_the_map(perceived
     assert green[inset].sum() >= 10 and not green[~inset].any()
     changed = np.abs(with_marks - without).sum(axis=2) > 30
     assert changed[~inset].sum() >= 10  # the map's discs in the main view
+
+
+def test_the_environments_refuse_perceived_obstacles_rather_than_use_the_oracle():
+    from marv_mujoco.envs.formation_env import MarvFormationEnv
+
+    with pytest.raises(scn.ScenarioError, match="do not run perception"):
+        MarvFormationEnv("paper-circle-perceived")

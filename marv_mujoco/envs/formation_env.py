@@ -102,6 +102,11 @@ class MarvFormationEnv(gym.Env):
         if self.obs_spec.n_trailers != sc.controller.geometry.n_trailers:
             raise ValueError(f"observation n_trailers = {self.obs_spec.n_trailers}: the "
                              f"scenario has {sc.controller.geometry.n_trailers}")
+        if sc.perception.perceived:
+            # The environments have no camera in the loop: they would avoid the oracle's list.
+            raise ScenarioError(f"{sc.source}: perception.obstacles = \"perceived\": the "
+                                "environments do not run perception; use \"oracle\" or "
+                                "marv_mujoco.runner.simulate")
         if randomisation.active and not sc.raw:
             raise ScenarioError("randomisation needs a scenario loaded from a file or a name "
                                 "(its draws are validated as the file's settings)")
