@@ -1,0 +1,119 @@
+"""The perception study's table and figure, from its results.csv.
+
+    marv-sim study perception --out runs/sweeps/perception
+    python scripts/perception_study.py runs/sweeps/perception \
+        [--figure docs/studies/perception_lead.png]
+
+For each place of the UAV (alpha offset, beta at rho = 1.5 m) it pairs every
+perceived run with the oracle run of the same draw and prints one Markdown
+row: the UAV's lead ahead of the PoI along the direction of travel
+(rho cos beta, negative behind), success and collisions of each, the paired
+difference of the smallest PoI clearance and of max |gamma|, and how many
+obstacles the map confirmed. The figure plots success and collisions of
+the perceived runs, and the oracle's success, against the lead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import statistics
+from pathlib import Path
+
+DRAW_KEYS = ("control.path_speed", "marv.n_trailers", "obstacles[0].x", "obstacles[0].y",
+             "obstacles[1].x", "obstacles[1].y", "seed")
+RHO = 1.5
+
+
+def _f(v):
+    return None if v in ("", "None", "nan") else float(v)
+
+
+def cells(rows):
+    by = {}
+    for r in rows:
+        place = (float(r["shape.alpha_offset_deg"]), float(r["shape.beta_deg"]))
+        draw = tuple(r[k] for k in DRAW_KEYS)
+        by.setdefault(place, {}).setdefault(draw, {})[r["perception.obstacles"]] = r
+    out = []
+    for (alpha, beta), draws in sorted(by.items()):
+        lead = RHO * math.cos(math.radians(beta)) * (1 if alpha == 0 else -1)
+        pairs = [(d["oracle"], d["perceived"]) for d in draws.values() if len(d) == 2]
+        dclear = [_f(p["min_poi_obstacle_distance_m"]) - _f(o["min_poi_obstacle_distance_m"])
+                  for o, p in pairs]
+        # Hitch angles are compared where both runs went the whole way (a run
+        # that stops at a collision has less time to swing).
+        done = [(o, p) for o, p in pairs if o["status"] == p["status"] == "completed"]
+        dgam = [_f(p["max_abs_gamma_deg"]) - _f(o["max_abs_gamma_deg"]) for o, p in done]
+        out.append({
+            "alpha": alpha, "beta": beta, "lead": lead, "n": len(pairs),
+            "success_o": sum(o["success"] == "true" for o, _ in pairs),
+            "success_p": sum(p["success"] == "true" for _, p in pairs),
+            "collision_o": sum(o["status"] == "collision" for o, _ in pairs),
+            "collision_p": sum(p["status"] == "collision" for _, p in pairs),
+            "dclear_mean": statistics.mean(dclear), "dclear_min": min(dclear),
+            "dgam_mean": statistics.mean(dgam) if dgam else math.nan, "n_done": len(done),
+            "confirmed": statistics.mean(int(p["perception_obstacles_confirmed"])
+                                         for _, p in pairs),
+        })
+    return out
+
+
+def table(cs) -> str:
+    lines = ["| UAV lead, m | alpha offset, beta | success, oracle / perceived | collision, "
+             "oracle / perceived | PoI clearance, perceived - oracle, m, mean (worst) | "
+             "max abs gamma, perceived - oracle, deg (pairs both completed) | "
+             "obstacles confirmed (of 2) |",
+             "|---|---|---|---|---|---|---|"]
+    for c in sorted(cs, key=lambda c: c["lead"]):
+        lines.append(
+            f"| {c['lead']:+.2f} | {c['alpha']:g}, {c['beta']:g} deg | {c['success_o']} / "
+            f"{c['success_p']} of {c['n']} | {c['collision_o']} / {c['collision_p']} | "
+            f"{c['dclear_mean']:+.3f} ({c['dclear_min']:+.3f}) | {c['dgam_mean']:+.1f} "
+            f"({c['n_done']}) | "
+            f"{c['confirmed']:.2f} |")
+    return "\n".join(lines)
+
+
+def figure(cs, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cs = sorted(cs, key=lambda c: c["lead"])
+    lead = [c["lead"] for c in cs]
+    fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
+    ax.plot(lead, [c["success_o"] / c["n"] for c in cs], "s--", color="0.5",
+            label="oracle: success")
+    ax.plot(lead, [c["success_p"] / c["n"] for c in cs], "o-", color="tab:blue",
+            label="perceived: success")
+    ax.plot(lead, [c["collision_p"] / c["n"] for c in cs], "x-", color="tab:red",
+            label="perceived: collision")
+    ax.axvline(0.0, color="0.8", lw=0.8)
+    ax.set_xlabel("UAV lead ahead of the PoI along the direction of travel, m")
+    ax.set_ylabel("fraction of runs")
+    ax.set_ylim(-0.03, 1.03)
+    ax.legend(loc="center right", fontsize=8)
+    ax.set_title("Perceived against oracle obstacles (paired draws)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder", type=Path)
+    ap.add_argument("--figure", type=Path, default=None)
+    args = ap.parse_args()
+    with open(args.folder / "results.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    cs = cells(rows)
+    print(table(cs))
+    if args.figure is not None:
+        figure(cs, args.figure)
+        print(f"figure: {args.figure}")
+
+
+if __name__ == "__main__":
+    main()
