@@ -314,6 +314,8 @@ def _cmd_compare(args) -> int:
     from marv_mujoco.compare import run_compare
 
     sc = _scenario(args)
+    if sc.perception.enabled:
+        _select_gl()  # before anything imports mujoco: the runs' camera needs it
     with outdir.claim_folder(_out(args, Path("runs") / f"compare-{sc.run.name}"),
                              args.force) as out:
         return run_compare(sc, out)

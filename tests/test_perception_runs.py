@@ -233,11 +233,19 @@ def test_the_cli_exits_2_with_one_line_on_bad_perception_input(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def _without_gl_choice():
+    import os
+
+    return {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+
+
 def test_the_cli_switches_to_perceived_obstacles(tmp_path):
+    # No MUJOCO_GL in the environment: the CLI chooses the off-screen backend itself.
     out = tmp_path / "o"
     r = subprocess.run([sys.executable, "-m", "marv_mujoco.cli", "run", "paper-circle",
                         "--backend", "kinematic", "--duration", "20", "--obstacles", "perceived",
-                        "--no-plots", "--quiet", "--out", str(out)], capture_output=True, text=True)
+                        "--no-plots", "--quiet", "--out", str(out)], capture_output=True, text=True,
+                       env=_without_gl_choice())
     assert r.returncode == 0, r.stderr
     s = json.loads((out / "summary.json").read_text())
     assert s["perception"]["obstacles"][0]["first_confirmed_s"] is not None
@@ -292,3 +300,14 @@ def test_the_environments_refuse_perceived_obstacles_rather_than_use_the_oracle(
 
     with pytest.raises(scn.ScenarioError, match="do not run perception"):
         MarvFormationEnv("paper-circle-perceived")
+
+
+def test_compare_runs_a_perceived_scenario_on_both_backends(tmp_path):
+    out = tmp_path / "c"
+    r = subprocess.run([sys.executable, "-m", "marv_mujoco.cli", "compare",
+                        "paper-circle-perceived", "--duration", "10", "--out", str(out)],
+                       capture_output=True, text=True, env=_without_gl_choice())
+    assert r.returncode == 0, r.stderr
+    for be in BACKENDS:
+        s = json.loads((out / be / "summary.json").read_text())
+        assert s["perception"]["frames"] == 51
