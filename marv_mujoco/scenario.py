@@ -263,7 +263,7 @@ _POSITIVE = {
     "ground": {"friction"},
     "friction_patches": {"size", "friction"},
     "perception": {"rate_hz", "resolution", "hue_tolerance", "min_radius", "max_radius",
-                   "roundness", "obstacle_height", "confirm_after", "gate",
+                   "roundness", "obstacle_height", "confirm_after", "gate", "smoothing",
                    "max_tracks", "max_detections"},
     "decoys": {"size"},
 }
@@ -640,6 +640,9 @@ def _check_perception(src: str, p: PerceptionSpec, sample_time: float) -> None:
                    f"must exceed perception.min_radius = {p.min_radius:g} m")
     if p.pixel_noise > 128.0:
         raise _err(src, "perception.pixel_noise", p.pixel_noise, "must be <= 128 (8-bit levels)")
+    if p.smoothing > min(w, h):
+        raise _err(src, "perception.smoothing", p.smoothing,
+                   f"must be at most the image's smaller side ({min(w, h)} px)")
     if 2 * p.border >= min(w, h):
         raise _err(src, "perception.border", p.border,
                    f"must leave pixels inside a {w} x {h} image")

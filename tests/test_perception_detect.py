@@ -85,7 +85,7 @@ def test_an_obstacle_is_placed_within_a_centimetre_from_any_view(scene):
         errs.append(math.hypot(found[0].x - OBSTACLE.x, found[0].y - OBSTACLE.y))
         rad.append(found[0].radius - OBSTACLE.radius)
     assert len(errs) >= 20
-    # Measured: centre within 5.2 mm, radius 4.5 mm small to 0.4 mm large.
+    # Measured: centre within 5.7 mm, radius 6.3 mm small to 0.4 mm large.
     assert max(errs) < 0.01
     assert max(abs(r) for r in rad) < 0.015
 

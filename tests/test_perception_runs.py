@@ -70,7 +70,7 @@ def test_each_obstacle_is_confirmed_before_it_matters_and_localised(perceived, b
     for o, e in zip(sc.obstacles, s["perception"]["obstacles"], strict=True):
         # Confirmed while the PoI was still outside the obstacle's influence region.
         assert e["poi_distance_at_confirmation_m"] + o.radius > reach
-        assert e["centre_error_m"] <= 0.03  # measured 0.1 mm (kinematic), 0.3 mm (MuJoCo)
+        assert e["centre_error_m"] <= 0.03  # measured 0.4 mm (kinematic), 0.6 mm (MuJoCo)
         assert abs(e["radius_error_m"]) <= 0.02  # measured -3 mm
 
 
@@ -193,6 +193,8 @@ BAD = [
     ({"max_radius": 0.03}, "perception.max_radius"),
     ({"pixel_noise": 300.0}, "perception.pixel_noise"),
     ({"border": 70}, "perception.border"),
+    ({"smoothing": 0}, "perception.smoothing"),
+    ({"smoothing": 500}, "perception.smoothing"),
     ({"obstacles": "map"}, "perception.obstacles"),
     ({"enabled": "yes"}, "perception.enabled"),
 ]
@@ -311,3 +313,15 @@ def test_compare_runs_a_perceived_scenario_on_both_backends(tmp_path):
     for be in BACKENDS:
         s = json.loads((out / be / "summary.json").read_text())
         assert s["perception"]["frames"] == 51
+
+
+def test_the_box_filter_keeps_the_detector_working_through_pixel_noise():
+    sc = _short(on_backend(scn.load("paper-circle-perceived"), "kinematic"), 40.0)
+    # Noise of 32 levels (std, each channel): filtered, the obstacle is found and passed.
+    r = simulate(_with(sc, pixel_noise=32.0))
+    s = metrics.run_summary(r, sc, r.log.arrays())
+    assert r.status is RunStatus.COMPLETED
+    assert s["perception"]["obstacles"][0]["centre_error_m"] < 0.01
+    # Unfiltered, half that noise breaks the blobs apart and the MARV hits it.
+    r = simulate(_with(sc, pixel_noise=16.0, smoothing=1))
+    assert r.status is RunStatus.COLLISION

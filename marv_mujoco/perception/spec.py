@@ -33,6 +33,10 @@ class PerceptionSpec:
         max_radius: m, largest.
         roundness: largest RMS distance of a blob's far rim from its fitted circle,
             as a fraction of the radius (a square scores 0.15, a disc under 0.05).
+        smoothing: px, width of the box filter applied to the frame before the
+            colour test (1: none). It divides white pixel noise by that factor:
+            at 3 the detector holds through noise of 32 levels, which breaks it
+            unfiltered at 16.
         border: px; a blob this close to the image's edge is cut off and rejected.
         obstacle_height: m, the height of the obstacles' tops, where the camera
             sees them (the scenario's default obstacle height).
@@ -58,6 +62,7 @@ class PerceptionSpec:
     min_radius: float = 0.04
     max_radius: float = 0.6
     roundness: float = 0.08
+    smoothing: int = 3
     border: int = 2
     obstacle_height: float = 0.35
     self_mask_margin: float = 0.03
