@@ -53,3 +53,29 @@ def test_installed_under_project_namespace():
     r = subprocess.run([sys.executable, "-c", "import controllers"], capture_output=True,
                        cwd="/", text=True)
     assert r.returncode != 0, "a bare top-level `controllers` package must not be installed"
+
+
+PERCEPTION_PURE = ("camera.py", "detect.py", "obstacle_map.py", "spec.py")
+
+
+def _imports(path):
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            yield ("." * node.level) + (node.module or "")
+
+
+@pytest.mark.parametrize("name", PERCEPTION_PURE)
+def test_the_detector_and_the_map_never_see_the_simulator(name):
+    # The pixels and the measured poses are all they get: no MuJoCo, no renderer
+    # (which alone can produce segmentation), no backend or runner state.
+    for n in _imports(ROOT / "marv_mujoco" / "perception" / name):
+        assert not n.startswith(("mujoco", "dm_control", "marv_mujoco.backends",
+                                 "marv_mujoco.runner", ".render", ".pipeline")), f"{name}: {n}"
+        assert "render" not in n, f"{name} imports {n}"
+
+
+def test_segmentation_is_read_by_tests_only():
+    users = [p for p in (ROOT / "marv_mujoco").rglob("*.py") if ".segment(" in p.read_text()]
+    assert users == [], users
