@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from marv_mujoco import scenario as scn
+from marv_mujoco.controllers import chain
 from marv_mujoco.metrics import path_progress, run_summary, scalars
 from marv_mujoco.models import robots
 from marv_mujoco.status import RunStatus
@@ -289,3 +290,27 @@ def test_scalars_are_exactly_one_column_per_number(s):
     for key in ("jackknife", "path_progress_m", "laps", "path_error_rms_m", "collisions",
                 "sim_time_s", "min_body_obstacle_distance_m"):
         assert row[key] == s[key], key
+
+
+def test_hull_clearance_places_each_rectangle_with_its_own_heading():
+    from marv_mujoco.metrics import hull_obstacle_clearance
+
+    g = SC.controller.geometry
+    # Two rows; every element heads its own way, and the second row is the closer.
+    rows = [(np.array([0.2, 0.1, 1.4]), (3.0, 1.0)), (np.array([0.9, 0.4, -0.5]), (0.0, 0.0))]
+    poses = [(np.array([*xy, p[0]]), chain.axle_positions(*xy, p, g), p) for p, xy in rows]
+    near = poses[1][1][2]
+    log = {"t": np.array([0.0, 0.1]), "tractor_pose": np.array([tr for tr, _, _ in poses]),
+           "trailer_poses": np.array([np.column_stack([a[1:], p[1:]]) for _, a, p in poses]),
+           "obstacles": np.array([[near[0] + 0.35, near[1] - 0.3, 0.1]])}
+    # Brute force: points 1 mm apart over every rectangle, placed by its element's pose.
+    best = math.inf
+    ox, oy, r = log["obstacles"][0]
+    for _, axles, psi in poses:
+        for e, rear, front, half in robots.chain_hull(2):
+            u, v = np.meshgrid(np.arange(rear, front, 1e-3), np.arange(-half, half, 1e-3))
+            c, s_ = math.cos(psi[e]), math.sin(psi[e])
+            x = axles[e, 0] + u * c - v * s_
+            y = axles[e, 1] + u * s_ + v * c
+            best = min(best, float(np.min(np.hypot(x - ox, y - oy))) - r)
+    assert hull_obstacle_clearance(log, 2) == pytest.approx(best, abs=2e-3)
