@@ -7,7 +7,8 @@
 For each place of the UAV (alpha offset, beta at rho = 1.5 m) it pairs every
 perceived run with the oracle run of the same draw and prints one Markdown
 row: the UAV's lead ahead of the PoI along the direction of travel
-(rho cos beta, negative behind), success and collisions of each, the paired
+(rho cos beta cos alpha, negative behind) and its offset to the side
+(rho cos beta sin alpha), success and collisions of each, the paired
 difference of the smallest PoI clearance and of max |gamma|, and how many
 obstacles the map confirmed. The figure plots success and collisions of
 the perceived runs, and the oracle's success, against the lead.
@@ -38,7 +39,9 @@ def cells(rows):
         by.setdefault(place, {}).setdefault(draw, {})[r["perception.obstacles"]] = r
     out = []
     for (alpha, beta), draws in sorted(by.items()):
-        lead = RHO * math.cos(math.radians(beta)) * (1 if alpha == 0 else -1)
+        out_m = RHO * math.cos(math.radians(beta))
+        lead = out_m * math.cos(math.radians(alpha))
+        side = out_m * math.sin(math.radians(alpha))
         pairs = [(d["oracle"], d["perceived"]) for d in draws.values() if len(d) == 2]
         dclear = [_f(p["min_poi_obstacle_distance_m"]) - _f(o["min_poi_obstacle_distance_m"])
                   for o, p in pairs]
@@ -47,7 +50,7 @@ def cells(rows):
         done = [(o, p) for o, p in pairs if o["status"] == p["status"] == "completed"]
         dgam = [_f(p["max_abs_gamma_deg"]) - _f(o["max_abs_gamma_deg"]) for o, p in done]
         out.append({
-            "alpha": alpha, "beta": beta, "lead": lead, "n": len(pairs),
+            "alpha": alpha, "beta": beta, "lead": lead, "side": side, "n": len(pairs),
             "success_o": sum(o["success"] == "true" for o, _ in pairs),
             "success_p": sum(p["success"] == "true" for _, p in pairs),
             "collision_o": sum(o["status"] == "collision" for o, _ in pairs),
@@ -61,16 +64,19 @@ def cells(rows):
 
 
 def table(cs) -> str:
-    lines = ["| UAV lead, m | alpha offset, beta | success, oracle / perceived | collision, "
-             "oracle / perceived | PoI clearance, perceived - oracle, m, mean (worst) | "
+    lines = ["| UAV lead, m | to the side, m | alpha offset, beta | success, oracle / "
+             "perceived | collision, oracle / perceived | "
+             "PoI clearance, perceived - oracle, m, mean (worst) | "
              "max abs gamma, perceived - oracle, deg (pairs both completed) | "
              "obstacles confirmed (of 2) |",
-             "|---|---|---|---|---|---|---|"]
-    for c in sorted(cs, key=lambda c: c["lead"]):
+             "|---|---|---|---|---|---|---|---|"]
+    for c in sorted(cs, key=lambda c: (c["lead"], c["side"])):
         lines.append(
-            f"| {c['lead']:+.2f} | {c['alpha']:g}, {c['beta']:g} deg | {c['success_o']} / "
+            f"| {c['lead']:+.2f} | {abs(c['side']):.2f} | {c['alpha']:g}, {c['beta']:g} deg | "
+            f"{c['success_o']} / "
             f"{c['success_p']} of {c['n']} | {c['collision_o']} / {c['collision_p']} | "
-            f"{c['dclear_mean']:+.3f} ({c['dclear_min']:+.3f}) | {c['dgam_mean']:+.1f} "
+            f"{c['dclear_mean']:+.3f} ({c['dclear_min']:+.3f}) | "
+            f"{'-' if math.isnan(c['dgam_mean']) else format(c['dgam_mean'], '+.1f')} "
             f"({c['n_done']}) | "
             f"{c['confirmed']:.2f} |")
     return "\n".join(lines)
@@ -82,20 +88,23 @@ def figure(cs, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cs = sorted(cs, key=lambda c: c["lead"])
-    lead = [c["lead"] for c in cs]
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
-    ax.plot(lead, [c["success_o"] / c["n"] for c in cs], "s--", color="0.5",
-            label="oracle: success")
-    ax.plot(lead, [c["success_p"] / c["n"] for c in cs], "o-", color="tab:blue",
-            label="perceived: success")
-    ax.plot(lead, [c["collision_p"] / c["n"] for c in cs], "x-", color="tab:red",
-            label="perceived: collision")
+    for alpha, marker in ((0.0, "o"), (90.0, "^"), (180.0, "v")):
+        cell = sorted((c for c in cs if c["alpha"] == alpha), key=lambda c: c["beta"])
+        if not cell:
+            continue
+        x = [c["lead"] for c in cell]
+        ax.plot(x, [c["success_p"] / c["n"] for c in cell], marker + "-", color="tab:blue",
+                label=f"perceived success, alpha offset {alpha:g} deg")
+        ax.plot(x, [c["collision_p"] / c["n"] for c in cell], marker + ":", color="tab:red",
+                label=f"perceived collision, alpha offset {alpha:g} deg")
+    lead = sorted(c["lead"] for c in cs)
+    ax.plot(lead, [1.0] * len(lead), "--", color="0.6", label="oracle success (all)")
     ax.axvline(0.0, color="0.8", lw=0.8)
     ax.set_xlabel("UAV lead ahead of the PoI along the direction of travel, m")
     ax.set_ylabel("fraction of runs")
     ax.set_ylim(-0.03, 1.03)
-    ax.legend(loc="center right", fontsize=8)
+    ax.legend(loc="center right", fontsize=6)
     ax.set_title("Perceived against oracle obstacles (paired draws)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path)

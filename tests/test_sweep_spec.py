@@ -2,6 +2,7 @@
 
 import math
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -192,3 +193,14 @@ def test_a_list_key_takes_any_of_its_choices(tmp_path):
                           '[grid]\n"control.path_speed" = [-0.15]\n'))
         (job,) = expand(spec)
         assert scn.parse(job.doc).run.stop_on == want
+
+
+@pytest.mark.parametrize("name", ["ablation", "kinematic-vs-physics", "trailers", "clearance",
+                                  "perception"])
+def test_every_built_in_study_expands_into_runnable_scenarios(name):
+    from importlib import resources
+
+    path = resources.files("marv_mujoco") / "studies" / f"{name}.toml"
+    jobs = expand(load(Path(str(path))))
+    assert jobs and all(not j.invalid for j in jobs), [j.invalid for j in jobs if j.invalid][:3]
+    assert len({j.key for j in jobs}) == len(jobs)
