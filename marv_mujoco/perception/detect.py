@@ -222,9 +222,7 @@ def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: Perception
     if spec.smoothing > 1:
         # A box filter per channel (scipy.ndimage) averages the sensor noise down
         # by the filter's width before any threshold sees it.
-        rgb = np.rint(ndimage.uniform_filter(rgb.astype(np.float32),
-                                             (spec.smoothing, spec.smoothing, 1),
-                                             mode="nearest")).astype(np.uint8)
+        rgb = ndimage.uniform_filter(rgb, (spec.smoothing, spec.smoothing, 1), mode="nearest")
     colour = colour_mask(rgb, spec)
     near_self = np.zeros_like(colour)
     if self_mask is not None and colour.any():

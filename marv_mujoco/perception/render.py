@@ -7,8 +7,8 @@ is qpos -> mj_kinematics -> mjv_updateScene -> mjr_render from the model's
 camera, so perception is the same in kind on both backends. Markers (geom
 group 1: the path, the influence discs) are not in the camera's view.
 
-The look is the fast one of a software renderer: no shadows, reflections or
-multisampling, coarse primitive meshes.
+The look is the fast one of a software renderer: no shadows, reflections,
+skybox or multisampling, coarse primitive meshes.
 """
 
 from __future__ import annotations
@@ -54,6 +54,8 @@ class CameraRenderer:
         for s in (self.scn, self.seg_scn):
             s.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
             s.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+            # The camera looks down: the sky is never in view (0.5 ms a frame on llvmpipe).
+            s.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = False
         self.seg_scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = True
         self.seg_scn.flags[mujoco.mjtRndFlag.mjRND_IDCOLOR] = True
         self.opt = mujoco.MjvOption()
