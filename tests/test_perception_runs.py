@@ -70,7 +70,7 @@ def test_each_obstacle_is_confirmed_before_it_matters_and_localised(perceived, b
     for o, e in zip(sc.obstacles, s["perception"]["obstacles"], strict=True):
         # Confirmed while the PoI was still outside the obstacle's influence region.
         assert e["poi_distance_at_confirmation_m"] + o.radius > reach
-        assert e["centre_error_m"] <= 0.03  # measured 0.4 mm (kinematic), 0.6 mm (MuJoCo)
+        assert e["centre_error_m"] <= 0.03  # measured 0.4 mm (kinematic), 0.5 mm (MuJoCo)
         assert abs(e["radius_error_m"]) <= 0.02  # measured -3 mm
 
 
