@@ -201,6 +201,32 @@ def _fit_circle(p: np.ndarray) -> tuple[np.ndarray, float, float]:
     return centre, r, rms
 
 
+def _fit_top(pts: np.ndarray, edge: np.ndarray, nadir: np.ndarray, fp: float):
+    """A blob's top disc: (centre, radius, RMS residual) from its far rim, or None.
+
+    Args:
+        pts: (K, 2) the blob's pixels on the plane of the tops, m.
+        edge: (E, 2) its rim pixels there, m.
+        nadir: (2,) the camera's nadir, m.
+        fp: m, one pixel's footprint there.
+    """
+    away = pts.mean(axis=0) - nadir
+    dist = math.hypot(*away)
+    u = away / dist if dist > fp else np.array([1.0, 0.0])  # beneath: no wall in view
+    v = np.array([-u[1], u[0]])
+    # A first guess from the extent across u and the far end along it, which the
+    # wall does not reach; the fit then uses the rim beyond the guess's middle.
+    across = (pts - nadir) @ v
+    r0 = 0.5 * (across.max() - across.min() + fp)
+    c0 = nadir + ((pts - nadir) @ u).max() * u + 0.5 * (across.max() + across.min()) * v \
+        - r0 * u + 0.5 * fp * u
+    far = edge[(edge - c0) @ u >= -0.25 * r0]
+    if len(far) < 6:
+        return None
+    centre, r, rms = _fit_circle(far)
+    return centre, r + 0.5 * fp, rms  # rim pixels' centres lie half a pixel inside the edge
+
+
 def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: PerceptionSpec,
            self_mask: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
            ) -> FrameResult:
@@ -234,7 +260,7 @@ def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: Perception
         colour &= ~mask
         near_self = ndimage.binary_dilation(mask, _EIGHT)
     labels, _ = ndimage.label(colour, _EIGHT)
-    nadir = np.asarray(pose.position[:2], float)
+    nadir = np.asarray(pose.position[:2], float)  # where the camera looks straight down
     min_px = max(6, int(0.25 * math.pi * (spec.min_radius / fp) ** 2))
     dets: list[Detection] = []
     rejs: list[Rejection] = []
@@ -263,20 +289,11 @@ def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: Perception
         rim = blob & ~ndimage.binary_erosion(blob, _FOUR, border_value=0)
         er, ec = np.nonzero(rim)
         edge = to_plane(intr, pose, ec + sl[1].start + 0.5, er + sl[0].start + 0.5, h)
-        away = centroid - nadir
-        dist = math.hypot(*away)
-        u = away / dist if dist > fp else np.array([1.0, 0.0])
-        v = np.array([-u[1], u[0]])
-        across = (pts - nadir) @ v
-        r0 = 0.5 * (across.max() - across.min() + fp)
-        c0 = nadir + ((pts - nadir) @ u).max() * u + 0.5 * (across.max() + across.min()) * v \
-            - r0 * u + 0.5 * fp * u
-        far = edge[(edge - c0) @ u >= -0.25 * r0]
-        if len(far) < 6:
+        fit = _fit_top(pts, edge, nadir, fp)
+        if fit is None:
             reject(Reason.SIZE)
             continue
-        centre, r, rms = _fit_circle(far)
-        r += 0.5 * fp  # rim pixels' centres lie half a pixel inside the edge
+        centre, r, rms = fit
         if not spec.min_radius <= r <= spec.max_radius:
             reject(Reason.SIZE)
             continue
