@@ -276,6 +276,7 @@ _NON_NEGATIVE = {"run": {"stall_fraction"},
                  "limits": {"tractor_acceleration", "tractor_rotation_acceleration"},
                  "wind": {"gust_std"},
                  "perception": {"min_saturation", "min_value", "border", "self_mask_margin",
+                                "confirm_ratio",
                                 "forget_after", "pixel_noise", "drop_rate"},
                  "decoys": {"rgb"}}
 _WHY_BELOW_ONE = {"drop_rate": "a probability per control period",
@@ -632,6 +633,9 @@ def _check_perception(src: str, p: PerceptionSpec, sample_time: float) -> None:
     for key in ("min_saturation", "min_value"):
         if getattr(p, key) > 1.0:
             raise _err(src, f"perception.{key}", getattr(p, key), "must be within 0..1 (HSV)")
+    if p.confirm_ratio > 1.0:
+        raise _err(src, "perception.confirm_ratio", p.confirm_ratio,
+                   "must be within 0..1 (a share of the frames)")
     if p.drop_rate > 1.0:
         raise _err(src, "perception.drop_rate", p.drop_rate,
                    "must be within 0..1 (a probability per frame; 1 blinds the camera)")

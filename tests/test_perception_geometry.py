@@ -143,3 +143,17 @@ def test_a_full_map_counts_what_it_could_not_hold():
     m.update((_det(0, 0), _det(1, 1), _det(2, 2)), 0.0, always)
     assert len(m.tracks) == 2 and m.overflow == 1
     assert sorted(t.slot for t in m.tracks) == [0, 1]
+
+
+def test_confirmation_needs_a_share_of_the_frames_that_could_have_shown_the_track():
+    # Three hits spread over seven frames in view: 3 / 7 < 0.5, so never confirmed,
+    # although confirm_after is reached.
+    m = ObstacleMap(PerceptionSpec(confirm_after=3, confirm_ratio=0.5, forget_after=10))
+    for k, seen in enumerate([1, 0, 0, 1, 0, 0, 1]):
+        m.update((_det(0, 0),) if seen else (), 0.2 * k, always)
+    assert m.tracks[0].hits == 3 and m.tracks[0].looks == 7 and m.obstacles() == ()
+    # Seen in every frame, it is confirmed at the third.
+    m = ObstacleMap(PerceptionSpec(confirm_after=3, confirm_ratio=0.5))
+    for k in range(3):
+        m.update((_det(0, 0),), 0.2 * k, always)
+    assert m.tracks[0].confirmed_at == pytest.approx(0.4)

@@ -189,6 +189,7 @@ BAD = [
     ({"min_saturation": 1.5}, "perception.min_saturation"),
     ({"min_value": -0.1}, "perception.min_value"),
     ({"drop_rate": 1.5}, "perception.drop_rate"),
+    ({"confirm_ratio": 1.2}, "perception.confirm_ratio"),
     ({"confirm_after": 0}, "perception.confirm_after"),
     ({"max_radius": 0.03}, "perception.max_radius"),
     ({"pixel_noise": 300.0}, "perception.pixel_noise"),

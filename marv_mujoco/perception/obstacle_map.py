@@ -5,9 +5,12 @@ filter with no process noise: centre and radius fused with the inverse-
 variance weights of the detections (each detection's variance is one pixel's
 footprint squared, ``Detection.sigma``). Association is greedy nearest
 neighbour within ``gate`` (pairs in order of distance, ties by index, so it is
-deterministic). A track is confirmed after ``confirm_after`` detections and
-then kept for the whole run; a tentative track that goes ``forget_after``
-frames without a detection while its centre is in view is dropped. Only
+deterministic). A track is confirmed once it has ``confirm_after``
+detections and was detected in at least ``confirm_ratio`` of the frames
+that could have shown it since it appeared (a flat patch that passes the
+shape test in the odd frame never is); it is then kept for the whole run.
+A tentative track that goes more than ``forget_after`` frames in a row
+without a detection while its centre is in view is dropped. Only
 confirmed tracks reach the controller, in the order they were confirmed, so
 an obstacle's index never changes.
 """
@@ -35,6 +38,7 @@ class Track:
         radius: m, estimated.
         var: m^2, variance of each centre coordinate.
         hits: detections fused.
+        looks: frames since it appeared that detected it or had its centre in view.
         misses: frames in a row it was in view and not detected.
         confirmed_at: s, when it was confirmed (None while tentative).
         order: its index among the confirmed obstacles (-1 while tentative).
@@ -46,6 +50,7 @@ class Track:
     radius: float
     var: float
     hits: int = 1
+    looks: int = 1
     misses: int = 0
     confirmed_at: float | None = None
     order: int = -1
@@ -61,14 +66,15 @@ class Track:
         k = self.var / (self.var + r)
         return replace(self, x=self.x + k * (d.x - self.x), y=self.y + k * (d.y - self.y),
                        radius=self.radius + k * (d.radius - self.radius),
-                       var=self.var * r / (self.var + r), hits=self.hits + 1, misses=0)
+                       var=self.var * r / (self.var + r), hits=self.hits + 1,
+                       looks=self.looks + 1, misses=0)
 
 
 class ObstacleMap:
     """Tracks built from a run's detections.
 
     Args:
-        spec: gate, confirm_after, forget_after, max_tracks, obstacle_height.
+        spec: gate, confirm_after, confirm_ratio, forget_after, max_tracks, obstacle_height.
     """
 
     def __init__(self, spec: PerceptionSpec):
@@ -101,7 +107,7 @@ class ObstacleMap:
             tracks[j] = tracks[j].fused(detections[i])
         for j, tr in enumerate(tracks):
             if j not in used_t and in_view(tr.x, tr.y):
-                tracks[j] = replace(tr, misses=tr.misses + 1)
+                tracks[j] = replace(tr, misses=tr.misses + 1, looks=tr.looks + 1)
         tracks = [tr for tr in tracks if tr.confirmed_at is not None
                   or tr.misses <= sp.forget_after]
         free = sorted(set(range(sp.max_tracks)) - {tr.slot for tr in tracks})
@@ -113,7 +119,8 @@ class ObstacleMap:
                 continue
             tracks.append(Track(free.pop(0), d.x, d.y, d.radius, d.sigma ** 2))
         for j, tr in enumerate(tracks):
-            if tr.confirmed_at is None and tr.hits >= sp.confirm_after:
+            if tr.confirmed_at is None and tr.hits >= sp.confirm_after \
+                    and tr.hits >= sp.confirm_ratio * tr.looks:
                 tracks[j] = replace(tr, confirmed_at=t, order=self.n_confirmed)
                 self.n_confirmed += 1
         self.tracks = tracks

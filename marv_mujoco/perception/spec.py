@@ -32,7 +32,9 @@ class PerceptionSpec:
         min_radius: m, smallest obstacle radius accepted.
         max_radius: m, largest.
         roundness: largest RMS distance of a blob's far rim from its fitted circle,
-            as a fraction of the radius (a square scores 0.15, a disc under 0.05).
+            as a fraction of the radius. At 160 x 120 from 1.0-1.6 m, obstacle tops
+            of 0.15 m radius score at most 0.035 and of 0.08 m at most 0.066; the
+            0.3 m square decoy scores 0.075 or more.
         smoothing: px, width of the box filter applied to the frame before the
             colour test (1: none). It divides white pixel noise by that factor:
             at 3 the detector holds through noise of 32 levels, which breaks it
@@ -43,6 +45,8 @@ class PerceptionSpec:
         self_mask_margin: m, how far the mask of the MARV's own bodies (from its
             measured pose and the models' boxes) reaches beyond them.
         confirm_after: detections a track needs before the controller sees it.
+        confirm_ratio: the share of the frames that could have shown a track
+            (since it appeared) that must have detected it, 0..1.
         gate: m, a detection farther than this from every track starts a new one.
         forget_after: frames a tentative track may go unseen while in view.
         max_tracks: tracks the map holds (also the width of the logged map).
@@ -61,12 +65,13 @@ class PerceptionSpec:
     min_value: float = 0.15
     min_radius: float = 0.04
     max_radius: float = 0.6
-    roundness: float = 0.08
+    roundness: float = 0.07
     smoothing: int = 3
     border: int = 2
     obstacle_height: float = 0.35
     self_mask_margin: float = 0.03
     confirm_after: int = 3
+    confirm_ratio: float = 0.5
     gate: float = 0.25
     forget_after: int = 5
     max_tracks: int = 16
