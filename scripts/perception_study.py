@@ -10,8 +10,9 @@ row: the UAV's lead ahead of the PoI along the direction of travel
 (rho cos beta cos alpha, negative behind) and its offset to the side
 (rho cos beta sin alpha), success and collisions of each, the paired
 difference of the smallest PoI clearance and of max |gamma|, and how many
-obstacles the map confirmed. The figure plots success and collisions of
-the perceived runs, and the oracle's success, against the lead.
+obstacles the map confirmed. The figure plots the success of the perceived
+runs ahead of, beside and behind the PoI, and the oracle's, against the
+UAV's horizontal distance from the PoI.
 """
 
 from __future__ import annotations
@@ -89,23 +90,22 @@ def figure(cs, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
-    for alpha, marker in ((0.0, "o"), (90.0, "^"), (180.0, "v")):
-        cell = sorted((c for c in cs if c["alpha"] == alpha), key=lambda c: c["beta"])
+    where = {0.0: ("ahead", "o"), 90.0: ("beside", "^"), 180.0: ("behind", "v")}
+    for alpha, (name, marker) in where.items():
+        cell = sorted((c for c in cs if c["alpha"] == alpha), key=lambda c: -c["beta"])
         if not cell:
             continue
-        x = [c["lead"] for c in cell]
-        ax.plot(x, [c["success_p"] / c["n"] for c in cell], marker + "-", color="tab:blue",
-                label=f"perceived success, alpha offset {alpha:g} deg")
-        ax.plot(x, [c["collision_p"] / c["n"] for c in cell], marker + ":", color="tab:red",
-                label=f"perceived collision, alpha offset {alpha:g} deg")
-    lead = sorted(c["lead"] for c in cs)
-    ax.plot(lead, [1.0] * len(lead), "--", color="0.6", label="oracle success (all)")
-    ax.axvline(0.0, color="0.8", lw=0.8)
-    ax.set_xlabel("UAV lead ahead of the PoI along the direction of travel, m")
-    ax.set_ylabel("fraction of runs")
-    ax.set_ylim(-0.03, 1.03)
-    ax.legend(loc="center right", fontsize=6)
-    ax.set_title("Perceived against oracle obstacles (paired draws)", fontsize=10)
+        x = [abs(c["lead"]) + abs(c["side"]) for c in cell]  # rho cos beta
+        ax.plot(x, [c["success_p"] / c["n"] for c in cell], marker + "-",
+                label=f"perceived, UAV {name}: success")
+    xs = sorted({abs(c["lead"]) + abs(c["side"]) for c in cs})
+    ax.plot(xs, [min(c["success_o"] / c["n"] for c in cs)] * len(xs), "k--", lw=0.8,
+            label="oracle, every place: success")
+    ax.set_xlabel("UAV horizontal distance from the PoI (rho cos beta), m")
+    ax.set_ylabel("success (whole lap, no contact)")
+    ax.set_ylim(-0.03, 1.05)
+    ax.legend(loc="center right", fontsize=7)
+    ax.set_title("Perceived against oracle obstacles, 24 paired draws per point", fontsize=10)
     fig.tight_layout()
     fig.savefig(path)
 
