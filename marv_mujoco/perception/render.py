@@ -19,6 +19,27 @@ import numpy as np
 from . import PerceptionSetupError
 
 
+def geom_ids(rgb: np.ndarray, scn: mujoco.MjvScene) -> np.ndarray:
+    """Model geom id of every pixel of a segmentation frame (-1 for none).
+
+    Args:
+        rgb: (H, W, 3) uint8, drawn with mjRND_SEGMENT and mjRND_IDCOLOR.
+        scn: the scene it was drawn from (its geoms' order is the colour code).
+
+    Returns:
+        (H, W) int.
+    """
+    code = rgb.astype(np.int64)
+    idx = code[..., 0] + 256 * code[..., 1] + 65536 * code[..., 2] - 1
+    n = scn.ngeom
+    lut = np.full(n + 1, -1)
+    for i in range(n):
+        g = scn.geoms[i]
+        if g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
+            lut[i] = g.objid
+    return np.where((idx >= 0) & (idx < n), lut[np.clip(idx, 0, n)], -1)
+
+
 class CameraRenderer:
     """Frames of one model camera at a fixed resolution.
 
@@ -104,12 +125,4 @@ class CameraRenderer:
         Returns:
             (height, width) int, top row first.
         """
-        rgb = self._draw(qpos, self.seg_scn).astype(np.int64)
-        idx = rgb[..., 0] + 256 * rgb[..., 1] + 65536 * rgb[..., 2] - 1
-        n = self.seg_scn.ngeom
-        lut = np.full(n + 1, -1)
-        for i in range(n):
-            g = self.seg_scn.geoms[i]
-            if g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
-                lut[i] = g.objid
-        return np.where((idx >= 0) & (idx < n), lut[np.clip(idx, 0, n)], -1)
+        return geom_ids(self._draw(qpos, self.seg_scn), self.seg_scn)

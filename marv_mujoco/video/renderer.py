@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from marv_mujoco.perception.render import geom_ids
+
 from .options import QUALITIES
 
 
@@ -167,14 +169,7 @@ class FrameRenderer:
         Returns:
             (height, width) int array, top row first.
         """
-        rgb = self.render(qpos, view, None).astype(np.int64)
-        idx = rgb[..., 0] + 256 * rgb[..., 1] + 65536 * rgb[..., 2] - 1
-        lut = np.full(self.scn.ngeom + 1, -1)
-        for i in range(self.scn.ngeom):
-            g = self.scn.geoms[i]
-            if g.objtype == mujoco.mjtObj.mjOBJ_GEOM:
-                lut[i] = g.objid
-        return np.where((idx >= 0) & (idx < self.scn.ngeom), lut[np.clip(idx, 0, None)], -1)
+        return geom_ids(self.render(qpos, view, None), self.scn)
 
     def render(self, qpos: np.ndarray, view: View, overlay: Overlay | None) -> np.ndarray:
         """One frame.
