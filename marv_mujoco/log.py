@@ -61,7 +61,8 @@ class LoopSignals:
 class _Row:
     """The values one row is filled from, with the chain's geometry worked out once."""
 
-    __slots__ = ("state", "out", "loop", "psi", "axles", "measured_psi", "widths", "n_obstacles")
+    __slots__ = ("state", "out", "loop", "psi", "axles", "measured_psi", "widths", "n_obstacles",
+                 "_map")
 
     def __init__(self, state: SystemState, out, loop: LoopSignals, geom, widths, n_obstacles):
         m = state.marv
@@ -70,6 +71,7 @@ class _Row:
         self.axles = chain.axle_positions(m.x0, m.y0, self.psi, geom)
         self.measured_psi = np.asarray(loop.measured.marv.psi)
         self.widths, self.n_obstacles = widths, n_obstacles
+        self._map = None
 
     @property
     def U(self) -> np.ndarray:
@@ -97,7 +99,15 @@ class _Row:
                            self.widths[0])
 
     def map_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(K, 5) x, y, radius, sigma, hits; (K,) confirmed; (K,) the controller's U."""
+        """(K, 5) x, y, radius, sigma, hits; (K,) confirmed; (K,) the controller's U.
+
+        Built once per row: three keys read it.
+        """
+        if self._map is None:
+            self._map = self._build_map()
+        return self._map
+
+    def _build_map(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         k = self.widths[1]
         rows, conf, u = np.full((k, 5), np.nan), np.zeros(k, bool), np.full(k, np.nan)
         for tr in self.loop.perception.tracks:
