@@ -219,9 +219,10 @@ def trailer() -> Trailer:
     y = _floats(_named(root, "body", "left_wheel"), "pos")[1]
     axle = _floats(_named(root, "site", "axle"), "pos")
     tyre_half = _floats(_named(root, "geom", "left_tire_visual"), "size")[1]
-    return Trailer(box[0], box[1], r, y, r - axle[2], Footprint(-box[0], box[0], y + tyre_half),
+    hitch_height = r - axle[2]
+    return Trailer(box[0], box[1], r, y, hitch_height, Footprint(-box[0], box[0], y + tyre_half),
                    collision_hull(root, "body", "trailer_collision", axle[0]),
-                   _floats(_named(root, "geom", "drawbar"), "size")[0], r - axle[2] + box[2])
+                   _floats(_named(root, "geom", "drawbar"), "size")[0], hitch_height + box[2])
 
 
 @functools.cache

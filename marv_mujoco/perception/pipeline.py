@@ -83,7 +83,6 @@ class Perception:
                                  o.height] for a in ang] for o in sc.obstacles]).reshape(-1, 3)
         self._n_true = len(sc.obstacles)
         self._none = FrameResult((), ())
-        self.frames = 0
 
     def close(self) -> None:
         """Free the GL context."""
@@ -147,5 +146,4 @@ class Perception:
             return bool(self._inside(c, r, front)[0] and not masked(c, r)[0])
 
         self.map.update(result.detections, true.t, visible)
-        self.frames += 1
         return PerceptionRow(True, False, result, tuple(self.map.tracks), in_view)

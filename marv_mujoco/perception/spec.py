@@ -8,8 +8,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-DEG = 0.017453292519943295  # rad per degree
-
 SOURCES = ("oracle", "perceived")
 MAX_RESOLUTION = 4096  # px, either side
 
