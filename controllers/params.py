@@ -222,6 +222,58 @@ class UavGains:
 
 
 @dataclass(frozen=True)
+class ForwardLaw:
+    """Forward driving (``controllers/forward.py``; the paper drives only in reverse).
+
+    Attributes:
+        lookahead: d, m: the controlled point lies d ahead of the tractor's axle
+            midpoint. The axle's lateral error then decays at the rate u_0 / d
+            (1/s), and a smaller d asks for sharper turns (w_0 = v_n / d).
+        gain: k, 1/s: the point's error to its reference decays as exp(-k t).
+    """
+
+    lookahead: float = 0.15
+    gain: float = 0.8
+
+
+@dataclass(frozen=True)
+class CuspDesign:
+    """Speed through a cusp of a manoeuvre (``controllers/maneuver.py``).
+
+    Attributes:
+        acceleration: a, m/s^2: the path speed ramps at most this fast, down to
+            a cusp (|v| <= sqrt(v_c^2 + 2 a d), d the distance left) and up from
+            it (|v| <= v_c + a t); v_c = a T_s / 2 is the creep speed at the cusp,
+            so the speed changes by at most a T_s per period through it.
+        switch_distance: m: a leg ends when its reference element is this close
+            to the leg's end (or past it).
+    """
+
+    acceleration: float = 0.05
+    switch_distance: float = 0.01
+
+
+@dataclass(frozen=True)
+class LqDesign:
+    """The LQ baseline's weights (``controllers/lq.py``), on deviations from the steady turn.
+
+    Attributes:
+        q_lateral: 1/m^2, weight of the PoI's lateral path error.
+        q_heading: 1/rad^2, weight of the last trailer's heading error.
+        q_gamma: 1/rad^2, weight of every hitch angle's deviation.
+        r_rate: s^2/rad^2, weight of the tractor's yaw-rate deviation.
+        curvatures: how many curvatures the gains are scheduled on, evenly
+            over [-kappa_max, kappa_max] (odd, so the line is one of them).
+    """
+
+    q_lateral: float = 4.0
+    q_heading: float = 1.0
+    q_gamma: float = 1.0
+    r_rate: float = 1.0
+    curvatures: int = 21
+
+
+@dataclass(frozen=True)
 class Ablation:
     """Switches for each mechanism, so the paper's claims can be tested.
 
@@ -276,3 +328,6 @@ class ControllerParams:
     avoidance: AvoidanceDesign = field(default_factory=AvoidanceDesign)
     uav: UavGains = field(default_factory=UavGains)
     ablation: Ablation = field(default_factory=Ablation)
+    forward: ForwardLaw = field(default_factory=ForwardLaw)
+    cusp: CuspDesign = field(default_factory=CuspDesign)
+    lq: LqDesign = field(default_factory=LqDesign)

@@ -39,6 +39,9 @@ class ControllerConfig:
             rectangles, m, in each element's frame from its axle midpoint,
             element 0 the tractor (the models' geoms, ``models.robots.chain_hull``);
             needed by ``elements = "all"``.
+        start_s: m, the arc length where the run starts (the closest-point
+            search's first hint: on a self-crossing path a global search could
+            pick the other branch); None searches the whole path.
         curvature_limit: kappa_max of the last trailer, 1/m, derived from
             params.avoidance.steady_gamma_limit.
         hull_arrays: the hull as the chain task reads it, derived from `hull`.
@@ -48,6 +51,7 @@ class ControllerConfig:
     path: object
     obstacles: tuple[Obstacle, ...] = ()
     hull: tuple[tuple[int, float, float, float], ...] = ()
+    start_s: float | None = None
     curvature_limit: float = field(init=False)
     hull_arrays: chain.Hull = field(init=False, repr=False, compare=False)
 
@@ -152,8 +156,71 @@ def _soft_limit(x: float, limit: float) -> float:
     return limit * math.tanh(x / limit) if limit > 0.0 else 0.0
 
 
+def tractor_command(u0r: float, w0r: float, memory, m, ku: float, kw: float,
+                    P: ControllerParams) -> np.ndarray:
+    """Step 7: the Pioneer's command from its kinematic reference, eqs. (26)-(30).
+
+    Args:
+        u0r: u_0ref, m/s.
+        w0r: w_0ref, rad/s.
+        memory: the last period's memory (its ``kin_ref`` and ``started``).
+        m: the measured ``MarvState``.
+        ku: k_u in use, 1/s.
+        kw: k_w in use, 1/s.
+        P: parameters (sample time, model, ablation).
+
+    Returns:
+        (2,) (u_0ref^D, w_0ref^D), m/s and rad/s; the kinematic reference itself
+        without dynamic compensation.
+    """
+    if P.ablation.dynamic_compensation:
+        Ts = P.sample_time
+        du = (u0r - memory.kin_ref[0]) / Ts if memory.started else 0.0
+        dw = (w0r - memory.kin_ref[1]) / Ts if memory.started else 0.0
+        return np.array(compensation.pioneer_compensation(
+            u0r, w0r, du, dw, m.u0, m.w0, ku, kw, P.pioneer))
+    return np.array([u0r, w0r])
+
+
+def uav_command(state: SystemState, point_velocity, q: np.ndarray, q_ref_dot: np.ndarray,
+                heading: float, heading_rate: float, memory,
+                P: ControllerParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step 8: the UAV follows the formation point and holds the shape (rows 4-6 of eq. (13)).
+
+    Args:
+        state: measured state.
+        point_velocity: (2,) m/s, world: the formation point's velocity reference.
+        q: (6,) measured formation variables.
+        q_ref_dot: (6,) eq. (9)'s reference rates.
+        heading: rad, world: the element the UAV's yaw follows.
+        heading_rate: its measured rate, rad/s.
+        memory: the last period's memory (``uav_ref`` and ``started``).
+        P: parameters.
+
+    Returns:
+        (world reference (4,), body reference u_ref^k (4,), command (4,)).
+    """
+    Ts = P.sample_time
+    Jinv = formation.inverse_jacobian(q)
+    v_uav = np.array([point_velocity[0], point_velocity[1], q_ref_dot[2]]) + \
+        Jinv[3:, 3:] @ q_ref_dot[3:]
+    u_state = state.uav
+    yaw_err = float(formation.wrap_angle(heading - u_state.yaw))
+    yaw_rate_ref = heading_rate + P.uav.yaw_gain * yaw_err
+    uav_world = np.array([*v_uav, yaw_rate_ref])
+    uk = formation.world_to_body_yaw(uav_world, u_state.yaw)
+    if P.ablation.dynamic_compensation:
+        uk_dot = (uk - np.asarray(memory.uav_ref)) / Ts if memory.started else np.zeros_like(uk)
+        vel_w = np.array([*u_state.vel, u_state.yaw_rate])
+        uav_cmd = compensation.uav_compensation(uk, uk_dot, vel_w, u_state.yaw,
+                                                np.asarray(P.uav.Kd), P.bebop)
+    else:
+        uav_cmd = uk
+    return uav_world, uk, np.asarray(uav_cmd, float)
+
+
 def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
-         poi_velocity=None) -> ControllerOutput:
+         poi_velocity=None, path=None, speed: float | None = None) -> ControllerOutput:
     """Run the controller stack once.
 
     Args:
@@ -163,14 +230,16 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
         poi_velocity: (2,) m/s, world: a PoI velocity reference that replaces
             steps 4-5's (formation law and avoidance) for the MARV and the UAV's
             feed-forward; None runs the paper's stack.
+        path: the path to follow instead of ``cfg.path`` (a leg of a manoeuvre).
+        speed: V_e, m/s, instead of ``cfg.params.path_speed`` (a speed profile).
 
     Returns:
         Commands to hold for one period and the logged signals.
     """
     P = cfg.params
     geom = P.geometry
-    Ts = P.sample_time
-    Ve = P.path_speed
+    Ve = P.path_speed if speed is None else speed
+    path = cfg.path if path is None else path
     m = state.marv
     psi = np.asarray(m.psi, float)
     gamma = chain.hitch_angles(psi)
@@ -179,7 +248,7 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
     px, py = chain.poi_of(m.x0, m.y0, psi, geom)
 
     # 2. Path point, q_d and q, eq. (10) and q = f(x).
-    cp = cfg.path.closest(px, py, memory.path_s)
+    cp = path.closest(px, py, memory.path_s)
     q_d = formation.desired_formation(cp.x, cp.y, cp.phi, Ve, P.shape)
     qd_dot = np.array([*paths.desired_velocity(cp, Ve), 0.0, 0.0, cp.kappa * Ve, 0.0])
     x = np.array([px, py, 0.0, *state.uav.pos])
@@ -235,34 +304,16 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
     u0r, w0r = float(u_kin[0]), float(w_kin[0])
 
     # 7. Pioneer dynamic compensation, eqs. (26)-(30).
-    if P.ablation.dynamic_compensation:
-        du = (u0r - memory.kin_ref[0]) / Ts if memory.started else 0.0
-        dw = (w0r - memory.kin_ref[1]) / Ts if memory.started else 0.0
-        tractor_cmd = np.array(compensation.pioneer_compensation(
-            u0r, w0r, du, dw, m.u0, m.w0, g.ku, g.kw, P.pioneer))
-    else:
-        tractor_cmd = np.array([u0r, w0r])
+    tractor_cmd = tractor_command(u0r, w0r, memory, m, g.ku, g.kw, P)
 
     # 8. UAV: follow the avoided PoI and hold the shape (rows 4-6 of eq. (13)).
-    Jinv = formation.inverse_jacobian(q)
-    v_uav = np.array([V[0], V[1], q_ref_dot[2]]) + Jinv[3:, 3:] @ q_ref_dot[3:]
-    u_state = state.uav
-    yaw_err = float(formation.wrap_angle(psi[-1] - u_state.yaw))
-    yaw_rate_ref = m.psi_rate[-1] + P.uav.yaw_gain * yaw_err
-    uav_world = np.array([*v_uav, yaw_rate_ref])
-    uk = formation.world_to_body_yaw(uav_world, u_state.yaw)
-    if P.ablation.dynamic_compensation:
-        uk_dot = (uk - np.asarray(memory.uav_ref)) / Ts if memory.started else np.zeros_like(uk)
-        vel_w = np.array([*u_state.vel, u_state.yaw_rate])
-        uav_cmd = compensation.uav_compensation(uk, uk_dot, vel_w, u_state.yaw,
-                                                np.asarray(P.uav.Kd), P.bebop)
-    else:
-        uav_cmd = uk
+    uav_world, uk, uav_cmd = uav_command(state, V, q, q_ref_dot, psi[-1], m.psi_rate[-1],
+                                         memory, P)
 
     new_mem = ControllerMemory(cp.s, (u0r, w0r), float(wN), tuple(float(v) for v in uk),
                                side, dom, True, chain_floor, chain_dom)
     return ControllerOutput(
-        commands=Commands(tractor_cmd, np.asarray(uav_cmd, float)),
+        commands=Commands(tractor_cmd, uav_cmd),
         q=q, q_desired=q_d, q_tilde=q_t, desired_point=np.array([cp.x, cp.y]), path_s=cp.s,
         path_error=math.hypot(cp.x - px, cp.y - py), U=U, avoidance_weight=sigma,
         avoidance_active=sigma > 0.0, gain_adjust_active=g.active,

@@ -15,6 +15,7 @@ controller's, computed from what it measured. Without faults the two coincide.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -33,6 +34,7 @@ MUJOCO = "MuJoCo backend"
 MUJOCO_WIND = "MuJoCo backend, with [wind]"
 CHAIN_TASK = 'with [avoidance] elements = "all"'
 PERCEPTION = "with [perception] enabled"
+CONTROLLER = "every run whose controller reports it"  # ``controllers.interface`` signals
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,8 @@ class LoopSignals:
         path_error: true PoI-to-path distance, m.
         perception: the period's ``perception.PerceptionRow``, or None without perception.
         perceived: the controller avoids the perceived map, not the scenario's obstacles.
+        path_s: m, the arc length of the controller's desired point, or of the
+            true reference element's closest point when the controller reports none.
     """
 
     measured: SystemState
@@ -56,6 +60,7 @@ class LoopSignals:
     path_error: float
     perception: Any = None
     perceived: bool = False
+    path_s: float = math.nan
 
 
 class _Row:
@@ -113,7 +118,7 @@ class _Row:
         for tr in self.loop.perception.tracks:
             rows[tr.slot] = (tr.x, tr.y, tr.radius, tr.sigma, tr.hits)
             conf[tr.slot] = tr.order >= 0
-            if self.loop.perceived and 0 <= tr.order < len(self.out.U):
+            if self.loop.perceived and 0 <= tr.order < len(getattr(self.out, "U", ())):
                 u[tr.slot] = self.out.U[tr.order]
         return rows, conf, u
 
@@ -127,9 +132,12 @@ class Key:
         shape: per-row shape, in symbols N, N+1, M, nq or integers.
         unit: SI unit(s), rad for angles ("" for flags).
         meaning: what it holds.
-        source: which runs write it (EVERY_RUN, STATIC, MUJOCO, MUJOCO_WIND, CHAIN_TASK).
+        source: which runs write it (EVERY_RUN, CONTROLLER, STATIC, MUJOCO, MUJOCO_WIND,
+            CHAIN_TASK, PERCEPTION).
         dtype: "float" or "bool".
         value: the row's value, from the runner's signals (keys of every run only).
+        signal: the controller output attribute it reads (``controllers.interface.SIGNALS``);
+            the key is written only for a controller that reports it.
     """
 
     name: str
@@ -139,10 +147,17 @@ class Key:
     source: str = EVERY_RUN
     dtype: str = "float"
     value: Callable[[_Row], Any] | None = None
+    signal: str | None = None
 
 
 def _k(name, shape, unit, meaning, value=None, dtype="float", source=EVERY_RUN) -> Key:
     return Key(name, shape, unit, meaning, source, dtype, value)
+
+
+def _c(name, shape, unit, meaning, dtype="float", signal=None, source=CONTROLLER) -> Key:
+    """A key of the controller's output attribute `signal` (default: its own name)."""
+    attr = signal or name
+    return Key(name, shape, unit, meaning, source, dtype, lambda r: getattr(r.out, attr), attr)
 
 
 SCHEMA: tuple[Key, ...] = (
@@ -161,43 +176,37 @@ SCHEMA: tuple[Key, ...] = (
     _k("uav_yaw", (), "rad", "UAV yaw", lambda r: r.state.uav.yaw),
     _k("uav_velocity", (4,), "m/s, rad/s", "UAV world vx, vy, vz and yaw rate",
        lambda r: (*r.state.uav.vel, r.state.uav.yaw_rate)),
-    _k("q", (6,), "m, m, m, m, rad, rad", "formation variables x_f y_f z_f rho alpha beta",
-       lambda r: r.out.q),
-    _k("q_desired", (6,), "m, m, m, m, rad, rad", "desired formation variables q_d",
-       lambda r: r.out.q_desired),
-    _k("q_tilde", (6,), "m, m, m, m, rad, rad", "q_d - q, angles wrapped",
-       lambda r: r.out.q_tilde),
-    _k("desired_point", (2,), "m", "path point used as (x_fd, y_fd)",
-       lambda r: r.out.desired_point),
-    _k("path_s", (), "m", "arc length of the desired point", lambda r: r.out.path_s),
-    _k("path_error", (), "m", "PoI-to-path distance", lambda r: r.loop.path_error),
+    _c("q", (6,), "m, m, m, m, rad, rad", "formation variables x_f y_f z_f rho alpha beta "
+       "(x_f, y_f: the PoI reversing, the tractor's axle midpoint forward)"),
+    _c("q_desired", (6,), "m, m, m, m, rad, rad", "desired formation variables q_d"),
+    _c("q_tilde", (6,), "m, m, m, m, rad, rad", "q_d - q, angles wrapped"),
+    _c("desired_point", (2,), "m", "path point used as (x_fd, y_fd): the closest to the "
+       "reference element (the PoI reversing, the tractor's axle forward)"),
+    _k("path_s", (), "m", "arc length (manoeuvre progress on a segments path) of the desired "
+       "point; for a controller that reports none, of the true reference element's closest point",
+       lambda r: r.loop.path_s),
+    _k("path_error", (), "m", "distance of the reference element (the PoI reversing, the "
+       "tractor's axle forward) to the path", lambda r: r.loop.path_error),
     _k("tractor_velocity", (2,), "m/s, rad/s", "measured u_0, w_0 of the tractor",
        lambda r: (r.state.marv.u0, r.state.marv.w0)),
-    _k("tractor_kinematic_ref", (2,), "m/s, rad/s", "u_0ref, w_0ref before dynamic compensation",
-       lambda r: r.out.tractor_kinematic_ref),
+    _c("tractor_kinematic_ref", (2,), "m/s, rad/s", "u_0ref, w_0ref before dynamic compensation"),
     _k("tractor_command", (2,), "m/s, rad/s",
        "the controller's u_0ref, w_0ref, after compensation (executed: tractor_applied)",
        lambda r: r.out.commands.tractor),
-    _k("trailer_ref", (2,), "m/s, rad/s", "u_Nref, w_Nref of the last trailer",
-       lambda r: r.out.trailer_ref),
-    _k("poi_velocity_ref", (2,), "m/s", "PoI velocity reference after avoidance",
-       lambda r: r.out.poi_velocity_ref),
+    _c("trailer_ref", (2,), "m/s, rad/s", "u_Nref, w_Nref of the last trailer"),
+    _c("poi_velocity_ref", (2,), "m/s", "PoI velocity reference after avoidance (forward: the "
+       "PoI velocity the tractor's reference implies)"),
     _k("uav_command", (4,), "1", "the controller's normalised body vx, vy, vz, yaw-rate "
        "commands for the autopilot (executed: uav_applied)", lambda r: r.out.commands.uav),
-    _k("uav_velocity_ref", (4,), "m/s, rad/s", "UAV world velocity and yaw-rate reference",
-       lambda r: r.out.uav_velocity_ref),
-    _k("avoidance_active", (), "", "the avoidance weight is > 0",
-       lambda r: r.out.avoidance_active, "bool"),
-    _k("avoidance_weight", (), "1", "avoidance weight sigma in [0, 1]",
-       lambda r: r.out.avoidance_weight),
-    _k("chain_avoidance_weight", (), "1", "activation weight sigma_c of the chain task "
-       "(controllers/chain_avoidance.py)", lambda r: r.out.chain_weight, source=CHAIN_TASK),
-    _k("gain_adjust_active", (), "", "eqs. (31)-(33) in force",
-       lambda r: r.out.gain_adjust_active, "bool"),
-    _k("gains", (5,), "m/s, m/s, m/s, 1/s, 1/s", "K_1f x, y, z; k_u; k_w in use",
-       lambda r: r.out.gains),
-    _k("U", ("M",), "1", "potential of each obstacle at its believed position (NaN with "
-       'perceived obstacles: see map_U)', lambda r: r.U),
+    _c("uav_velocity_ref", (4,), "m/s, rad/s", "UAV world velocity and yaw-rate reference"),
+    _c("avoidance_active", (), "", "the avoidance weight is > 0", "bool"),
+    _c("avoidance_weight", (), "1", "avoidance weight sigma in [0, 1]"),
+    _c("chain_avoidance_weight", (), "1", "activation weight sigma_c of the chain task "
+       "(controllers/chain_avoidance.py)", signal="chain_weight", source=CHAIN_TASK),
+    _c("gain_adjust_active", (), "", "eqs. (31)-(33) in force", "bool"),
+    _c("gains", (5,), "m/s, m/s, m/s, 1/s, 1/s", "K_1f x, y, z; k_u; k_w in use"),
+    Key("U", ("M",), "1", "potential of each obstacle at its believed position (NaN with "
+        'perceived obstacles: see map_U)', CONTROLLER, "float", lambda r: r.U, "U"),
     _k("measured_tractor_pose", (3,), "m, m, rad", "tractor_pose as the controller saw it",
        lambda r: (r.loop.measured.marv.x0, r.loop.measured.marv.y0, r.measured_psi[0])),
     _k("measured_gamma", ("N",), "rad", "gamma as the controller saw it",
@@ -287,7 +296,7 @@ def row_bytes(n_trailers: int, n_obstacles: int, nq: int | None,
     """
     total = 0
     for k in SCHEMA:
-        if k.source in (EVERY_RUN, CHAIN_TASK, PERCEPTION) or (
+        if k.source in (EVERY_RUN, CONTROLLER, CHAIN_TASK, PERCEPTION) or (
                 nq is not None and k.source in (MUJOCO, MUJOCO_WIND)):
             size = int(np.prod(row_shape(k, n_trailers, n_obstacles, nq, widths),
                                dtype=np.int64))
@@ -403,19 +412,22 @@ class TrajectoryLog:
         obstacles: the scenario's obstacles.
         chain_task: also the chain task's keys (``[avoidance] elements = "all"``).
         perception: the ``[perception]`` table: with it enabled, also its keys.
+        signals: the controller's ``signals`` (``controllers.interface``): its keys
+            are written, the other controllers' are absent; None writes them all.
     """
 
     def __init__(self, capacity: int, geom, obstacles, chain_task: bool = False,
-                 perception=None):
+                 perception=None, signals=None):
         n, m = geom.n_trailers, len(obstacles)
         self.geom = geom
         self.capacity = capacity
         self.n = 0
         on = perception is not None and perception.enabled
         self.widths = widths(perception) if on else (0, 0)
-        self._keys = tuple(k for k in SCHEMA if k.source == EVERY_RUN
-                           or (chain_task and k.source == CHAIN_TASK)
-                           or (on and k.source == PERCEPTION))
+        self._keys = tuple(k for k in SCHEMA if (k.source in (EVERY_RUN, CONTROLLER)
+                                                 or (chain_task and k.source == CHAIN_TASK)
+                                                 or (on and k.source == PERCEPTION))
+                           and (k.signal is None or signals is None or k.signal in signals))
         self.data = {}
         for k in self._keys:
             shape = (capacity, *row_shape(k, n, m, None, self.widths))

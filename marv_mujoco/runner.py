@@ -16,7 +16,7 @@ import numpy as np
 from marv_mujoco.actuation import CommandChannel
 from marv_mujoco.backends import BackendDivergedError, KinematicBackend
 from marv_mujoco.backends.kinematic import Bodies
-from marv_mujoco.controllers import ControllerConfig, ControllerMemory, chain, step
+from marv_mujoco.controllers import ControllerConfig, chain, interface
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
@@ -68,18 +68,24 @@ def make_backend(sc: Scenario):
 
 
 class _Truth:
-    """The true PoI, its arc length and path error, for when the controller's differ."""
+    """The true reference element's path progress and path error.
 
-    def __init__(self, path, geometry, path_s: float):
-        self.path, self.geometry, self.s = path, geometry, path_s
+    The reference element is the PoI where the MARV reverses and the tractor's
+    axle midpoint where it drives forward (``controllers.maneuver``).
+    """
 
-    def __call__(self, state) -> tuple[np.ndarray, float, float]:
+    def __init__(self, path, geometry, path_s: float, speed: float):
+        self.path, self.geometry, self.s, self.speed = path, geometry, path_s, speed
+
+    def __call__(self, state) -> tuple[float, float]:
         m = state.marv
-        psi = np.asarray(m.psi, float)
-        px, py = chain.poi_of(m.x0, m.y0, psi, self.geometry)
-        cp = self.path.closest(px, py, self.s)
+        forward = (self.path.direction_at(self.s) if hasattr(self.path, "direction_at")
+                   else self.speed) > 0
+        x, y = (m.x0, m.y0) if forward else chain.poi_of(m.x0, m.y0, np.asarray(m.psi, float),
+                                                          self.geometry)
+        cp = self.path.closest(x, y, self.s)
         self.s = cp.s
-        return np.array([px, py]), cp.s, math.hypot(cp.x - px, cp.y - py)
+        return cp.s, math.hypot(cp.x - x, cp.y - y)
 
 
 class Plant:
@@ -95,6 +101,7 @@ class Plant:
 
     Attributes:
         backend: the simulation.
+        controller: the scenario's controller (``controllers.interface``).
         config: the controller's parameters, path and believed obstacles.
         believed: the obstacles as the controller knows them (``sensing``).
         sample_time: T_s, s.
@@ -110,14 +117,17 @@ class Plant:
         self.backend = make_backend(sc) if backend is None else backend
         seed = sc.run.seed
         self.believed = believed_obstacles(sc.sensing, sc.obstacles, seed)
+        self.controller = interface.load(sc.controller_spec.kind)
         self.config = ControllerConfig(sc.controller, sc.path_geometry, self.believed,
-                                       robots.chain_hull(sc.controller.geometry.n_trailers))
+                                       robots.chain_hull(sc.controller.geometry.n_trailers),
+                                       sc.initial.path_s)
         self.sample_time = sc.controller.sample_time
         self.n_steps = int(round(sc.run.duration / self.sample_time))
         self.sensor = Sensor(sc.sensing, seed)
         self.channel = CommandChannel(sc.sensing.command_drop_rate, sc.limits,
                                       self.sample_time, seed)
-        self.truth = _Truth(self.config.path, sc.controller.geometry, sc.initial.path_s)
+        self.truth = _Truth(self.config.path, sc.controller.geometry, sc.initial.path_s,
+                            sc.controller.path_speed)
         self.judge = Judge(sc, self.n_steps)
         self.sensing_faults = sc.sensing.active
 
@@ -136,8 +146,10 @@ def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
     plant = Plant(sc, backend)
     backend, cfg, n_steps, Ts = plant.backend, plant.config, plant.n_steps, plant.sample_time
     sensor, channel, truth, judge = plant.sensor, plant.channel, plant.truth, plant.judge
+    controller = plant.controller
     log = TrajectoryLog(n_steps + 1, sc.controller.geometry, sc.obstacles,
-                        sc.controller.avoidance.elements == "all", sc.perception)
+                        sc.controller.avoidance.elements == "all", sc.perception,
+                        controller.signals)
     perceived = sc.perception.perceived
     log.set_believed_obstacles(plant.believed, known=not perceived)
     perception = None
@@ -147,10 +159,11 @@ def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
     if perceived:  # what has not been seen does not exist for the controller
         cfg = cfg.with_obstacles(())
     prow = None
-    # Seed the closest-point search where the PoI starts: on a self-crossing
-    # path a global search could pick the other branch.
-    mem = ControllerMemory(path_s=sc.initial.path_s)
-    sensing_faults = plant.sensing_faults
+    mem = controller.reset(cfg)
+    # The controller's path progress is the truth unless the sensing layer altered
+    # what it saw, or it reports none.
+    own_truth = plant.sensing_faults or not {"path_s", "path_error"} <= controller.signals
+    geom = sc.controller.geometry
     verdict = None
     t0 = time.perf_counter()
     try:
@@ -161,14 +174,15 @@ def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
                 prow = perception.step(k, true_state, state)
                 if perceived and perception.obstacles() is not cfg.obstacles:
                     cfg = cfg.with_obstacles(perception.obstacles())
-            out = step(state, mem, cfg)
+            out = controller.step(state, mem, cfg)
             mem = out.memory
             act = channel.transmit(out.commands)
-            # The controller's PoI is the true one unless the sensing layer altered it.
-            poi, path_s, path_error = truth(true_state) if sensing_faults else \
-                (out.q[:2], out.path_s, out.path_error)
+            path_s, path_error = truth(true_state) if own_truth else (out.path_s, out.path_error)
+            m = true_state.marv
+            poi = np.array(chain.poi_of(m.x0, m.y0, np.asarray(m.psi, float), geom))
             log.record(true_state, out, backend.extra_log(),
-                       LoopSignals(state, fresh, act, poi, path_error, prow, perceived))
+                       LoopSignals(state, fresh, act, poi, path_error, prow, perceived,
+                                   out.path_s if "path_s" in controller.signals else path_s))
             # The run is judged on the plant, not on the measurement.
             verdict = judge.check(true_state, path_s, path_error, out.commands,
                                   backend.obstacle_contacts())

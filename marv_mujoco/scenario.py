@@ -34,6 +34,9 @@ from marv_mujoco.controllers.params import (
     DEG,
     Ablation,
     AvoidanceDesign,
+    CuspDesign,
+    ForwardLaw,
+    LqDesign,
     BebopModel,
     ControllerParams,
     FormationGains,
@@ -46,6 +49,7 @@ from marv_mujoco.controllers.params import (
     PotentialParams,
     UavGains,
 )
+from marv_mujoco.controllers import interface, maneuver
 from marv_mujoco.controllers.paths import CirclePath, LinePath, figure_eight_path, polyline_path
 from marv_mujoco.disturbances import FrictionPatch, GroundSpec, WindSpec
 from marv_mujoco.models import robots
@@ -54,7 +58,7 @@ from marv_mujoco.sensing import PRESETS, SensingSpec, with_preset
 from marv_mujoco.status import RunStatus
 
 BUILTIN = ("paper-circle", "tight-circle", "figure-eight", "inside-corner",
-           "paper-circle-perceived")
+           "paper-circle-perceived", "parking", "k-turn")
 # Largest magnitude of any number in a scenario (m, s, gains): far beyond any
 # real set-up, and small enough that products and squares of a few of them
 # (potentials, chain positions, compensator terms) cannot overflow.
@@ -82,11 +86,61 @@ class ScenarioError(ValueError):
 
 
 @dataclass(frozen=True)
+class SegmentSpec:
+    """One segment of a ``kind = "segments"`` path, ``[[path.segments]]``.
+
+    Attributes:
+        kind: line, arc or polyline.
+        direction: forward (the tractor leads; reference element its axle) or
+            backward (reversing; reference element the PoI).
+        start: (x, y), m, line: where it begins.
+        end: (x, y), m, line: where it ends.
+        center: (x, y), m, arc.
+        radius: m, arc.
+        start_angle: rad, arc: polar angle of its first point about the centre.
+        sweep: rad, arc, signed: positive turns counter-clockwise about the centre.
+        waypoints: ((x, y), ...), m, polyline, in travel order.
+    """
+
+    kind: str = "line"
+    direction: str = "forward"
+    start: tuple[float, float] = (0.0, 0.0)
+    end: tuple[float, float] = (1.0, 0.0)
+    center: tuple[float, float] = (0.0, 0.0)
+    radius: float = 1.0
+    start_angle: float = 0.0
+    sweep: float = 0.0
+    waypoints: tuple[tuple[float, float], ...] = ()
+
+    def build(self) -> maneuver.Segment:
+        """The ``controllers.maneuver.Segment``."""
+        if self.kind == "line":
+            return maneuver.line_segment(self.start, self.end, self.direction)
+        if self.kind == "arc":
+            return maneuver.arc_segment(self.center, self.radius, self.start_angle, self.sweep,
+                                        self.direction)
+        return maneuver.polyline_segment(self.waypoints, self.direction)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """Which controller drives, ``[controller]`` (``controllers.interface``).
+
+    Attributes:
+        kind: "paper", "lq", or an import path "package.module:Class" of a class
+            that satisfies the controller protocol (docs/controllers.md).
+    """
+
+    kind: str = "paper"
+
+
+@dataclass(frozen=True)
 class PathSpec:
     """The path as written in the scenario.
 
     Attributes:
-        kind: circle, line, figure-eight or polyline.
+        kind: circle, line, figure-eight, polyline or segments (a manoeuvre with
+            cusps, ``controllers.maneuver``).
         center: (x, y), m, circle and figure-eight.
         radius: m, circle.
         half_width: m, figure-eight lobe size.
@@ -94,6 +148,7 @@ class PathSpec:
         heading: rad, line.
         waypoints: ((x, y), ...), m, polyline.
         closed: polyline closed into a loop.
+        segments: the segments of a manoeuvre, in order.
     """
 
     kind: str = "circle"
@@ -104,6 +159,7 @@ class PathSpec:
     heading: float = 0.0
     waypoints: tuple[tuple[float, float], ...] = ()
     closed: bool = False
+    segments: tuple[SegmentSpec, ...] = ()
 
     def build(self):
         """The path object of ``controllers.paths``."""
@@ -113,6 +169,8 @@ class PathSpec:
             return LinePath(self.start[0], self.start[1], self.heading)
         if self.kind == "figure-eight":
             return figure_eight_path(self.center[0], self.center[1], self.half_width)
+        if self.kind == "segments":
+            return maneuver.Maneuver(tuple(seg.build() for seg in self.segments))
         return polyline_path(self.waypoints, self.closed)
 
 
@@ -186,6 +244,7 @@ class Scenario:
         friction_patches: low- (or high-) friction ground patches (MuJoCo backend).
         perception: the UAV camera's detector and map (``marv_mujoco.perception``).
         decoys: flat coloured patches on the floor that only the camera sees.
+        controller_spec: which controller drives (``[controller]``).
     """
 
     run: RunSpec
@@ -202,6 +261,7 @@ class Scenario:
     friction_patches: tuple[FrictionPatch, ...] = ()
     perception: PerceptionSpec = field(default_factory=PerceptionSpec)
     decoys: tuple[Decoy, ...] = ()
+    controller_spec: ControllerSpec = field(default_factory=ControllerSpec)
     path_geometry: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -225,6 +285,10 @@ _TABLES: dict[str, tuple[type, str | None]] = {
     "avoidance": (AvoidanceDesign, "avoidance"),
     "uav": (UavGains, "uav"),
     "ablation": (Ablation, "ablation"),
+    "forward": (ForwardLaw, "forward"),
+    "cusp": (CuspDesign, "cusp"),
+    "lq": (LqDesign, "lq"),
+    "controller": (ControllerSpec, None),
     "control": (None, None),
     "obstacles": (Obstacle, None),
     "sensing": (SensingSpec, None),
@@ -256,6 +320,10 @@ _POSITIVE = {
     "avoidance": {"onset_ratio", "max_speed_ratio", "steady_gamma_limit", "release_ratio",
                   "element_clearance", "hitch_hold", "hitch_band"},
     "uav": {"Kd", "yaw_gain"},
+    "forward": {"lookahead", "gain"},
+    "cusp": {"acceleration", "switch_distance"},
+    "lq": {"q_lateral", "q_heading", "q_gamma", "r_rate", "curvatures"},
+    "segments": {"radius"},
     "control": {"sample_time"},
     "obstacles": {"radius", "height"},
     "limits": {"tractor_wheel_speed", "tractor_track", "tractor_rotation_speed", "uav_command"},
@@ -288,7 +356,9 @@ _BELOW_ONE = {"sensing": {"drop_rate", "command_drop_rate"}, "run": {"stall_frac
               "potential": {"U_d"}}
 # Entries of the tuple fields whose length the annotation does not fix.
 _LENGTHS = {("formation", "K1f"): 6, ("formation", "K2f"): 6}
-_CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline"),
+_CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline", "segments"),
+            ("segments", "kind"): ("line", "arc", "polyline"),
+            ("segments", "direction"): (maneuver.FORWARD, maneuver.BACKWARD),
             ("run", "backend"): ("mujoco", "kinematic"),
             ("avoidance", "elements"): ("poi", "all"),
             ("run", "stop_on"): (RunStatus.COLLISION.value, RunStatus.STALLED.value),
@@ -428,6 +498,35 @@ def _build(src: str, table: str, cls, data: Any, prefix: str):
         raise ScenarioError(f"{src}: [{prefix}]: {exc}") from None
 
 
+def _build_path(src: str, data: Any) -> PathSpec:
+    """[path], with its [[path.segments]] built one by one."""
+    if not isinstance(data, dict):
+        raise _err(src, "path", data, "expected a table")
+    raw = data.get("segments")
+    spec = _build(src, "path", PathSpec, {k: v for k, v in data.items() if k != "segments"},
+                  "path")
+    if spec.kind != "segments":
+        if raw is not None:
+            raise _err(src, "path.segments", raw, 'only with path.kind = "segments"')
+        return spec
+    if not isinstance(raw, list) or not raw:
+        raise _err(src, "path.segments", raw, 'path.kind = "segments" needs an array of '
+                   "tables [[path.segments]], at least one")
+    segs = []
+    for i, d in enumerate(raw):
+        key = f"path.segments[{i}]"
+        seg = _build(src, "segments", SegmentSpec, d, key)
+        if seg.kind == "polyline" and len(seg.waypoints) < 2:
+            raise _err(src, f"{key}.waypoints", [list(w) for w in seg.waypoints],
+                       "a polyline needs at least 2 waypoints")
+        if seg.kind == "line" and math.dist(seg.start, seg.end) < 1e-6:
+            raise _err(src, f"{key}.end", list(seg.end), "must differ from start")
+        if seg.kind == "arc" and abs(seg.sweep) * seg.radius < 1e-6:
+            raise _err(src, f"{key}.sweep", seg.sweep, "must be non-zero")
+        segs.append(seg)
+    return dataclasses.replace(spec, segments=tuple(segs))
+
+
 def _is_folder_name(name: str) -> bool:
     """Whether `name` can be one path component on any platform (runs/NAME)."""
     try:
@@ -451,7 +550,9 @@ def _initial_chain(path, init: InitialSpec, ctrl: ControllerParams):
     psi_n = math.remainder(pt.phi + init.heading_offset, 2 * math.pi)
     gamma = np.asarray(init.gamma if init.gamma else (0.0,) * geom.n_trailers, float)
     p, psi = chain.place_by_poi(poi, psi_n, gamma, geom)
-    q = formation.desired_formation(poi[0], poi[1], pt.phi, ctrl.path_speed, ctrl.shape)
+    travel = ctrl.path_speed * (path.direction_at(init.path_s) if hasattr(path, "direction_at")
+                                else 1)
+    q = formation.desired_formation(poi[0], poi[1], pt.phi, travel, ctrl.shape)
     uav_pos = formation.inverse_transform(q)[3:]  # the UAV on its formation point
     return np.array([p[0], p[1], psi[0]]), gamma, uav_pos, float(psi_n)
 
@@ -486,7 +587,15 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
     for table, (cls, _attr) in _TABLES.items():
         if table == "control" or table in _ARRAYS or table not in data:
             continue
+        if table == "path":
+            parts[table] = _build_path(source, data[table])
+            continue
         parts[table] = _build(source, table, cls, data[table], table)
+    if "controller" in parts:
+        try:
+            interface.load(parts["controller"].kind)
+        except interface.ControllerLoadError as exc:
+            raise _err(source, "controller.kind", parts["controller"].kind, str(exc)) from None
     if "sensing" in parts:
         given = {k[:-4] if k.endswith("_deg") and k not in _field_types(SensingSpec) else k
                  for k in data["sensing"]}
@@ -551,6 +660,10 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
                    f"at most {MAX_PHYSICS_STEPS:,} integration steps of {key} = {step:g} s "
                    f"(this is {run.duration / step:.3g})")
     path = parts.get("path", PathSpec())
+    if path.kind == "segments" and ctrl.path_speed < 0:
+        raise _err(source, "control.path_speed", ctrl.path_speed,
+                   'must be > 0 with path.kind = "segments": it is the cruise speed, and each '
+                   "segment's direction says which way the MARV drives")
     if path.kind == "polyline" and len(path.waypoints) < 2:
         raise _err(source, "path.waypoints", [list(w) for w in path.waypoints],
                    "a polyline needs at least 2 waypoints")
@@ -586,8 +699,11 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
     setup = {t: parts[t] for t in _SETUP_TABLES if t in parts}
     try:
         sc = Scenario(run, ctrl, path, init, obstacles, source, data, friction_patches=patches,
-                      decoys=decoys, **setup)
+                      decoys=decoys, controller_spec=parts.get("controller", ControllerSpec()),
+                      **setup)
     except ValueError as exc:  # the path cannot be built
+        if path.kind == "segments":
+            raise _err(source, "path.segments", len(path.segments), str(exc)) from None
         raise _err(source, "path.waypoints", [list(w) for w in path.waypoints], str(exc)) from None
     length = sc.path_geometry.length
     if not sc.path_geometry.closed and math.isfinite(length):
@@ -846,7 +962,7 @@ def to_dict(sc: Scenario) -> dict:
             **{t: conv(getattr(sc, t)) for t in _SETUP_TABLES},
             "obstacles": [conv(o) for o in sc.obstacles],
             "friction_patches": [conv(p) for p in sc.friction_patches],
-            "decoys": [conv(d) for d in sc.decoys]}
+            "decoys": [conv(d) for d in sc.decoys], "controller": conv(sc.controller_spec)}
 
 
 

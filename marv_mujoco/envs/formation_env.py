@@ -107,6 +107,11 @@ class MarvFormationEnv(gym.Env):
             raise ScenarioError(f"{sc.source}: perception.obstacles = \"perceived\": the "
                                 "environments do not run perception; use \"oracle\" or "
                                 "marv_mujoco.runner.simulate")
+        if sc.controller_spec.kind != "paper" or sc.path.kind == "segments":
+            # The action replaces the paper stack's PoI velocity on one reversing path.
+            raise ScenarioError(f"{sc.source}: controller.kind = {sc.controller_spec.kind!r}, "
+                                f"path.kind = {sc.path.kind!r}: the environments drive the "
+                                "paper's stack on one path; use marv_mujoco.runner.simulate")
         if randomisation.active and not sc.raw:
             raise ScenarioError("randomisation needs a scenario loaded from a file or a name "
                                 "(its draws are validated as the file's settings)")
@@ -169,7 +174,7 @@ class MarvFormationEnv(gym.Env):
 
     def _judge(self, commands: Commands):
         p = self.plant
-        _, self._path_s, self._path_error = p.truth(self.true_state)
+        self._path_s, self._path_error = p.truth(self.true_state)
         self._contacts = p.backend.obstacle_contacts()
         return p.judge.check(self.true_state, self._path_s, self._path_error, commands,
                              self._contacts)

@@ -1,0 +1,120 @@
+"""The controller interface: what the runner needs from any controller, and how one is named.
+
+A controller is an object with
+
+- ``name``: a short label for logs and reports;
+- ``signals``: the names of the attributes its outputs carry beyond ``commands``
+  and ``memory`` (a subset of :data:`SIGNALS`); the log writes exactly those
+  keys, so what a controller does not compute is absent, never faked;
+- ``reset(config) -> memory``: the memory of the first period;
+- ``step(state, memory, config) -> output``: one control period. The output is
+  a frozen record with ``commands`` (``state.Commands``), ``memory`` (for the
+  next period) and the attributes named in ``signals``.
+
+``config`` is ``stack.ControllerConfig`` (parameters, path, obstacles, hull);
+``state`` is ``state.SystemState``. The scenario names a controller with
+``[controller] kind``: a built-in name of :data:`BUILTIN` or an import path
+``package.module:Class``; :func:`load` resolves either. This module imports no
+simulator.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Protocol, runtime_checkable
+
+# Output attributes the log knows, with their meaning (the log's keys of the same name
+# are documented in docs/outputs.md): units as there.
+SIGNALS = frozenset({
+    "q", "q_desired", "q_tilde", "desired_point", "path_s", "path_error", "U",
+    "avoidance_weight", "avoidance_active", "gain_adjust_active", "gains",
+    "poi_velocity_ref", "trailer_ref", "tractor_kinematic_ref", "uav_velocity_ref",
+    "chain_weight",
+})
+
+BUILTIN = {
+    "paper": "marv_mujoco.controllers.paper:PaperController",
+    "lq": "marv_mujoco.controllers.lq:LqController",
+}
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Any controller the runner can drive (see the module docstring)."""
+
+    name: str
+    signals: frozenset
+
+    def reset(self, config) -> Any:
+        """Memory of the first control period."""
+
+    def step(self, state, memory, config) -> Any:
+        """One control period: commands, the next memory and the signals."""
+
+
+class ControllerLoadError(ValueError):
+    """A controller kind that cannot be loaded (the message says which and why, in one line)."""
+
+
+def _import(kind: str):
+    module_name, _, attr = kind.partition(":")
+    if not module_name or not attr:
+        raise ControllerLoadError(
+            f"controller kind {kind!r}: expected one of {', '.join(sorted(BUILTIN))} or an "
+            "import path package.module:Class")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ControllerLoadError(f"controller kind {kind!r}: cannot import module "
+                                  f"{module_name!r} ({exc})") from None
+    obj = module
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ControllerLoadError(f"controller kind {kind!r}: module {module_name!r} "
+                                      f"has no attribute {attr!r}")
+        obj = getattr(obj, part)
+    return obj
+
+
+def check(controller) -> None:
+    """Raise ControllerLoadError unless `controller` satisfies the protocol.
+
+    Args:
+        controller: an instance.
+    """
+    what = type(controller).__name__
+    missing = [a for a in ("name", "signals", "reset", "step") if not hasattr(controller, a)]
+    if missing:
+        raise ControllerLoadError(f"controller {what} does not satisfy the protocol: missing "
+                                  + ", ".join(missing) + " (see docs/controllers.md)")
+    if not callable(controller.reset) or not callable(controller.step):
+        raise ControllerLoadError(f"controller {what}: reset and step must be methods")
+    unknown = set(controller.signals) - SIGNALS
+    if unknown:
+        raise ControllerLoadError(f"controller {what}: unknown signals "
+                                  f"{', '.join(sorted(unknown))}; allowed: "
+                                  + ", ".join(sorted(SIGNALS)))
+
+
+def load(kind: str):
+    """A controller instance for a scenario's ``[controller] kind``.
+
+    Args:
+        kind: a name of :data:`BUILTIN`, or ``package.module:Class`` (the class is
+            instantiated without arguments; it reads its parameters from the config).
+
+    Returns:
+        The controller.
+
+    Raises:
+        ControllerLoadError: an unknown name, a module that does not import, a
+            missing class, or a class that does not satisfy the protocol.
+    """
+    factory = _import(BUILTIN.get(kind, kind))
+    try:
+        controller = factory() if isinstance(factory, type) else factory
+    except Exception as exc:  # noqa: BLE001 - a user's constructor: report it in one line
+        raise ControllerLoadError(f"controller kind {kind!r}: constructing it failed: "
+                                  f"{type(exc).__name__}: {exc}") from None
+    check(controller)
+    return controller

@@ -1,0 +1,288 @@
+"""Manoeuvres: paths made of segments, each driven forward or backward, with cusps between.
+
+A manoeuvre is a sequence of segments (line, arc, polyline). Consecutive
+segments of one direction form a *leg*, followed as one polyline; between
+legs lies a cusp, where the speed ramps to zero and the law switches. Each
+leg has a reference element: the tractor's axle forward, the PoI backward.
+
+A leg's polyline runs in the direction the chain faces: the travel direction
+forward, against it backward. So each leg is an ordinary path of
+``controllers.paths``, followed forward at V > 0 or reversed at V < 0.
+
+Progress along the manoeuvre is one arc length from 0 to ``length``: the
+legs' lengths laid end to end, each counted in its travel direction. The
+runner and the judge see the manoeuvre as an open path of that length.
+
+The speed profile (``params.CuspDesign``): |v| <= min(|V_e|, v_c + a t_leg,
+sqrt(v_c^2 + 2 a d)), with t_leg the time since the leg began and d the
+distance left on it; v_c = a T_s / 2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import chain, paths
+
+FORWARD, BACKWARD = "forward", "backward"
+JOIN_TOLERANCE = 1e-3  # m: a segment must start where the one before it ends
+ARC_STEP = 0.01  # m between the samples of an arc
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One piece of a manoeuvre, as written in the scenario.
+
+    Attributes:
+        points: (M, 2) samples in travel order, m, world.
+        direction: "forward" or "backward".
+        kind: "line", "arc" or "polyline" (for reports).
+    """
+
+    points: np.ndarray
+    direction: str
+    kind: str = "polyline"
+
+    @property
+    def length(self) -> float:
+        """m."""
+        return float(np.sum(np.hypot(*np.diff(self.points, axis=0).T)))
+
+
+def line_segment(start, end, direction: str) -> Segment:
+    """A straight segment from `start` to `end` (m, world)."""
+    return Segment(np.array([start, end], float), direction, "line")
+
+
+def arc_segment(center, radius: float, start_angle: float, sweep: float,
+                direction: str) -> Segment:
+    """An arc of a circle.
+
+    Args:
+        center: (x, y), m.
+        radius: m.
+        start_angle: rad, the polar angle of the first point about the centre.
+        sweep: rad, signed: positive turns counter-clockwise about the centre.
+        direction: "forward" or "backward".
+    """
+    n = max(2, int(math.ceil(abs(sweep) * radius / ARC_STEP)) + 1)
+    a = start_angle + np.linspace(0.0, sweep, n)
+    pts = np.column_stack([center[0] + radius * np.cos(a), center[1] + radius * np.sin(a)])
+    return Segment(pts, direction, "arc")
+
+
+def polyline_segment(waypoints, direction: str) -> Segment:
+    """A polyline through `waypoints` (m, world), in travel order."""
+    return Segment(np.asarray(waypoints, float), direction, "polyline")
+
+
+@dataclass(frozen=True)
+class Leg:
+    """Consecutive segments of one direction, followed as one path.
+
+    Attributes:
+        path: the polyline, oriented the way the chain faces.
+        sign: +1 forward, -1 backward.
+        start: m of manoeuvre progress where the leg begins.
+        length: m.
+    """
+
+    path: object
+    sign: int
+    start: float
+    length: float
+
+    def progress(self, s: float) -> float:
+        """Distance travelled along the leg at the leg path's arc length s, m."""
+        return s if self.sign > 0 else self.length - s
+
+    def local(self, progress: float) -> float:
+        """The leg path's arc length at a distance travelled, m."""
+        return progress if self.sign > 0 else self.length - progress
+
+
+@dataclass(frozen=True)
+class Maneuver:
+    """A path of segments with cusps, seen by the runner as one open path.
+
+    Attributes:
+        segments: the segments in order.
+        legs: derived, the same-direction runs.
+        segment_ends: derived, (S,) manoeuvre progress at each segment's end, m.
+    """
+
+    segments: tuple[Segment, ...]
+    legs: tuple[Leg, ...] = field(init=False)
+    segment_ends: np.ndarray = field(init=False, repr=False)
+    closed = False
+
+    def __post_init__(self):
+        if not self.segments:
+            raise ValueError("a manoeuvre needs at least one segment")
+        for i, (a, b) in enumerate(zip(self.segments, self.segments[1:])):
+            gap = float(np.hypot(*(b.points[0] - a.points[-1])))
+            if gap > JOIN_TOLERANCE:
+                raise ValueError(f"segment {i + 1} starts {gap:.3f} m from the end of segment "
+                                 f"{i} (at most {JOIN_TOLERANCE:g} m)")
+        legs, start, ends = [], 0.0, []
+        i = 0
+        while i < len(self.segments):
+            j = i
+            while j + 1 < len(self.segments) and \
+                    self.segments[j + 1].direction == self.segments[i].direction:
+                j += 1
+            pts = [self.segments[i].points]
+            for seg in self.segments[i + 1:j + 1]:
+                pts.append(seg.points[1:])
+            xy = np.vstack(pts)
+            keep = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-9])
+            xy = xy[keep]
+            sign = 1 if self.segments[i].direction == FORWARD else -1
+            path = paths.polyline_path(xy if sign > 0 else xy[::-1])
+            length = path.length
+            acc = start
+            for seg in self.segments[i:j + 1]:
+                acc += seg.length
+                ends.append(min(acc, start + length))
+            legs.append(Leg(path, sign, start, length))
+            start += length
+            i = j + 1
+        ends[-1] = start
+        object.__setattr__(self, "legs", tuple(legs))
+        object.__setattr__(self, "segment_ends", np.array(ends))
+
+    @property
+    def length(self) -> float:
+        """Total progress of the manoeuvre, m."""
+        return self.legs[-1].start + self.legs[-1].length
+
+    def leg_at(self, s: float) -> int:
+        """Index of the leg that progress s lies on (a cusp belongs to the leg after it)."""
+        for i in range(len(self.legs) - 1, -1, -1):
+            if s >= self.legs[i].start:
+                return i
+        return 0
+
+    def direction_at(self, s: float) -> int:
+        """+1 where the MARV drives forward at progress s, -1 where it reverses."""
+        return self.legs[self.leg_at(s)].sign
+
+    def at(self, s: float) -> paths.PathPoint:
+        """The point at progress s; phi is the way the chain faces there.
+
+        The returned arc length is the progress s (clamped to 0..length).
+        """
+        s = min(max(s, 0.0), self.length)
+        leg = self.legs[self.leg_at(s)]
+        p = leg.path.at(leg.local(s - leg.start))
+        return paths.PathPoint(s, p.x, p.y, p.phi, p.kappa)
+
+    def closest(self, x: float, y: float, hint: float | None = None) -> paths.PathPoint:
+        """Closest point of the leg the hint lies on (the first leg without a hint)."""
+        leg = self.legs[self.leg_at(0.0 if hint is None else hint)]
+        local_hint = None if hint is None else leg.local(hint - leg.start)
+        p = leg.path.closest(x, y, local_hint)
+        return paths.PathPoint(leg.start + leg.progress(p.s), p.x, p.y, p.phi, p.kappa)
+
+    def polyline(self) -> np.ndarray:
+        """(M, 2) every segment's samples in travel order, for drawing."""
+        return np.vstack([self.segments[0].points] + [s.points[1:] for s in self.segments[1:]])
+
+    def segment_index(self, progress: np.ndarray) -> np.ndarray:
+        """The segment each progress value lies on (progress past the end: the last)."""
+        idx = np.searchsorted(self.segment_ends, np.asarray(progress), side="right")
+        return np.minimum(idx, len(self.segments) - 1)
+
+
+def speed_limit(speed: float, elapsed: float, remaining: float, design,
+                sample_time: float) -> float:
+    """|v| allowed on a leg: the cusp ramps of ``params.CuspDesign``.
+
+    Args:
+        speed: |V_e|, m/s, the cruise speed.
+        elapsed: s since the leg began.
+        remaining: m left to the leg's end (inf for the open end of a path).
+        design: a ``params.CuspDesign``.
+        sample_time: T_s, s.
+
+    Returns:
+        m/s, > 0.
+    """
+    a = design.acceleration
+    creep = 0.5 * a * sample_time
+    return min(speed, creep + a * max(elapsed, 0.0),
+               math.sqrt(creep * creep + 2.0 * a * max(remaining, 0.0)))
+
+
+@dataclass(frozen=True)
+class ManeuverMemory:
+    """What a controller driving a manoeuvre carries between periods.
+
+    Attributes:
+        leg: index of the leg being driven.
+        leg_start: s, when it began (None before the first period).
+        inner: the memory of the law driving the leg (``stack.ControllerMemory``).
+    """
+
+    leg: int
+    leg_start: float | None
+    inner: object
+
+
+def start_memory(man: Maneuver, progress: float | None, inner) -> ManeuverMemory:
+    """The first period's memory.
+
+    Args:
+        man: the manoeuvre.
+        progress: m, where the run starts (None: 0).
+        inner: the leg law's first memory (a ``stack.ControllerMemory``); its
+            search hint is replaced by the leg's.
+    """
+    s = 0.0 if progress is None else progress
+    i = man.leg_at(s)
+    leg = man.legs[i]
+    return ManeuverMemory(i, None, replace(inner, path_s=leg.local(s - leg.start)))
+
+
+def drive(state, memory: ManeuverMemory, cfg, backward_law, forward_law):
+    """One period on a manoeuvre: pick the leg, its speed and its law.
+
+    Args:
+        state: the measured ``SystemState``.
+        memory: the last period's.
+        cfg: the ``stack.ControllerConfig`` whose path is a :class:`Maneuver`.
+        backward_law: ``law(state, memory, cfg, path=, speed=)`` for legs driven
+            in reverse (the reference element is the PoI).
+        forward_law: the same for legs driven forward (the tractor's axle).
+
+    Returns:
+        The law's output with ``path_s`` the manoeuvre progress and
+        ``memory`` a :class:`ManeuverMemory`.
+    """
+    man, P = cfg.path, cfg.params
+    i, inner = memory.leg, memory.inner
+    start = state.t if memory.leg_start is None else memory.leg_start
+    m = state.marv
+    leg = man.legs[i]
+    ref = _reference_point(m, leg.sign, P.geometry)
+    remaining = leg.length - leg.progress(leg.path.closest(*ref, inner.path_s).s)
+    if remaining <= P.cusp.switch_distance and i + 1 < len(man.legs):
+        i, start = i + 1, state.t
+        leg = man.legs[i]
+        inner = replace(inner, path_s=leg.local(0.0), side=0, dominant=-1)
+        remaining = leg.length
+    v = speed_limit(abs(P.path_speed), state.t - start, remaining, P.cusp, P.sample_time)
+    law = forward_law if leg.sign > 0 else backward_law
+    out = law(state, inner, cfg, path=leg.path, speed=leg.sign * v)
+    return replace(out, path_s=leg.start + leg.progress(out.path_s),
+                   memory=ManeuverMemory(i, start, out.memory))
+
+
+def _reference_point(m, sign: int, geom) -> tuple[float, float]:
+    """The tractor's axle midpoint forward, the PoI backward (m, world)."""
+    if sign > 0:
+        return m.x0, m.y0
+    return chain.poi_of(m.x0, m.y0, np.asarray(m.psi, float), geom)

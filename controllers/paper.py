@@ -1,0 +1,43 @@
+"""The paper's controller behind the controller interface (``controllers.interface``).
+
+Reversing (V_e < 0) it is the paper's stack, ``stack.step``, unchanged.
+Forward (V_e > 0) the paper has no law; the forward law of
+``controllers.forward`` drives. On a manoeuvre (``controllers.maneuver``) the
+stack drives the backward legs and the forward law the forward ones.
+"""
+
+from __future__ import annotations
+
+from . import forward, maneuver, stack
+from .stack import ControllerConfig, ControllerMemory, ControllerOutput
+from .state import SystemState
+
+# Every signal of ``stack.ControllerOutput``.
+PAPER_SIGNALS = frozenset({
+    "q", "q_desired", "q_tilde", "desired_point", "path_s", "path_error", "U",
+    "avoidance_weight", "avoidance_active", "gain_adjust_active", "gains",
+    "poi_velocity_ref", "trailer_ref", "tractor_kinematic_ref", "uav_velocity_ref",
+    "chain_weight",
+})
+
+
+class PaperController:
+    """Formation control, path following, NSB avoidance, compensation, gain adjustment."""
+
+    name = "paper"
+    signals = PAPER_SIGNALS
+
+    def reset(self, config: ControllerConfig):
+        """The first period's memory (a ``ManeuverMemory`` on a manoeuvre)."""
+        first = ControllerMemory(path_s=config.start_s)
+        if isinstance(config.path, maneuver.Maneuver):
+            return maneuver.start_memory(config.path, config.start_s, first)
+        return first
+
+    def step(self, state: SystemState, memory, config: ControllerConfig) -> ControllerOutput:
+        """One period (see the module docstring for which law drives)."""
+        if isinstance(config.path, maneuver.Maneuver):
+            return maneuver.drive(state, memory, config, stack.step, forward.step)
+        if config.params.path_speed > 0:
+            return forward.step(state, memory, config)
+        return stack.step(state, memory, config)
