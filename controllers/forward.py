@@ -33,7 +33,13 @@ import math
 import numpy as np
 
 from . import avoidance, chain, formation
-from .stack import ControllerConfig, ControllerMemory, ControllerOutput, tractor_command, uav_command
+from .stack import (
+    ControllerConfig,
+    ControllerMemory,
+    ControllerOutput,
+    tractor_command,
+    uav_command,
+)
 from .state import Commands, SystemState
 
 
@@ -68,7 +74,7 @@ def hitch_rates(u0: float, w0: float, gamma, geom) -> np.ndarray:
 
 
 def hitch_jacobian(u0: float, w0: float, gamma, geom, h: float = 1e-6) -> np.ndarray:
-    """d gamma_dot / d gamma at fixed tractor velocities (central differences).
+    """D gamma_dot / d gamma at fixed tractor velocities (central differences).
 
     Args:
         u0: m/s.

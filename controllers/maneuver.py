@@ -48,7 +48,7 @@ class Segment:
 
     @property
     def length(self) -> float:
-        """m."""
+        """M."""
         return float(np.sum(np.hypot(*np.diff(self.points, axis=0).T)))
 
 
@@ -122,7 +122,7 @@ class Maneuver:
     def __post_init__(self):
         if not self.segments:
             raise ValueError("a manoeuvre needs at least one segment")
-        for i, (a, b) in enumerate(zip(self.segments, self.segments[1:])):
+        for i, (a, b) in enumerate(zip(self.segments[:-1], self.segments[1:], strict=True)):
             gap = float(np.hypot(*(b.points[0] - a.points[-1])))
             if gap > JOIN_TOLERANCE:
                 raise ValueError(f"segment {i + 1} starts {gap:.3f} m from the end of segment "

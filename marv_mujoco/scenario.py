@@ -29,19 +29,19 @@ import tomli_w
 
 from marv_mujoco import log
 from marv_mujoco.actuation import ActuatorLimits
-from marv_mujoco.controllers import chain, formation
+from marv_mujoco.controllers import chain, formation, interface, maneuver
 from marv_mujoco.controllers.params import (
     DEG,
     Ablation,
     AvoidanceDesign,
-    CuspDesign,
-    ForwardLaw,
-    LqDesign,
     BebopModel,
     ControllerParams,
+    CuspDesign,
     FormationGains,
     FormationShape,
+    ForwardLaw,
     GainAdjustment,
+    LqDesign,
     MarvGeometry,
     Obstacle,
     PioneerCompensatorGains,
@@ -49,7 +49,6 @@ from marv_mujoco.controllers.params import (
     PotentialParams,
     UavGains,
 )
-from marv_mujoco.controllers import interface, maneuver
 from marv_mujoco.controllers.paths import CirclePath, LinePath, figure_eight_path, polyline_path
 from marv_mujoco.disturbances import FrictionPatch, GroundSpec, WindSpec
 from marv_mujoco.models import robots
