@@ -177,13 +177,15 @@ class PathSpec:
 class InitialSpec:
     """Initial poses.
 
-    The PoI starts on the path at arc length `path_s`, the chain straight and
-    aligned with the path so that reversing moves it in the direction of V_e,
-    plus `gamma` offsets; the UAV starts hovering at its formation point.
+    The reference element (the PoI reversing, the tractor's axle midpoint
+    driving forward) starts on the path at arc length `path_s`, the chain
+    aligned with the path so that it travels in the direction of V_e, bent by
+    `gamma`; the UAV starts hovering at its formation point.
 
     Attributes:
-        path_s: m, arc length of the PoI's start.
-        lateral_offset: m, PoI start offset to the left of the path.
+        path_s: m, arc length (manoeuvre progress on a segments path) of the
+            reference element's start.
+        lateral_offset: m, the reference element's start offset to the left of the path.
         heading_offset: rad, added to the chain's heading.
         gamma: (N,) initial hitch angles, rad (empty: straight).
     """
@@ -543,17 +545,23 @@ def _initial_chain(path, init: InitialSpec, ctrl: ControllerParams):
     geom = ctrl.geometry
     pt = path.at(init.path_s)
     nx, ny = -math.sin(pt.phi), math.cos(pt.phi)
-    poi = np.array([pt.x + init.lateral_offset * nx, pt.y + init.lateral_offset * ny])
+    ref = np.array([pt.x + init.lateral_offset * nx, pt.y + init.lateral_offset * ny])
     # The chain faces increasing s: V_e < 0 reverses it along the path, V_e > 0
-    # drives it forward.
-    psi_n = math.remainder(pt.phi + init.heading_offset, 2 * math.pi)
+    # drives it forward. The reference element starts on the path: the PoI
+    # reversing, the tractor's axle forward.
+    heading = math.remainder(pt.phi + init.heading_offset, 2 * math.pi)
     gamma = np.asarray(init.gamma if init.gamma else (0.0,) * geom.n_trailers, float)
-    p, psi = chain.place_by_poi(poi, psi_n, gamma, geom)
     travel = ctrl.path_speed * (path.direction_at(init.path_s) if hasattr(path, "direction_at")
                                 else 1)
-    q = formation.desired_formation(poi[0], poi[1], pt.phi, travel, ctrl.shape)
+    if travel > 0:
+        psi = chain.headings(heading, gamma)
+        p, yaw = ref, float(psi[0])
+    else:
+        p, psi = chain.place_by_poi(ref, heading, gamma, geom)
+        yaw = heading
+    q = formation.desired_formation(ref[0], ref[1], pt.phi, travel, ctrl.shape)
     uav_pos = formation.inverse_transform(q)[3:]  # the UAV on its formation point
-    return np.array([p[0], p[1], psi[0]]), gamma, uav_pos, float(psi_n)
+    return np.array([p[0], p[1], psi[0]]), gamma, uav_pos, yaw
 
 
 def initial_conditions(sc: Scenario):
