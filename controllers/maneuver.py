@@ -13,9 +13,9 @@ Progress along the manoeuvre is one arc length from 0 to ``length``: the
 legs' lengths laid end to end, each counted in its travel direction. The
 runner and the judge see the manoeuvre as an open path of that length.
 
-The speed profile (``params.CuspDesign``): |v| <= min(|V_e|, v_c + a t_leg,
-sqrt(v_c^2 + 2 a d)), with t_leg the time since the leg began and d the
-distance left on it; v_c = a T_s / 2.
+The speed profile (``params.CuspDesign``, ``speed_limit``) ramps at a from the
+creep speed v_c = a T_s / 2 at a leg's start, up to |V_e|, and down to v_c
+where the leg ends.
 """
 
 from __future__ import annotations
@@ -29,7 +29,9 @@ from . import chain, paths
 
 FORWARD, BACKWARD = "forward", "backward"
 JOIN_TOLERANCE = 1e-3  # m: a segment must start where the one before it ends
-ARC_STEP = 0.01  # m between the samples of an arc
+# m between samples: the polyline's closest-point search looks at segments whose
+# midpoints lie near the last one, so no sample spacing may approach its window.
+ARC_STEP = 0.01
 
 
 @dataclass(frozen=True)
@@ -52,9 +54,19 @@ class Segment:
         return float(np.sum(np.hypot(*np.diff(self.points, axis=0).T)))
 
 
+def _densify(points) -> np.ndarray:
+    """The polyline through `points` with samples at most ARC_STEP apart."""
+    pts = np.asarray(points, float)
+    out = [pts[:1]]
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        n = max(1, int(math.ceil(math.dist(a, b) / ARC_STEP)))
+        out.append(a + np.outer(np.arange(1, n + 1) / n, b - a))
+    return np.vstack(out)
+
+
 def line_segment(start, end, direction: str) -> Segment:
     """A straight segment from `start` to `end` (m, world)."""
-    return Segment(np.array([start, end], float), direction, "line")
+    return Segment(_densify([start, end]), direction, "line")
 
 
 def arc_segment(center, radius: float, start_angle: float, sweep: float,
@@ -76,7 +88,7 @@ def arc_segment(center, radius: float, start_angle: float, sweep: float,
 
 def polyline_segment(waypoints, direction: str) -> Segment:
     """A polyline through `waypoints` (m, world), in travel order."""
-    return Segment(np.asarray(waypoints, float), direction, "polyline")
+    return Segment(_densify(waypoints), direction, "polyline")
 
 
 @dataclass(frozen=True)
@@ -197,24 +209,34 @@ class Maneuver:
         return np.minimum(idx, len(self.segments) - 1)
 
 
-def speed_limit(speed: float, elapsed: float, remaining: float, design,
+def speed_limit(speed: float, last: float, remaining: float, design,
                 sample_time: float) -> float:
-    """|v| allowed on a leg: the cusp ramps of ``params.CuspDesign``.
+    """|v| for this period on a leg: the cusp ramps of ``params.CuspDesign``.
+
+    The speed changes by at most a T_s per period, and brakes so that it is
+    down to the creep speed v_c = a T_s / 2 when the leg's reference element
+    reaches the switch distance d_s: with d the distance left, and looking one
+    period ahead, |v| <= sqrt(v_c^2 + 2 a (d - d_s - |v_last| T_s)).
 
     Args:
         speed: |V_e|, m/s, the cruise speed.
-        elapsed: s since the leg began.
-        remaining: m left to the leg's end (inf for the open end of a path).
+        last: |v| of the last period on this leg, m/s (0 at its start: the leg
+            then starts at v_c, and the step from -v_c to +v_c is a T_s).
+        remaining: m left to the leg's end.
         design: a ``params.CuspDesign``.
         sample_time: T_s, s.
 
     Returns:
-        m/s, > 0.
+        m/s, >= v_c.
     """
     a = design.acceleration
-    creep = 0.5 * a * sample_time
-    return min(speed, creep + a * max(elapsed, 0.0),
-               math.sqrt(creep * creep + 2.0 * a * max(remaining, 0.0)))
+    step = a * sample_time
+    creep = 0.5 * step
+    room = max(remaining - design.switch_distance - last * sample_time, 0.0)
+    target = min(speed, math.sqrt(creep * creep + 2.0 * a * room))
+    if last <= 0.0:
+        return min(target, creep)
+    return max(creep, min(max(target, last - step), last + step))
 
 
 @dataclass(frozen=True)
@@ -223,12 +245,12 @@ class ManeuverMemory:
 
     Attributes:
         leg: index of the leg being driven.
-        leg_start: s, when it began (None before the first period).
+        speed: |v| of the last period, m/s (0 before the leg's first).
         inner: the memory of the law driving the leg (``stack.ControllerMemory``).
     """
 
     leg: int
-    leg_start: float | None
+    speed: float
     inner: object
 
 
@@ -244,7 +266,7 @@ def start_memory(man: Maneuver, progress: float | None, inner) -> ManeuverMemory
     s = 0.0 if progress is None else progress
     i = man.leg_at(s)
     leg = man.legs[i]
-    return ManeuverMemory(i, None, replace(inner, path_s=leg.local(s - leg.start)))
+    return ManeuverMemory(i, 0.0, replace(inner, path_s=leg.local(s - leg.start)))
 
 
 def drive(state, memory: ManeuverMemory, cfg, backward_law, forward_law):
@@ -263,22 +285,24 @@ def drive(state, memory: ManeuverMemory, cfg, backward_law, forward_law):
         ``memory`` a :class:`ManeuverMemory`.
     """
     man, P = cfg.path, cfg.params
-    i, inner = memory.leg, memory.inner
-    start = state.t if memory.leg_start is None else memory.leg_start
+    i, inner, last = memory.leg, memory.inner, memory.speed
     m = state.marv
     leg = man.legs[i]
     ref = _reference_point(m, leg.sign, P.geometry)
     remaining = leg.length - leg.progress(leg.path.closest(*ref, inner.path_s).s)
     if remaining <= P.cusp.switch_distance and i + 1 < len(man.legs):
-        i, start = i + 1, state.t
+        i, last = i + 1, 0.0
         leg = man.legs[i]
-        inner = replace(inner, path_s=leg.local(0.0), side=0, dominant=-1)
-        remaining = leg.length
-    v = speed_limit(abs(P.path_speed), state.t - start, remaining, P.cusp, P.sample_time)
+        # The reference element changes at a cusp, and the new one lies anywhere
+        # along the new leg (the PoI ~ the chain's length in): search it all.
+        inner = replace(inner, path_s=None, side=0, dominant=-1)
+        ref = _reference_point(m, leg.sign, P.geometry)
+        remaining = leg.length - leg.progress(leg.path.closest(*ref, None).s)
+    v = speed_limit(abs(P.path_speed), last, remaining, P.cusp, P.sample_time)
     law = forward_law if leg.sign > 0 else backward_law
     out = law(state, inner, cfg, path=leg.path, speed=leg.sign * v)
     return replace(out, path_s=leg.start + leg.progress(out.path_s),
-                   memory=ManeuverMemory(i, start, out.memory))
+                   memory=ManeuverMemory(i, v, out.memory))
 
 
 def _reference_point(m, sign: int, geom) -> tuple[float, float]:

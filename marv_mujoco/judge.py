@@ -15,12 +15,25 @@ from dataclasses import dataclass
 import numpy as np
 
 from marv_mujoco.backends.base import Contact
+from marv_mujoco.controllers import chain
 from marv_mujoco.controllers.chain import hitch_angles
 from marv_mujoco.controllers.state import Commands, SystemState
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
 
 END_TOLERANCE = 1e-6  # m of arc length from the end of an open path that counts as reaching it
+
+
+def goal_error(state: SystemState, geometry, run) -> tuple[float, float]:
+    """(distance, heading error) of the PoI's pose from ``run.goal``: m, rad (wrapped).
+
+    The heading is the last trailer's.
+    """
+    m = state.marv
+    psi = np.asarray(m.psi, float)
+    px, py = chain.poi_of(m.x0, m.y0, psi, geometry)
+    return (math.hypot(px - run.goal[0], py - run.goal[1]),
+            math.remainder(float(psi[-1]) - run.goal_heading, 2 * math.pi))
 
 
 @dataclass(frozen=True)
@@ -48,6 +61,7 @@ class Judge:
 
     def __init__(self, sc: Scenario, steps: int):
         self.run = sc.run
+        self.geometry = sc.controller.geometry
         self.speed = sc.controller.path_speed
         self.path = sc.path_geometry
         self.window = max(1, round(sc.run.stall_time / sc.controller.sample_time))
@@ -87,8 +101,9 @@ class Judge:
             self.first = self.first or verdict
             return None
         if verdict is None and self._at_end(path_s):
-            verdict = Verdict(RunStatus.COMPLETED,
-                              f"the PoI reached the end of the path at t = {state.t:.1f} s", True)
+            verdict = self._goal(state) if self.run.goal else Verdict(
+                RunStatus.COMPLETED, f"the {self._element()} reached the end of the path at "
+                f"t = {state.t:.1f} s", True)
         if verdict is not None and self.first is not None:
             status = self.first.status if verdict.status is RunStatus.COMPLETED \
                 else verdict.status
@@ -131,6 +146,23 @@ class Judge:
                                f"{need:.2f} m)", stop_stall)
         return None
 
+    def _goal(self, state: SystemState) -> Verdict:
+        """The verdict at the end of a path with a goal: reached or missed."""
+        run = self.run
+        pos, heading = goal_error(state, self.geometry, run)
+        ok = pos <= run.goal_tolerance and abs(heading) <= run.goal_heading_tolerance
+        what = "reached its goal" if ok else "missed its goal"
+        return Verdict(RunStatus.COMPLETED if ok else RunStatus.MISSED_GOAL,
+                       f"the PoI {what} at t = {state.t:.1f} s: {pos:.3f} m and "
+                       f"{abs(heading):.3f} rad off (tolerances {run.goal_tolerance:g} m, "
+                       f"{run.goal_heading_tolerance:g} rad)", True)
+
+    def _element(self) -> str:
+        """The element whose progress ends the path: the tractor's axle on a forward end."""
+        end = self.path.direction_at(self.path.length) if hasattr(self.path, "direction_at") \
+            else self.speed
+        return "tractor's axle" if end > 0 else "PoI"
+
     def _at_end(self, s: float) -> bool:
         if self.path.closed or not math.isfinite(self.path.length):
             return False
@@ -140,6 +172,9 @@ class Judge:
     def final(self, completed_reason: str) -> tuple[RunStatus, str]:
         """Status and reason of a run that went to its end without a stopping verdict."""
         if self.first is None:
+            if self.run.goal and not self.path.closed:
+                return RunStatus.MISSED_GOAL, (f"{completed_reason} before the PoI reached the "
+                                               "end of its path and its goal")
             return RunStatus.COMPLETED, completed_reason
         return self.first.status, (f"{self.first.reason}; the run went on "
                                    f"(run.stop_on = {list(self.run.stop_on)}) and "

@@ -214,6 +214,10 @@ class RunSpec:
         stall_time: s; the run has stalled when the PoI advanced less than
             stall_fraction |V_e| stall_time along the path in the last stall_time s.
         stall_fraction: of the distance V_e would have covered (dimensionless).
+        goal: (x, y), m, world: where the PoI must end the path (empty: no goal).
+        goal_heading: rad, world: the last trailer's heading at the goal.
+        goal_tolerance: m: the PoI's final distance from the goal that reaches it.
+        goal_heading_tolerance: rad: the final heading error that reaches it.
     """
 
     name: str = "scenario"
@@ -227,6 +231,10 @@ class RunSpec:
     stop_on: tuple[str, ...] = (RunStatus.COLLISION.value, RunStatus.STALLED.value)
     stall_time: float = 20.0
     stall_fraction: float = 0.1
+    goal: tuple[float, ...] = ()
+    goal_heading: float = 0.0
+    goal_tolerance: float = 0.15
+    goal_heading_tolerance: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -308,7 +316,7 @@ _CONTROL_KEYS = {"path_speed": float, "sample_time": float}
 # Fields that must be > 0, by table. Everything else only has to be finite.
 _POSITIVE = {
     "run": {"duration", "dt", "mujoco_timestep", "jackknife_limit", "divergence_path_error",
-            "stall_time"},
+            "stall_time", "goal_tolerance", "goal_heading_tolerance"},
     "path": {"radius", "half_width"},
     "marv": {"hitch_offsets", "trailer_lengths", "poi_offset"},
     "pioneer": set(),
@@ -640,6 +648,8 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
                    "any of < > : \" / \\ | ? *, not ending in '.' or ' ', and not '.', '..' or "
                    "a reserved device name (CON, NUL, COM1, ...): it names the output folder "
                    "runs/NAME on every platform")
+    if run.goal and len(run.goal) != 2:
+        raise _err(source, "run.goal", list(run.goal), "expected [x, y] (m), or no goal")
     if run.dt > 0.01:
         raise _err(source, "run.dt", run.dt, "must be <= 0.01 s (RK4 step)")
     if run.mujoco_timestep > 0.005:

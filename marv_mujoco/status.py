@@ -19,6 +19,7 @@ class RunStatus(Enum):
     DIVERGED = "diverged"
     COLLISION = "collision"
     STALLED = "stalled"
+    MISSED_GOAL = "missed_goal"
     INVALID = "invalid"
     ERROR = "error"
     INTERRUPTED = "interrupted"
@@ -45,6 +46,9 @@ MEANINGS = MappingProxyType({
     RunStatus.STALLED: "the PoI advanced less than run.stall_fraction of |V_e| run.stall_time "
                        "along the path in run.stall_time s; the run stops there if "
                        "run.stop_on has it",
+    RunStatus.MISSED_GOAL: "the scenario has a run.goal and the PoI ended its path outside "
+                           "run.goal_tolerance or run.goal_heading_tolerance of it, or the run "
+                           "ended before the path did",
     RunStatus.INVALID: "the scenario was refused before the run (a sweep's row)",
     RunStatus.ERROR: "the run raised an exception (a sweep's row; the reason says where)",
     RunStatus.INTERRUPTED: "Ctrl-C stopped the run; everything logged so far is kept",
@@ -68,7 +72,8 @@ class ExitCode(IntEnum):
 
 EXIT_MEANINGS = MappingProxyType({
     ExitCode.OK: "done; a run completed",
-    ExitCode.RUN_FAILED: "a run failed: jackknife, divergence, collision or stall (all its "
+    ExitCode.RUN_FAILED: "a run failed: jackknife, divergence, collision, stall or a missed "
+                         "goal (all its "
                          "files are written; status and reason say what happened and when)",
     ExitCode.BAD_INPUT: "bad input: one line names the file, the key or flag, the value and "
                         "what is allowed; nothing was written",
