@@ -25,8 +25,9 @@ HEADLINE_KEYS = ("status", "max_abs_gamma_deg", "min_poi_obstacle_distance_m",
 # Wall-clock measurements: they vary between identical runs.
 TIMING_KEYS = ("wall_time_s", "realtime_factor")
 # Labels and nested or per-episode entries: not one number per run.
-NON_SCALAR_KEYS = ("status", "reason", "scenario", "backend", "ablation", "figures",
-                   "collision_events", "path_error_after_avoidance_min_m", "perception")
+NON_SCALAR_KEYS = ("status", "reason", "scenario", "backend", "controller", "ablation",
+                   "figures", "collision_events", "path_error_after_avoidance_min_m",
+                   "perception", "segment_end_times_s", "segment_durations_s")
 # Compared pairwise between runs that differ in one swept key (sweep reports).
 PAIRED_KEYS = ("max_abs_gamma_deg", "path_error_rms_m", "path_error_max_m",
                "min_poi_obstacle_distance_m", "min_chain_obstacle_distance_m",
@@ -190,8 +191,10 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
         clearance = float((d - obs[None, :, 2]).min())
     else:  # no obstacle, or no row yet: nothing came near
         per_obs_center, clearance = np.full(len(obs), math.inf), math.inf
-    qt = log["q_tilde"]
-    episodes = avoidance_episodes(log["avoidance_active"])
+    # Signals a controller does not report are absent from its log, and their
+    # summaries are None (controllers.interface).
+    qt = log.get("q_tilde")
+    episodes = avoidance_episodes(log["avoidance_active"]) if "avoidance_active" in log else []
     recovered = []
     for i, (_s, e) in enumerate(episodes):
         nxt = episodes[i + 1][0] if i + 1 < len(episodes) else len(t)
@@ -217,14 +220,68 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
             "rho_m": _rms(qt[:, 3]),
             "alpha_deg": math.degrees(_rms(qt[:, 4])),
             "beta_deg": math.degrees(_rms(qt[:, 5])),
-        },
-        "avoidance_episodes": len(episodes),
-        "gain_adjust_fraction": float(np.mean(log["gain_adjust_active"])) if len(t) else 0.0,
+        } if qt is not None else {"rho_m": None, "alpha_deg": None, "beta_deg": None},
+        "avoidance_episodes": len(episodes) if "avoidance_active" in log else None,
+        "gain_adjust_fraction": (float(np.mean(log["gain_adjust_active"])) if len(t) else 0.0)
+        if "gain_adjust_active" in log else None,
         "max_abs_tractor_rate_command_rad_s": float(rate_cmd.max()) if len(t) else 0.0,
+        "tractor_rate_command_rms_rad_s": _rms(log["tractor_command"][:, 1]),
         "max_abs_tractor_speed_command_m_s": float(np.abs(log["tractor_command"][:, 0]).max())
         if len(t) else 0.0,
         **fault_fractions(log),
+        **goal_summary(log, sc),
+        **segment_summary(log, sc),
     }
+
+
+def goal_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
+    """The PoI's final pose against ``run.goal`` (empty without a goal).
+
+    Returns:
+        ``goal_position_error_m`` (m), ``goal_heading_error_rad`` (|wrapped|, the
+        last trailer's heading) and ``goal_reached`` (both within tolerance at
+        the end of the path, as the run's status says).
+    """
+    run = sc.run
+    if not run.goal or not len(log["t"]):
+        return {}
+    poi = log["poi"][-1]
+    pos = math.hypot(poi[0] - run.goal[0], poi[1] - run.goal[1])
+    head = abs(math.remainder(float(log["trailer_poses"][-1, -1, 2]) - run.goal_heading,
+                              2 * math.pi))
+    at_end = math.isclose(float(log["path_s"][-1]), sc.path_geometry.length, abs_tol=1e-6)
+    return {"goal_position_error_m": pos, "goal_heading_error_rad": head,
+            "goal_reached": bool(at_end and pos <= run.goal_tolerance
+                                 and head <= run.goal_heading_tolerance)}
+
+
+def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
+    """When the run passed the end of each segment of a manoeuvre (empty otherwise).
+
+    A segment is reached when the manoeuvre progress (``path_s``) first comes
+    within ``[cusp] switch_distance`` of its end: at a cusp the reference
+    element changes, so the progress jumps over the stretch of the next leg
+    behind the new element.
+
+    Returns:
+        ``segments_reached`` (how many, from the first), ``segment_end_times_s``
+        (s, one per segment reached) and ``segment_durations_s`` (s, each
+        reached segment's end minus the previous one's, or the start).
+    """
+    path = sc.path_geometry
+    if not hasattr(path, "segment_ends") or not len(log["t"]):
+        return {}
+    t, s = log["t"], log["path_s"]
+    tol = sc.controller.cusp.switch_distance
+    times = []
+    for end in path.segment_ends:
+        hit = np.nonzero(s >= end - tol)[0]
+        if not len(hit):
+            break
+        times.append(float(t[hit[0]]))
+    starts = [float(t[0]), *times[:-1]]
+    return {"segments_reached": len(times), "segment_end_times_s": times,
+            "segment_durations_s": [b - a for a, b in zip(starts, times, strict=True)]}
 
 
 REJECTION_REASONS = ("border", "marv_body", "size", "shape")  # log codes 1..4
@@ -330,6 +387,7 @@ def run_summary(result: RunResult, sc: Scenario, log: dict[str, np.ndarray] | No
         "realtime_factor": trajectory["sim_time_s"] / wall if wall > 0 else None,
         "scenario": sc.run.name,
         "backend": sc.run.backend,
+        "controller": sc.controller_spec.kind,
         "ablation": {k: getattr(sc.controller.ablation, k)
                      for k in ("gain_adjustment", "avoidance", "dynamic_compensation")},
         **contact_summary(log, sc.controller.sample_time),

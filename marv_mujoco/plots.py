@@ -135,9 +135,28 @@ def _fig_xy(log, path, path_xy, geometry, influence_radius, title) -> pathlib.Pa
     return _save(fig, path)
 
 
+def _not_reported(log, path, title, what: str) -> pathlib.Path:
+    """A figure that says which signals the run's controller does not report."""
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    ax.plot(log["t"], log["path_error"], color="0.3", lw=1.0, label="path error")
+    ax.set(xlabel="t (s)", ylabel="path error (m)", title=title or None)
+    ax.text(0.5, 0.5, f"this controller reports no {what}", transform=ax.transAxes,
+            ha="center", va="center", color="0.4")
+    _time_axis(ax, log["t"])
+    _legend(ax)
+    return _save(fig, path)
+
+
+def _avoidance(log) -> np.ndarray:
+    """avoidance_active, or all False for a controller that does not report it."""
+    return log["avoidance_active"] if "avoidance_active" in log else np.zeros(len(log["t"]), bool)
+
+
 def _fig_errors(log, path, title) -> pathlib.Path:
+    if "q_tilde" not in log:
+        return _not_reported(log, path, title, "formation errors")
     fig, (top, bot) = plt.subplots(2, 1, figsize=FIGSIZE, sharex=True)
-    t, q, avoid = log["t"], log["q_tilde"], log["avoidance_active"]
+    t, q, avoid = log["t"], log["q_tilde"], _avoidance(log)
     spans = _shade(top, t, avoid, AVOID_COLOR, "avoidance")
     _shade(bot, t, avoid, AVOID_COLOR, "avoidance")
     for i, name in enumerate("xyz"):
@@ -165,6 +184,8 @@ def _fig_errors(log, path, title) -> pathlib.Path:
 
 
 def _fig_gains(log, path, title) -> pathlib.Path:
+    if "gains" not in log or "gain_adjust_active" not in log:
+        return _not_reported(log, path, title, "gains")
     fig, (top, bot) = plt.subplots(2, 1, figsize=FIGSIZE, sharex=True)
     t, g = log["t"], log["gains"]
     for ax in (top, bot):
@@ -189,7 +210,7 @@ def _fig_gains(log, path, title) -> pathlib.Path:
 def _fig_gamma(log, path, limit_deg, title) -> pathlib.Path:
     fig, ax = plt.subplots(figsize=FIGSIZE)
     t, gamma = log["t"], np.degrees(np.asarray(log["gamma"], float))
-    spans = _shade(ax, t, log["avoidance_active"], AVOID_COLOR, "avoidance")
+    spans = _shade(ax, t, _avoidance(log), AVOID_COLOR, "avoidance")
     lines = [ax.plot(t, gamma[:, i], color=COLORS[i % len(COLORS)],
                      label=rf"$\gamma_{{{i + 1}}}$")[0] for i in range(gamma.shape[1])]
     for sign in (1, -1):

@@ -61,9 +61,11 @@ def scene_for(sc: Scenario):
 def _status_text(log: dict, k: int, t: float) -> str:
     g = np.degrees(log["gamma"][k])
     gam = "  ".join(f"gamma{i + 1} {v:+6.1f} deg" for i, v in enumerate(g))
-    av = "ON " if log["avoidance_active"][k] else "off"
-    ga = "ON " if log["gain_adjust_active"][k] else "off"
-    return f"t {t:6.1f} s   {gam}   avoidance {av}  gain adj. {ga}"
+    text = f"t {t:6.1f} s   {gam}"
+    for key, label in (("avoidance_active", "avoidance"), ("gain_adjust_active", "gain adj.")):
+        if key in log:  # a controller that does not report it shows nothing
+            text += f"   {label} {'ON ' if log[key][k] else 'off'}"
+    return text
 
 
 def _chase_views(sc: Scenario, log: dict, times: np.ndarray, opts: VideoOptions) -> list[View]:
@@ -125,7 +127,8 @@ def frame_specs(sc: Scenario, log: dict, opts: VideoOptions, layout: Layout) -> 
         lo = int(np.searchsorted(t_log, t - opts.trail))
         idx = list(range(lo, k + 1, step)) + [k]
         poi_tr = np.column_stack([log["poi"][idx, :2], np.full(len(idx), 0.01)])
-        ov = Overlay(interpolate(log["desired_point"], t_log, t), poi_tr, log["uav_pos"][idx],
+        desired = interpolate(log["desired_point"], t_log, t) if "desired_point" in log else None
+        ov = Overlay(desired, poi_tr, log["uav_pos"][idx],
                      _status_text(log, k, t), *seen(k), sc.perception.obstacle_height)
         yield FrameSpec(float(t), interpolate(track, t_log, t, layout.quat_slices), views[f], ov)
 

@@ -44,7 +44,8 @@ class Overlay:
     """Per-frame marks drawn into the scene.
 
     Attributes:
-        desired_point: (2,) m, the path point the formation is steered to.
+        desired_point: (2,) m, the path point the formation is steered to (None: the
+            controller reports none).
         poi_trail: (K, 3) m, recent PoI positions.
         uav_trail: (K, 3) m, recent UAV positions.
         text: status line, top left.
@@ -55,7 +56,7 @@ class Overlay:
         top: m, the obstacles' top height (where detections and tracks are drawn).
     """
 
-    desired_point: np.ndarray
+    desired_point: np.ndarray | None
     poi_trail: np.ndarray
     uav_trail: np.ndarray
     text: str
@@ -208,8 +209,9 @@ class FrameRenderer:
                                self.scn)
         if overlay is not None and not self.segmentation:
             p = overlay.desired_point
-            _add_geom(self.scn, mujoco.mjtGeom.mjGEOM_SPHERE, (0.045, 0, 0), (p[0], p[1], 0.045),
-                      (0.1, 0.8, 0.2, 0.9))
+            if p is not None:  # None: the controller reports no desired point
+                _add_geom(self.scn, mujoco.mjtGeom.mjGEOM_SPHERE, (0.045, 0, 0),
+                          (p[0], p[1], 0.045), (0.1, 0.8, 0.2, 0.9))
             _add_trail(self.scn, overlay.poi_trail, (0.15, 0.35, 0.95, 1.0), 3.0)
             _add_trail(self.scn, overlay.uav_trail, (1.0, 0.55, 0.1, 1.0), 3.0)
             for tx, ty, tr, confirmed in overlay.tracks:
