@@ -13,14 +13,11 @@ A controller is an object with
 
 ``config`` is ``stack.ControllerConfig`` (parameters, path, obstacles, hull);
 ``state`` is ``state.SystemState``. The scenario names a controller with
-``[controller] kind``: a built-in name of :data:`BUILTIN` or an import path
-``package.module:Class``; :func:`load` resolves either. This module imports no
-simulator.
+``[controller] kind``, which ``marv_mujoco.controller_kinds`` resolves.
 """
 
 from __future__ import annotations
 
-import importlib
 from typing import Any, Protocol, runtime_checkable
 
 # Output attributes the log knows, with their meaning (the log's keys of the same name
@@ -31,12 +28,6 @@ SIGNALS = frozenset({
     "poi_velocity_ref", "trailer_ref", "tractor_kinematic_ref", "uav_velocity_ref",
     "chain_weight",
 })
-
-BUILTIN = {
-    "paper": "marv_mujoco.controllers.paper:PaperController",
-    "lq": "marv_mujoco.controllers.lq:LqController",
-}
-
 
 @runtime_checkable
 class Controller(Protocol):
@@ -54,26 +45,6 @@ class Controller(Protocol):
 
 class ControllerLoadError(ValueError):
     """A controller kind that cannot be loaded (the message says which and why, in one line)."""
-
-
-def _import(kind: str):
-    module_name, _, attr = kind.partition(":")
-    if not module_name or not attr:
-        raise ControllerLoadError(
-            f"controller kind {kind!r}: expected one of {', '.join(sorted(BUILTIN))} or an "
-            "import path package.module:Class")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise ControllerLoadError(f"controller kind {kind!r}: cannot import module "
-                                  f"{module_name!r} ({exc})") from None
-    obj = module
-    for part in attr.split("."):
-        if not hasattr(obj, part):
-            raise ControllerLoadError(f"controller kind {kind!r}: module {module_name!r} "
-                                      f"has no attribute {attr!r}")
-        obj = getattr(obj, part)
-    return obj
 
 
 def check(controller) -> None:
@@ -94,27 +65,3 @@ def check(controller) -> None:
         raise ControllerLoadError(f"controller {what}: unknown signals "
                                   f"{', '.join(sorted(unknown))}; allowed: "
                                   + ", ".join(sorted(SIGNALS)))
-
-
-def load(kind: str):
-    """A controller instance for a scenario's ``[controller] kind``.
-
-    Args:
-        kind: a name of :data:`BUILTIN`, or ``package.module:Class`` (the class is
-            instantiated without arguments; it reads its parameters from the config).
-
-    Returns:
-        The controller.
-
-    Raises:
-        ControllerLoadError: an unknown name, a module that does not import, a
-            missing class, or a class that does not satisfy the protocol.
-    """
-    factory = _import(BUILTIN.get(kind, kind))
-    try:
-        controller = factory() if isinstance(factory, type) else factory
-    except Exception as exc:  # noqa: BLE001 - a user's constructor: report it in one line
-        raise ControllerLoadError(f"controller kind {kind!r}: constructing it failed: "
-                                  f"{type(exc).__name__}: {exc}") from None
-    check(controller)
-    return controller

@@ -261,7 +261,9 @@ class LqDesign:
         q_lateral: 1/m^2, weight of the PoI's lateral path error.
         q_heading: 1/rad^2, weight of the last trailer's heading error.
         q_gamma: 1/rad^2, weight of every hitch angle's deviation.
-        r_rate: s^2/rad^2, weight of the tractor's yaw-rate deviation.
+        r_curvature: m^2, weight of the deviation of the tractor's curvature
+            w_0 / |u_0| (the LQ is posed per metre of path, so its gains do not
+            depend on the speed).
         curvatures: how many curvatures the gains are scheduled on, evenly
             over [-kappa_max, kappa_max] (odd, so the line is one of them).
     """
@@ -269,7 +271,7 @@ class LqDesign:
     q_lateral: float = 4.0
     q_heading: float = 1.0
     q_gamma: float = 1.0
-    r_rate: float = 1.0
+    r_curvature: float = 1.0
     curvatures: int = 21
 
 

@@ -13,10 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marv_mujoco import controller_kinds
 from marv_mujoco.actuation import CommandChannel
 from marv_mujoco.backends import BackendDivergedError, KinematicBackend
 from marv_mujoco.backends.kinematic import Bodies
-from marv_mujoco.controllers import ControllerConfig, chain, interface
+from marv_mujoco.controllers import ControllerConfig, chain
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
@@ -117,7 +118,7 @@ class Plant:
         self.backend = make_backend(sc) if backend is None else backend
         seed = sc.run.seed
         self.believed = believed_obstacles(sc.sensing, sc.obstacles, seed)
-        self.controller = interface.load(sc.controller_spec.kind)
+        self.controller = controller_kinds.load(sc.controller_spec.kind)
         self.config = ControllerConfig(sc.controller, sc.path_geometry, self.believed,
                                        robots.chain_hull(sc.controller.geometry.n_trailers),
                                        sc.initial.path_s)

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-from marv_mujoco import log
+from marv_mujoco import controller_kinds, log
 from marv_mujoco.actuation import ActuatorLimits
 from marv_mujoco.controllers import chain, formation, interface, maneuver
 from marv_mujoco.controllers.params import (
@@ -331,7 +331,7 @@ _POSITIVE = {
     "uav": {"Kd", "yaw_gain"},
     "forward": {"lookahead", "gain"},
     "cusp": {"acceleration", "switch_distance"},
-    "lq": {"q_lateral", "q_heading", "q_gamma", "r_rate", "curvatures"},
+    "lq": {"q_lateral", "q_heading", "q_gamma", "r_curvature", "curvatures"},
     "segments": {"radius"},
     "control": {"sample_time"},
     "obstacles": {"radius", "height"},
@@ -608,7 +608,7 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
         parts[table] = _build(source, table, cls, data[table], table)
     if "controller" in parts:
         try:
-            interface.load(parts["controller"].kind)
+            controller_kinds.load(parts["controller"].kind)
         except interface.ControllerLoadError as exc:
             raise _err(source, "controller.kind", parts["controller"].kind, str(exc)) from None
     if "sensing" in parts:
