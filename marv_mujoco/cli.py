@@ -90,6 +90,12 @@ def _force_arg(p) -> None:
                    help="overwrite an existing output folder or video file")
 
 
+def _controller_arg(p) -> None:
+    p.add_argument("--controller", default=None, metavar="KIND",
+                   help='override controller.kind: "paper", "lq" or package.module:Class '
+                        "(docs/controllers.md)")
+
+
 def _studies() -> list[str]:
     from importlib import resources
 
@@ -116,6 +122,7 @@ def _build_parser() -> argparse.ArgumentParser:
     r.add_argument("--obstacles", choices=("oracle", "perceived"), default=None,
                    help="what the controller avoids: the scenario's obstacles, or only those "
                         "the UAV's camera has confirmed (turns [perception] on)")
+    _controller_arg(r)
     r.add_argument("--no-dynamic-compensation", action="store_true",
                    help="ablate eqs. (26)-(30) and (34)")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
@@ -146,6 +153,7 @@ def _build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", type=Path, default=None,
                    help="output folder (default runs/compare-NAME)")
     c.add_argument("--duration", type=float, default=None, help="override run.duration, s")
+    _controller_arg(c)
     _force_arg(c)
 
     for name, help_ in (("sweep", "run a sweep file (grid, random samples, repetitions)"),
@@ -183,6 +191,9 @@ def _scenario(args) -> scn.Scenario:
     if args.duration is not None:
         settings["run.duration"] = args.duration
         flags.append("--duration")
+    if getattr(args, "controller", None):
+        settings["controller.kind"] = args.controller
+        flags.append("--controller")
     if getattr(args, "elements", None):
         settings["avoidance.elements"] = args.elements
         flags.append("--elements")
