@@ -215,6 +215,7 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
         "laps": progress / path_length if math.isfinite(path_length) else None,
         "path_error_rms_m": _rms(log["path_error"]),
         "path_error_max_m": float(log["path_error"].max()) if len(t) else 0.0,
+        "path_error_final_m": float(log["path_error"][-1]) if len(t) else None,
         "path_error_after_avoidance_min_m": recovered,
         "formation_shape_error_rms": {
             "rho_m": _rms(qt[:, 3]),

@@ -19,7 +19,7 @@ import numpy as np
 from marv_mujoco import scenario as scn
 from marv_mujoco.controllers.params import MarvGeometry
 
-from .spec import N_TRAILERS_KEY, Distribution, SweepSpec, canonical
+from .spec import BASE_KEY, N_TRAILERS_KEY, Distribution, SweepSpec, canonical
 
 
 @dataclass(frozen=True)
@@ -112,8 +112,10 @@ def expand(spec: SweepSpec) -> list[Job]:
                                                 range(spec.repetitions)):
         values = tuple(point) + tuple(sample)
         seed = spec.seed + rep
-        doc = copy.deepcopy(spec.base_doc)
-        ordered = sorted([*spec.fixed, *values], key=lambda kv: kv[0] != N_TRAILERS_KEY)
+        base = dict(values).get(BASE_KEY)
+        doc = copy.deepcopy(spec.base_doc if base is None else spec.base_docs[base])
+        ordered = sorted([kv for kv in (*spec.fixed, *values) if kv[0] != BASE_KEY],
+                         key=lambda kv: kv[0] != N_TRAILERS_KEY)
         for k, v in ordered:
             apply(doc, k, v)
         doc.setdefault("run", {})["seed"] = seed

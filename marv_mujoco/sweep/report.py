@@ -186,10 +186,12 @@ def write_report(spec: SweepSpec, rows: list[dict], out: Path) -> Path:
     ok = sum(bool(r.get("success")) for r in rows)
     statuses = Counter(r["status"] for r in rows)
     md = [f"# Sweep `{spec.name}`", "",
-          f"Base scenario `{spec.base.name}`; {n} runs; "
+          (f"Base scenarios {', '.join(f'`{b}`' for b in spec.base_docs)}; "
+           if len(spec.base_docs) > 1 else f"Base scenario `{spec.base.name}`; ") + f"{n} runs; "
           f"{spec.repetitions} repetition(s) per point, seeds {spec.seed}.."
           f"{spec.seed + spec.repetitions - 1}.", "",
-          f"**Success** (status completed: no jackknife, divergence, collision or stall): "
+          f"**Success** (status completed: no jackknife, divergence, collision, stall or missed "
+          "goal): "
           f"{_pct(ok, n)} (95 % Wilson interval).", "",
           "Status: " + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())), ""]
     if spec.fixed:

@@ -4,7 +4,8 @@ A sweep file (TOML)::
 
     [sweep]
     name = "speed-vs-gain"      # default: the file's stem
-    base = "paper-circle"       # built-in scenario or a path relative to this file
+    base = "paper-circle"       # built-in scenario or a path relative to this file;
+                                # a list of them is swept as the first grid key "sweep.base"
     repetitions = 2             # runs per point, with seeds seed, seed + 1, ...
     seed = 0                    # seed of the random samples and of the first repetition
     samples = 8                 # random draws of [random] (needs [random])
@@ -33,7 +34,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -41,6 +42,7 @@ from typing import Any
 from marv_mujoco import scenario as scn
 
 N_TRAILERS_KEY = "marv.n_trailers"
+BASE_KEY = "sweep.base"  # the grid key of a list of base scenarios
 MAX_JOBS = 100_000  # runs of one sweep: every job is built before the first runs
 MAX_TRAILERS = 8
 _DISTRIBUTIONS = ("uniform", "normal", "integers", "choice")
@@ -86,8 +88,8 @@ class SweepSpec:
 
     Attributes:
         name: the sweep's name (used for the output folder).
-        base: path of the base scenario file.
-        base_doc: the base scenario as parsed TOML.
+        base: path of the (first) base scenario file.
+        base_doc: the (first) base scenario as parsed TOML.
         fixed: (key, value) overrides applied to every run.
         grid: (key, values) in file order.
         random: (key, distribution) in file order.
@@ -96,6 +98,8 @@ class SweepSpec:
         seed: seed of the draws; repetition r runs with run.seed = seed + r.
         keep_outputs: write each run's own folder.
         source: the sweep file's path, for messages.
+        base_docs: every base by its name in the file (one entry unless
+            ``base`` is a list, which is then the grid key ``sweep.base``).
     """
 
     name: str
@@ -109,6 +113,7 @@ class SweepSpec:
     seed: int
     keep_outputs: bool
     source: str
+    base_docs: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
 
     @property
     def swept_keys(self) -> tuple[str, ...]:
@@ -231,20 +236,27 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
     for k, v in head.items():
         if k not in known:
             raise _err(source, f"sweep.{k}", v, "unknown key; allowed: " + ", ".join(sorted(known)))
-    base_name = head.get("base", "paper-circle")
-    if not isinstance(base_name, str):
-        raise _err(source, "sweep.base", base_name, "expected a scenario name or path")
-    base = scn.scenario_path(base_name)
-    if base_name not in scn.BUILTIN and not base.is_absolute():
-        base = base_dir / base
-    if not base.exists() and not base.is_symlink():
-        raise _err(source, "sweep.base", base_name,
-                   "no such scenario file; built-in: " + ", ".join(scn.BUILTIN))
-    try:
-        base_doc = scn.read_toml(base, "scenario")
-    except scn.ScenarioError as exc:
-        raise _err(source, "sweep.base", base_name, str(exc)) from None
-    scn.parse(base_doc, str(base))  # the base itself must be valid
+    names = head.get("base", "paper-circle")
+    listed = isinstance(names, list)
+    if listed and (not names or len(set(map(str, names))) != len(names)):
+        raise _err(source, "sweep.base", names, "expected a non-empty list of distinct scenarios")
+    bases = {}
+    for base_name in names if listed else [names]:
+        if not isinstance(base_name, str):
+            raise _err(source, "sweep.base", base_name, "expected a scenario name or path")
+        base = scn.scenario_path(base_name)
+        if base_name not in scn.BUILTIN and not base.is_absolute():
+            base = base_dir / base
+        if not base.exists() and not base.is_symlink():
+            raise _err(source, "sweep.base", base_name,
+                       "no such scenario file; built-in: " + ", ".join(scn.BUILTIN))
+        try:
+            base_doc = scn.read_toml(base, "scenario")
+        except scn.ScenarioError as exc:
+            raise _err(source, "sweep.base", base_name, str(exc)) from None
+        scn.parse(base_doc, str(base))  # the base itself must be valid
+        bases[base_name] = (base, base_doc)
+    base, base_doc = next(iter(bases.values()))
     reps = _int(source, "sweep.repetitions", head.get("repetitions", 1), 1)
     seed = _int(source, "sweep.seed", head.get("seed", 0), 0)
     samples = _int(source, "sweep.samples", head.get("samples", 0), 0)
@@ -255,12 +267,16 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
     if not isinstance(name, str) or not re.fullmatch(r"[\w.-]+", name):
         raise _err(source, "sweep.name", name, "expected letters, digits, '.', '_' or '-'")
 
+    def typed(where: str, k: str) -> str:  # a key must exist in every base
+        types = [key_type(source, where, k, d) for _b, d in bases.values()]
+        return types[0]
+
     fixed = []
     for k, v in _table(source, doc, "set").items():
-        fixed.append((k, check_value(source, "set", k, v, key_type(source, "set", k, base_doc))))
-    grid = []
+        fixed.append((k, check_value(source, "set", k, v, typed("set", k))))
+    grid = [(BASE_KEY, tuple(bases))] if listed else []
     for k, vals in _table(source, doc, "grid").items():
-        t = key_type(source, "grid", k, base_doc)
+        t = typed("grid", k)
         if not isinstance(vals, list):
             raise _err(source, f"grid.{k}", vals, "expected a list of values")
         if not vals:
@@ -268,7 +284,7 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
         grid.append((k, tuple(check_value(source, "grid", k, v, t) for v in vals)))
     rand = []
     for k, raw in _table(source, doc, "random").items():
-        rand.append((k, _distribution(source, k, raw, key_type(source, "random", k, base_doc))))
+        rand.append((k, _distribution(source, k, raw, typed("random", k))))
     # Two spellings of one key (an alias, or rad and _deg) are one key.
     spelled = [k for k, _ in fixed] + [k for k, _ in grid] + [k for k, _ in rand]
     seen: dict[str, str] = {}
@@ -279,14 +295,15 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
             raise _err(source, k, None, f"set more than once{also}: give each key once, in one "
                        "of [set], [grid], [random]")
         seen[identity(k)] = k
-    if "grid" in doc and not grid:
+    if "grid" in doc and len(grid) == listed:
         raise _err(source, "grid", {}, "empty grid: name at least one key")
     if rand and samples < 1:
         raise _err(source, "sweep.samples", samples, "must be >= 1 when [random] is given")
     if samples and not rand:
         raise _err(source, "sweep.samples", samples, "needs a [random] table to draw from")
     spec = SweepSpec(name, base, base_doc, tuple(fixed), tuple(grid), tuple(rand), samples,
-                     reps, seed, keep, source)
+                     reps, seed, keep, source,
+                     MappingProxyType({k: d for k, (_b, d) in bases.items()}))
     _check_size(spec, "sweep")
     return spec
 
