@@ -57,7 +57,7 @@ def check(controller) -> None:
     missing = [a for a in ("name", "signals", "reset", "step") if not hasattr(controller, a)]
     if missing:
         raise ControllerLoadError(f"controller {what} does not satisfy the protocol: missing "
-                                  + ", ".join(missing) + " (see docs/controllers.md)")
+                                  + ", ".join(missing) + " (see docs/control-interface.md)")
     if not callable(controller.reset) or not callable(controller.step):
         raise ControllerLoadError(f"controller {what}: reset and step must be methods")
     unknown = set(controller.signals) - SIGNALS

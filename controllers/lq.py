@@ -158,8 +158,8 @@ def care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarr
     Re(lambda) < 0, stacked [X1; X2], give P = X2 X1^-1.
 
     Raises:
-        ValueError: (A, B) not stabilisable (the Hamiltonian has eigenvalues on
-            the imaginary axis).
+        ValueError: no stabilising solution: the Hamiltonian has eigenvalues on
+            the imaginary axis, or (A, B) is not stabilisable.
     """
     n = A.shape[0]
     Rinv = np.linalg.inv(R)
@@ -169,6 +169,8 @@ def care(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarr
     if np.count_nonzero(stable) != n or np.min(np.abs(lam.real)) < 1e-12:
         raise ValueError("the Hamiltonian has eigenvalues on the imaginary axis")
     X = vec[:, stable]
+    if np.linalg.cond(X[:n]) > 1e12:  # an unstable mode the input cannot reach
+        raise ValueError("(A, B) is not stabilisable: no stabilising Riccati solution")
     P = np.real(X[n:] @ np.linalg.inv(X[:n]))
     return 0.5 * (P + P.T)
 

@@ -210,13 +210,14 @@ class Maneuver:
 
 
 def speed_limit(speed: float, last: float, remaining: float, design,
-                sample_time: float) -> float:
+                sample_time: float, final: bool = False) -> float:
     """|v| for this period on a leg: the cusp ramps of ``params.CuspDesign``.
 
     The speed changes by at most a T_s per period, and brakes so that it is
     down to the creep speed v_c = a T_s / 2 when the leg's reference element
-    reaches the switch distance d_s: with d the distance left, and looking one
-    period ahead, |v| <= sqrt(v_c^2 + 2 a (d - d_s - |v_last| T_s)).
+    reaches the switch distance d_s (the path's end itself on the last leg):
+    with d the distance left, and looking one period ahead,
+    |v| <= sqrt(v_c^2 + 2 a (d - d_s - |v_last| T_s)).
 
     Args:
         speed: |V_e|, m/s, the cruise speed.
@@ -225,6 +226,7 @@ def speed_limit(speed: float, last: float, remaining: float, design,
         remaining: m left to the leg's end.
         design: a ``params.CuspDesign``.
         sample_time: T_s, s.
+        final: the last leg, which ends at the path's end rather than at a cusp.
 
     Returns:
         m/s, >= v_c.
@@ -232,7 +234,8 @@ def speed_limit(speed: float, last: float, remaining: float, design,
     a = design.acceleration
     step = a * sample_time
     creep = 0.5 * step
-    room = max(remaining - design.switch_distance - last * sample_time, 0.0)
+    margin = 0.0 if final else design.switch_distance
+    room = max(remaining - margin - last * sample_time, 0.0)
     target = min(speed, math.sqrt(creep * creep + 2.0 * a * room))
     if last <= 0.0:
         return min(target, creep)
@@ -247,11 +250,13 @@ class ManeuverMemory:
         leg: index of the leg being driven.
         speed: |v| of the last period, m/s (0 before the leg's first).
         inner: the memory of the law driving the leg (``stack.ControllerMemory``).
+        u0: the tractor's kinematic speed reference u_0ref of the last period, m/s.
     """
 
     leg: int
     speed: float
     inner: object
+    u0: float = 0.0
 
 
 def start_memory(man: Maneuver, progress: float | None, inner) -> ManeuverMemory:
@@ -298,11 +303,64 @@ def drive(state, memory: ManeuverMemory, cfg, backward_law, forward_law):
         inner = replace(inner, path_s=None, side=0, dominant=-1)
         ref = _reference_point(m, leg.sign, P.geometry)
         remaining = leg.length - leg.progress(leg.path.closest(*ref, None).s)
-    v = speed_limit(abs(P.path_speed), last, remaining, P.cusp, P.sample_time)
+    cruise = abs(P.path_speed)
+    v = speed_limit(cruise, last, remaining, P.cusp, P.sample_time, i + 1 == len(man.legs))
     law = forward_law if leg.sign > 0 else backward_law
     out = law(state, inner, cfg, path=leg.path, speed=leg.sign * v)
+    if v < cruise:  # ramping: the tractor's speed reference obeys the ramp too
+        out, v = _ramp_tractor(out, v, memory.u0, P.cusp.acceleration * P.sample_time,
+                               leg.sign, cruise,
+                               lambda speed: law(state, inner, cfg, path=leg.path,
+                                                 speed=leg.sign * speed))
     return replace(out, path_s=leg.start + leg.progress(out.path_s),
-                   memory=ManeuverMemory(i, v, out.memory))
+                   memory=ManeuverMemory(i, v, out.memory,
+                                         float(out.tractor_kinematic_ref[0])))
+
+
+def _ramp_tractor(out, v: float, u0_last: float, step: float, sign: int, cruise: float, run):
+    """The law's output at the |v| nearest the profile's whose u_0ref moves at most `step`.
+
+    The path speed ramps at a, but the chain's geometry scales it on the way to
+    the tractor (u_0 = u_N cos gamma + ..., eq. (5)), so near a cusp the
+    tractor's speed reference could step by more than a T_s. The laws'
+    sign * u_0ref grows with |v| from 0, so a bisection on |v| finds the speed
+    whose u_0ref is the nearest the ramp allows.
+
+    Args:
+        out: the law's output at |v| = v.
+        v: the profile's |v|, m/s.
+        u0_last: the last period's u_0ref, m/s.
+        step: a T_s, m/s.
+        sign: +1 forward, -1 backward.
+        cruise: |V_e|, m/s, the largest |v|.
+        run: |v| -> the law's output.
+
+    Returns:
+        (output, |v|) to use.
+    """
+    def u0(o):
+        return sign * float(o.tractor_kinematic_ref[0])
+
+    want = u0(out)
+    target = min(max(want, sign * u0_last - step), sign * u0_last + step)
+    if abs(want - target) <= 1e-12 * max(1.0, abs(target)):
+        return out, v
+    if target <= 0.0:  # the tractor still runs the old way faster than one step: creep
+        m = 1e-9 * v
+        return run(m), m
+    lo, hi = (0.0, v) if want > target else (v, cruise)
+    best, best_m = (None, lo) if want > target else (out, v)
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        trial = run(mid)
+        if u0(trial) <= target:
+            lo, best, best_m = mid, trial, mid
+        else:
+            hi = mid
+    if best is None:
+        best_m = 1e-9 * v
+        best = run(best_m)
+    return best, best_m
 
 
 def _reference_point(m, sign: int, geom) -> tuple[float, float]:

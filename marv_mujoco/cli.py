@@ -93,7 +93,7 @@ def _force_arg(p) -> None:
 def _controller_arg(p) -> None:
     p.add_argument("--controller", default=None, metavar="KIND",
                    help='override controller.kind: "paper", "lq" or package.module:Class '
-                        "(docs/controllers.md)")
+                        "(docs/control-interface.md)")
 
 
 def _studies() -> list[str]:

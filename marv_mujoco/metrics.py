@@ -260,7 +260,7 @@ def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     """When the run passed the end of each segment of a manoeuvre (empty otherwise).
 
     A segment is reached when the manoeuvre progress (``path_s``) first comes
-    within ``[cusp] switch_distance`` of its end: at a cusp the reference
+    within ``[cusp] switch_distance`` of its end (the last: reaches it): at a cusp the reference
     element changes, so the progress jumps over the stretch of the next leg
     behind the new element.
 
@@ -275,8 +275,10 @@ def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     t, s = log["t"], log["path_s"]
     tol = sc.controller.cusp.switch_distance
     times = []
-    for end in path.segment_ends:
-        hit = np.nonzero(s >= end - tol)[0]
+    last = len(path.segment_ends) - 1
+    for i, end in enumerate(path.segment_ends):
+        # The path's own end counts when reached (the judge's END_TOLERANCE).
+        hit = np.nonzero(s >= end - (1e-6 if i == last else tol))[0]
         if not len(hit):
             break
         times.append(float(t[hit[0]]))

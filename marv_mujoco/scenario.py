@@ -127,7 +127,7 @@ class ControllerSpec:
 
     Attributes:
         kind: "paper", "lq", or an import path "package.module:Class" of a class
-            that satisfies the controller protocol (docs/controllers.md).
+            that satisfies the controller protocol (docs/control-interface.md).
     """
 
     kind: str = "paper"
@@ -515,7 +515,7 @@ def _build_path(src: str, data: Any) -> PathSpec:
     spec = _build(src, "path", PathSpec, {k: v for k, v in data.items() if k != "segments"},
                   "path")
     if spec.kind != "segments":
-        if raw is not None:
+        if raw:  # an empty list is what a resolved scenario of another kind writes
             raise _err(src, "path.segments", raw, 'only with path.kind = "segments"')
         return spec
     if not isinstance(raw, list) or not raw:
