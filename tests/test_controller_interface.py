@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from marv_mujoco import controller_kinds, log as trajectory_log, metrics
+from marv_mujoco import controller_kinds, metrics
+from marv_mujoco import log as trajectory_log
 from marv_mujoco import scenario as scn
 from marv_mujoco.controllers import ControllerMemory, interface, stack
 from marv_mujoco.controllers.interface import ControllerLoadError
