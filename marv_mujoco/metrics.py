@@ -14,6 +14,7 @@ import numpy as np
 
 from marv_mujoco.controllers import chain
 from marv_mujoco.models import robots
+from marv_mujoco.status import RunStatus
 
 if TYPE_CHECKING:  # the runner sits above this module; only its type is named here
     from marv_mujoco.runner import RunResult
@@ -33,6 +34,23 @@ PAIRED_KEYS = ("max_abs_gamma_deg", "path_error_rms_m", "path_error_max_m",
                "min_poi_obstacle_distance_m", "min_chain_obstacle_distance_m",
                "min_hull_obstacle_distance_m", "min_body_obstacle_distance_m", "path_progress_m",
                "max_abs_tractor_rate_command_rad_s", "gain_adjust_fraction")
+
+
+RECOVERY_TOLERANCE = 0.05  # m: the final path error of a run that recovered (study recovery)
+
+
+def recovered(row: dict[str, Any]) -> bool:
+    """Whether a run recovered to its path.
+
+    It did when it completed (no jackknife on the way) and its reference element
+    ended within RECOVERY_TOLERANCE of the path.
+
+    Args:
+        row: a summary, or a sweep's row of it (``status``, ``path_error_final_m``).
+    """
+    err = row.get("path_error_final_m")
+    return row.get("status") == RunStatus.COMPLETED.value and err not in (None, "", "None") \
+        and float(err) < RECOVERY_TOLERANCE
 
 
 def path_progress(path_s: np.ndarray, length: float, speed: float) -> float:

@@ -17,7 +17,7 @@ from marv_mujoco import controller_kinds
 from marv_mujoco.actuation import CommandChannel
 from marv_mujoco.backends import BackendDivergedError, KinematicBackend
 from marv_mujoco.backends.kinematic import Bodies
-from marv_mujoco.controllers import ControllerConfig, chain
+from marv_mujoco.controllers import ControllerConfig, chain, interface
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
@@ -99,6 +99,8 @@ class Plant:
     Args:
         sc: the scenario.
         backend: a Backend; by default the scenario's, at its initial conditions.
+        controller: a controller (``controllers.interface``) instead of the scenario's
+            ``[controller] kind``.
 
     Attributes:
         backend: the simulation.
@@ -114,11 +116,12 @@ class Plant:
         sensing_faults: the measured state may differ from the true one.
     """
 
-    def __init__(self, sc: Scenario, backend=None):
+    def __init__(self, sc: Scenario, backend=None, controller=None):
         self.backend = make_backend(sc) if backend is None else backend
         seed = sc.run.seed
         self.believed = believed_obstacles(sc.sensing, sc.obstacles, seed)
-        self.controller = controller_kinds.load(sc.controller_spec.kind)
+        self.controller = controller_kinds.load(sc.controller_spec.kind) if controller is None \
+            else controller
         self.config = ControllerConfig(sc.controller, sc.path_geometry, self.believed,
                                        robots.chain_hull(sc.controller.geometry.n_trailers),
                                        sc.initial.path_s)
@@ -133,18 +136,22 @@ class Plant:
         self.sensing_faults = sc.sensing.active
 
 
-def simulate(sc: Scenario, backend=None, progress=None) -> RunResult:
+def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunResult:
     """Run a scenario in closed loop.
 
     Args:
         sc: the scenario.
         backend: a Backend; by default the scenario's, at its initial conditions.
         progress: optional callable(fraction) called every simulated second.
+        controller: a controller instance (``controllers.interface``) instead of the
+            scenario's ``[controller] kind``; it is checked against the protocol.
 
     Returns:
         The result; a run that fails (``judge``) or is interrupted keeps its log.
     """
-    plant = Plant(sc, backend)
+    if controller is not None:
+        interface.check(controller)
+    plant = Plant(sc, backend, controller)
     backend, cfg, n_steps, Ts = plant.backend, plant.config, plant.n_steps, plant.sample_time
     sensor, channel, truth, judge = plant.sensor, plant.channel, plant.truth, plant.judge
     controller = plant.controller

@@ -108,7 +108,8 @@ def test_report_rates_agree_with_rows_and_heat_map_is_written(tmp_path):
     assert (tmp_path / "heatmap_control_path_speed__ablation_avoidance.png").stat().st_size > 5000
     assert (tmp_path / "rates_control_path_speed.png").is_file()
     assert math.isclose(sum(r["success"] for r in rows) / len(rows), 0.5)
-    assert "**Success** (status completed: no jackknife, divergence, collision or stall): 50 %" in md
+    assert ("**Success** (status completed: no jackknife, divergence, collision, stall or "
+            "missed goal): 50 %") in md
 
 
 def _row(key, index, **more):
