@@ -4,8 +4,8 @@ Usage:
     python scripts/checksums.py [--record FILE] [--check FILE] [--keep DIR] [--against DIR]
 
 Runs ``marv-sim run NAME --backend B --no-plots`` for paper-circle,
-tight-circle, figure-eight, inside-corner and paper-circle-perceived on the
-kinematic and MuJoCo backends, and
+tight-circle, figure-eight, inside-corner, paper-circle-perceived and the
+manoeuvres parking and k-turn on the kinematic and MuJoCo backends, and
 prints, per run, the SHA-256 of
 
 * the trajectory's content: every array of trajectory.npz, keys sorted, with
@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 SCENARIOS = ("paper-circle", "tight-circle", "figure-eight", "inside-corner",
-             "paper-circle-perceived")
+             "paper-circle-perceived", "parking", "k-turn")
 BACKENDS = ("kinematic", "mujoco")
 WALL_TIME_KEYS = ("wall_time_s", "realtime_factor")
 
