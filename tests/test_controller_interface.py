@@ -191,3 +191,13 @@ def test_lq_log_has_only_the_lq_signals():
     for present in ("q_tilde", "desired_point", "tractor_kinematic_ref", "uav_velocity_ref"):
         assert present in a
     assert math.isfinite(a["path_error"][-1])
+
+
+@pytest.mark.parametrize("settings", [{"controller.kind": "lq"}, None])
+def test_the_environments_refuse_other_controllers_and_manoeuvres(settings):
+    from marv_mujoco.envs.formation_env import MarvFormationEnv
+
+    sc = scn.with_settings(scn.load("paper-circle"), settings, "t") if settings \
+        else scn.load("parking")
+    with pytest.raises(scn.ScenarioError, match="the environments drive the paper's stack"):
+        MarvFormationEnv(sc)

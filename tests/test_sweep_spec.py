@@ -204,3 +204,42 @@ def test_every_built_in_study_expands_into_runnable_scenarios(name):
     jobs = expand(load(Path(str(path))))
     assert jobs and all(not j.invalid for j in jobs), [j.invalid for j in jobs if j.invalid][:3]
     assert len({j.key for j in jobs}) == len(jobs)
+
+
+def test_a_list_of_bases_is_the_first_grid_key(tmp_path):
+    spec = load(write(tmp_path, """
+        [sweep]
+        base = ["paper-circle", "parking"]
+        [set]
+        "run.backend" = "kinematic"
+        [grid]
+        "controller.kind" = ["paper", "lq"]
+        """))
+    assert spec.grid[0] == ("sweep.base", ("paper-circle", "parking"))
+    jobs = expand(spec)
+    assert len(jobs) == 4 and not any(j.invalid for j in jobs)
+    kinds = [(dict(j.values)["sweep.base"], j.doc["path"]["kind"]) for j in jobs]
+    assert kinds == [("paper-circle", "circle")] * 2 + [("parking", "segments")] * 2
+
+
+@pytest.mark.parametrize("bases, what", [
+    ('["paper-circle", "paper-circle"]', "distinct"),
+    ("[]", "non-empty"),
+    ('["paper-circle", "nowhere.toml"]', "no such scenario"),
+])
+def test_bad_base_lists_are_refused(tmp_path, bases, what):
+    p = write(tmp_path, f'[sweep]\nbase = {bases}\n[grid]\n"run.backend" = ["kinematic"]\n')
+    with pytest.raises(SweepError, match=what):
+        load(p)
+
+
+def test_a_key_missing_from_one_base_is_refused(tmp_path):
+    open_circle = Path(scn.__file__).parent / "studies" / "bases" / "open-circle.toml"
+    p = write(tmp_path, f"""
+        [sweep]
+        base = ["paper-circle", "{open_circle}"]
+        [grid]
+        "obstacles[0].x" = [0.6, 0.7]
+        """)
+    with pytest.raises(SweepError, match=r"obstacles\[0\].x.*0 obstacles"):
+        load(p)
