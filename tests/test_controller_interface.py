@@ -1,6 +1,5 @@
 """The controller interface: the paper's stack through it, a user's controller, loading errors."""
 
-import dataclasses
 import math
 import re
 import subprocess
@@ -22,10 +21,8 @@ DOC = ROOT / "docs" / "control-interface.md"
 
 
 def short(name, backend, duration, **settings):
-    sc = scn.load(name)
-    sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=backend,
-                                                         duration=duration))
-    return scn.with_settings(sc, settings, "test") if settings else sc
+    return scn.with_settings(scn.load(name), {"run.backend": backend, "run.duration": duration,
+                                              **settings}, "test")
 
 
 def direct_loop(sc):

@@ -1,7 +1,7 @@
 """The LQ baseline: steady turns, linearisation, Riccati solution, closed-loop stability, runs."""
 
-import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +12,7 @@ from marv_mujoco.controllers.params import AvoidanceDesign, LqDesign, MarvGeomet
 from marv_mujoco.runner import simulate
 
 GEOM = MarvGeometry()
+STUDIES = Path(__file__).resolve().parents[1] / "marv_mujoco" / "studies"
 KMAX = chain.curvature_for_gamma_limit(AvoidanceDesign().steady_gamma_limit, GEOM)
 
 
@@ -70,9 +71,9 @@ def test_a_non_stabilisable_pair_is_refused():
 
 
 def circle(backend, **init):
-    sc = scn.load("marv_mujoco/studies/bases/open-circle.toml")
-    sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=backend))
-    settings = {"controller.kind": "lq", **{f"initial.{k}": v for k, v in init.items()}}
+    sc = scn.load(str(STUDIES / "bases" / "open-circle.toml"))
+    settings = {"run.backend": backend, "controller.kind": "lq",
+                **{f"initial.{k}": v for k, v in init.items()}}
     return scn.with_settings(sc, settings, "test")
 
 
@@ -82,6 +83,7 @@ def test_lq_on_the_2_m_circle(backend):
     res = simulate(circle(backend, lateral_offset=0.2))
     assert res.status.value == "completed", res.reason
     a = res.log.arrays()
+    assert ("qpos" in a) == (backend == "mujoco")  # the backend asked for
     late = a["t"] >= 60.0
     assert a["path_error"][late].max() < 0.01
     r_last = math.sqrt(4.0 - GEOM.poi_offset**2)

@@ -1,6 +1,5 @@
 """Manoeuvres with cusps: geometry, the speed ramp, the parking and k-turn scenarios."""
 
-import dataclasses
 import math
 
 import numpy as np
@@ -14,9 +13,7 @@ from marv_mujoco.runner import simulate
 
 
 def on(name, backend, **settings):
-    sc = scn.load(name)
-    sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=backend))
-    return scn.with_settings(sc, settings, "test") if settings else sc
+    return scn.with_settings(scn.load(name), {"run.backend": backend, **settings}, "test")
 
 
 def test_legs_merge_same_direction_segments_and_orient_backward_legs():
@@ -85,6 +82,7 @@ def parking(request):
 def test_parking_reaches_its_goal(parking):
     sc, res, a = parking
     assert res.status.value == "completed", res.reason
+    assert ("qpos" in a) == (sc.run.backend == "mujoco")  # the backend asked for
     s = metrics.run_summary(res, sc, a)
     assert s["goal_reached"] and s["goal_position_error_m"] < 0.15
     assert s["goal_heading_error_rad"] < 0.1
@@ -121,6 +119,7 @@ def test_k_turn_completes(backend):
     res = simulate(sc)
     assert res.status.value == "completed", res.reason
     a = res.log.arrays()
+    assert ("qpos" in a) == (backend == "mujoco")
     s = metrics.run_summary(res, sc, a)
     assert s["segments_reached"] == len(sc.path.segments)
     assert len(cusp_rows(sc, a)) == 2

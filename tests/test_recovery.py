@@ -1,7 +1,6 @@
 """The jackknife-recovery map: (0, 0) recovers, the map is deterministic and equals re-runs."""
 
 import csv
-import dataclasses
 from pathlib import Path
 
 import pytest
@@ -29,8 +28,7 @@ def test_the_study_is_the_grid_it_says():
 def start(base: str, kind: str, backend: str, gamma) -> scn.Scenario:
     spec = load(STUDIES / "recovery.toml")
     sc = scn.load(str(STUDIES / base))
-    sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=backend))
-    settings = {**dict(spec.fixed), "controller.kind": kind,
+    settings = {**dict(spec.fixed), "run.backend": backend, "controller.kind": kind,
                 "initial.gamma_deg": [float(g) for g in gamma]}
     return scn.with_settings(sc, settings, "test")
 
@@ -42,6 +40,7 @@ def start(base: str, kind: str, backend: str, gamma) -> scn.Scenario:
 def test_both_controllers_recover_from_a_straight_chain(base, kind, backend):
     sc = start(base, kind, backend, (0.0, 0.0))
     res = simulate(sc)
+    assert ("qpos" in res.log.arrays()) == (backend == "mujoco")  # the backend asked for
     assert metrics.recovered(metrics.run_summary(res, sc)), res.reason
 
 
