@@ -45,8 +45,8 @@ class LoopSignals:
         measured: the state the controller saw (the true one without sensing faults).
         fresh: the measurement was received (not held).
         actuation: what the robots executed.
-        poi: (2,) true PoI, m, world.
-        path_error: true PoI-to-path distance, m.
+        path_error: m, the reference element's distance to the path (the
+            controller's, or the true one where the runner computes it).
         perception: the period's ``perception.PerceptionRow``, or None without perception.
         perceived: the controller avoids the perceived map, not the scenario's obstacles.
         path_s: m, the arc length of the controller's desired point, or of the
@@ -56,7 +56,6 @@ class LoopSignals:
     measured: SystemState
     fresh: bool
     actuation: Actuation
-    poi: np.ndarray
     path_error: float
     perception: Any = None
     perceived: bool = False
@@ -66,13 +65,14 @@ class LoopSignals:
 class _Row:
     """The values one row is filled from, with the chain's geometry worked out once."""
 
-    __slots__ = ("state", "out", "loop", "psi", "axles", "measured_psi", "widths", "n_obstacles",
-                 "_map")
+    __slots__ = ("state", "out", "loop", "psi", "axles", "geom", "measured_psi", "widths",
+                 "n_obstacles", "_map")
 
     def __init__(self, state: SystemState, out, loop: LoopSignals, geom, widths, n_obstacles):
         m = state.marv
         self.state, self.out, self.loop = state, out, loop
         self.psi = np.asarray(m.psi)
+        self.geom = geom
         self.axles = chain.axle_positions(m.x0, m.y0, self.psi, geom)
         self.measured_psi = np.asarray(loop.measured.marv.psi)
         self.widths, self.n_obstacles = widths, n_obstacles
@@ -167,7 +167,8 @@ SCHEMA: tuple[Key, ...] = (
     _k("trailer_poses", ("N", 3), "m, m, rad", "x, y, psi of each trailer's axle midpoint",
        lambda r: np.column_stack([r.axles[1:], r.psi[1:]])),
     _k("poi", (3,), "m", "PoI, the rear of the last trailer (z = 0)",
-       lambda r: (r.loop.poi[0], r.loop.poi[1], 0.0)),
+       lambda r: (*chain.poi_position(r.axles[-1, 0], r.axles[-1, 1], r.psi[-1],
+                                      r.geom.poi_offset), 0.0)),
     _k("gamma", ("N",), "rad", "hitch angles psi_{i-1} - psi_i",
        lambda r: chain.hitch_angles(r.psi)),
     _k("psi_rate", ("N+1",), "rad/s", "heading rate of every element, tractor first",

@@ -171,7 +171,7 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
     # The controller's path progress is the truth unless the sensing layer altered
     # what it saw, or it reports none.
     own_truth = plant.sensing_faults or not {"path_s", "path_error"} <= controller.signals
-    geom = sc.controller.geometry
+    reports_s = "path_s" in controller.signals
     verdict = None
     t0 = time.perf_counter()
     try:
@@ -186,11 +186,9 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
             mem = out.memory
             act = channel.transmit(out.commands)
             path_s, path_error = truth(true_state) if own_truth else (out.path_s, out.path_error)
-            m = true_state.marv
-            poi = np.array(chain.poi_of(m.x0, m.y0, np.asarray(m.psi, float), geom))
             log.record(true_state, out, backend.extra_log(),
-                       LoopSignals(state, fresh, act, poi, path_error, prow, perceived,
-                                   out.path_s if "path_s" in controller.signals else path_s))
+                       LoopSignals(state, fresh, act, path_error, prow, perceived,
+                                   out.path_s if reports_s else path_s))
             # The run is judged on the plant, not on the measurement.
             verdict = judge.check(true_state, path_s, path_error, out.commands,
                                   backend.obstacle_contacts())
