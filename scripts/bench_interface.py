@@ -7,9 +7,9 @@ process: once with the built-in ``paper`` controller (the interface's
 dispatch: manoeuvre or not, forward or reverse, then ``stack.step``), and once
 with a bare adapter whose ``step`` is ``stack.step`` itself. Both produce the
 same trajectory (checked); the ratio of their best wall times, and the
-median of the pairs' ratios, is the interface's cost. Last, the controller call alone, on one run's recorded
-states: the dispatch's cost per period, free of the plant's timing noise.
-Pins itself to one core.
+median of the pairs' ratios, is the interface's cost. Last, the controller
+call alone, on one run's recorded states: the dispatch's cost per period,
+free of the plant's timing noise. Pins itself to one core.
 """
 
 from __future__ import annotations
