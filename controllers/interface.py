@@ -1,4 +1,4 @@
-"""The controller interface: what the runner needs from any controller, and how one is named.
+"""The controller interface: what the runner needs from any controller.
 
 A controller is an object with
 
@@ -28,6 +28,7 @@ SIGNALS = frozenset({
     "poi_velocity_ref", "trailer_ref", "tractor_kinematic_ref", "uav_velocity_ref",
     "chain_weight",
 })
+
 
 @runtime_checkable
 class Controller(Protocol):
@@ -60,6 +61,9 @@ def check(controller) -> None:
                                   + ", ".join(missing) + " (see docs/control-interface.md)")
     if not callable(controller.reset) or not callable(controller.step):
         raise ControllerLoadError(f"controller {what}: reset and step must be methods")
+    if not isinstance(controller.signals, (set, frozenset)):
+        raise ControllerLoadError(f"controller {what}: signals = {controller.signals!r} must be "
+                                  "a frozenset of signal names")
     unknown = set(controller.signals) - SIGNALS
     if unknown:
         raise ControllerLoadError(f"controller {what}: unknown signals "

@@ -244,7 +244,8 @@ class CuspDesign:
         acceleration: a, m/s^2: the path speed ramps at most this fast, down to
             a cusp (|v| <= sqrt(v_c^2 + 2 a d), d the distance left) and up from
             it (|v| <= v_c + a t); v_c = a T_s / 2 is the creep speed at the cusp,
-            so the speed changes by at most a T_s per period through it.
+            so the speed changes by at most a T_s per period through it. While
+            it ramps, the tractor's u_0ref is held to the same step.
         switch_distance: m: a leg ends when its reference element is this close
             to the leg's end (or past it).
     """

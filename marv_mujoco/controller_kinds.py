@@ -24,9 +24,9 @@ def _import(kind: str):
             "import path package.module:Class")
     try:
         module = importlib.import_module(module_name)
-    except ImportError as exc:
+    except Exception as exc:  # noqa: BLE001 - a user's module: any error, in one line
         raise ControllerLoadError(f"controller kind {kind!r}: cannot import module "
-                                  f"{module_name!r} ({exc})") from None
+                                  f"{module_name!r} ({type(exc).__name__}: {exc})") from None
     obj = module
     for part in attr.split("."):
         if not hasattr(obj, part):

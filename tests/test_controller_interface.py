@@ -149,6 +149,13 @@ class _NoStep:
         return None
 
 
+class _ListSignals(_NoStep):
+    signals = ["path_s"]
+
+    def step(self, state, memory, config):
+        return None
+
+
 class _BadSignal(_NoStep):
     signals = frozenset({"path_s", "torque"})
 
@@ -158,6 +165,7 @@ class _BadSignal(_NoStep):
 
 @pytest.mark.parametrize("kind, needle", [
     ("no_such_module_xyz:Ctrl", "cannot import module 'no_such_module_xyz'"),
+    ("tests.test_controller_interface:_ListSignals", "must be a frozenset"),
     ("math:NoSuchClass", "has no attribute 'NoSuchClass'"),
     ("tests.test_controller_interface:_NoStep", "missing step"),
     ("tests.test_controller_interface:_BadSignal", "unknown signals torque"),
@@ -198,3 +206,10 @@ def test_the_environments_refuse_other_controllers_and_manoeuvres(settings):
         else scn.load("parking")
     with pytest.raises(scn.ScenarioError, match="the environments drive the paper's stack"):
         MarvFormationEnv(sc)
+
+
+def test_a_module_that_fails_on_import_is_reported_in_one_line(tmp_path, monkeypatch):
+    (tmp_path / "broken_ctrl.py").write_text("raise RuntimeError('no licence server')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(ControllerLoadError, match="RuntimeError: no licence server"):
+        controller_kinds.load("broken_ctrl:Ctrl")
