@@ -116,6 +116,20 @@ def test_a_user_controller_runs_on_both_backends(example_module, backend):
     assert s["controller"] == "pure_pursuit:PurePursuit"
 
 
+def test_a_user_controller_writes_every_output(example_module, tmp_path):
+    from marv_mujoco.outputs import write_run
+
+    sc = forward_line("kinematic", 10.0)
+    res = simulate(sc)
+    write_run(res, sc, tmp_path, plots=True)
+    for name in ("trajectory.npz", "summary.json", "scenario.toml", "fig3a_xy.png",
+                 "fig3b_formation_errors.png", "fig3c_gains.png", "fig3d_gamma.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    # The saved scenario loads again, controller kind included.
+    assert scn.load(str(tmp_path / "scenario.toml")).controller_spec.kind == \
+        "pure_pursuit:PurePursuit"
+
+
 def test_a_user_controller_runs_in_a_sweep(example_module, tmp_path):
     base = tmp_path / "base.toml"
     base.write_text(scn.dumps(forward_line("kinematic", 20.0)))
