@@ -47,6 +47,30 @@ def desired_formation(x_fd: float, y_fd: float, phi: float, path_speed: float,
     return np.array([x_fd, y_fd, 0.0, shape.rho, travel + shape.alpha_offset, shape.beta])
 
 
+def errors(point, speed: float, x_f: float, y_f: float, uav_pos,
+           shape) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """q_d, its rate, q and q~ of a formation point steered to a path point, eq. (10).
+
+    Args:
+        point: the path point (``paths.PathPoint``: x, y, phi, kappa).
+        speed: V_e, m/s, signed.
+        x_f: the formation point x, m, world (the PoI reversing, the tractor's axle forward).
+        y_f: its y, m, world.
+        uav_pos: (3,) UAV position, m, world.
+        shape: a ``params.FormationShape``.
+
+    Returns:
+        q_d (6,), q_d_dot (6,), q (6,) and q~ = q_d - q with the angles wrapped (6,).
+    """
+    q_d = desired_formation(point.x, point.y, point.phi, speed, shape)
+    qd_dot = np.array([speed * math.cos(point.phi), speed * math.sin(point.phi), 0.0, 0.0,
+                       point.kappa * speed, 0.0])
+    q = forward_transform(np.array([x_f, y_f, 0.0, *uav_pos]))
+    q_t = q_d - q
+    q_t[4:] = wrap_angle(q_t[4:])
+    return q_d, qd_dot, q, q_t
+
+
 def forward_transform(x: np.ndarray) -> np.ndarray:
     """Direct transform q = f(x), robots space to formation space.
 

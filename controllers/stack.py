@@ -249,12 +249,7 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
 
     # 2. Path point, q_d and q, eq. (10) and q = f(x).
     cp = path.closest(px, py, memory.path_s)
-    q_d = formation.desired_formation(cp.x, cp.y, cp.phi, Ve, P.shape)
-    qd_dot = np.array([*paths.desired_velocity(cp, Ve), 0.0, 0.0, cp.kappa * Ve, 0.0])
-    x = np.array([px, py, 0.0, *state.uav.pos])
-    q = formation.forward_transform(x)
-    q_t = q_d - q
-    q_t[4:] = formation.wrap_angle(q_t[4:])
+    q_d, qd_dot, q, q_t = formation.errors(cp, Ve, px, py, state.uav.pos, P.shape)
 
     # 3. Gain adjustment, eqs. (31)-(33).
     K1f = np.asarray(P.formation.K1f, float)
