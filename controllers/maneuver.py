@@ -293,7 +293,7 @@ def drive(state, memory: ManeuverMemory, cfg, backward_law, forward_law):
     i, inner, last = memory.leg, memory.inner, memory.speed
     m = state.marv
     leg = man.legs[i]
-    ref = _reference_point(m, leg.sign, P.geometry)
+    ref = reference_point(m, leg.sign, P.geometry)
     remaining = leg.length - leg.progress(leg.path.closest(*ref, inner.path_s).s)
     if remaining <= P.cusp.switch_distance and i + 1 < len(man.legs):
         i, last = i + 1, 0.0
@@ -301,7 +301,7 @@ def drive(state, memory: ManeuverMemory, cfg, backward_law, forward_law):
         # The reference element changes at a cusp, and the new one lies anywhere
         # along the new leg (the PoI ~ the chain's length in): search it all.
         inner = replace(inner, path_s=None, side=0, dominant=-1)
-        ref = _reference_point(m, leg.sign, P.geometry)
+        ref = reference_point(m, leg.sign, P.geometry)
         remaining = leg.length - leg.progress(leg.path.closest(*ref, None).s)
     cruise = abs(P.path_speed)
     v = speed_limit(cruise, last, remaining, P.cusp, P.sample_time, i + 1 == len(man.legs))
@@ -363,8 +363,27 @@ def _ramp_tractor(out, v: float, u0_last: float, step: float, sign: int, cruise:
     return best, best_m
 
 
-def _reference_point(m, sign: int, geom) -> tuple[float, float]:
-    """The tractor's axle midpoint forward, the PoI backward (m, world)."""
+def direction(path, s: float, speed: float) -> int:
+    """+1 where the MARV drives forward, -1 where it reverses.
+
+    Args:
+        path: a manoeuvre (its leg at progress s decides) or any other path.
+        s: m, arc length (manoeuvre progress).
+        speed: V_e, m/s: its sign decides on a path that is not a manoeuvre.
+    """
+    if isinstance(path, Maneuver):
+        return path.direction_at(s)
+    return 1 if speed > 0 else -1
+
+
+def reference_point(m, sign: int, geom) -> tuple[float, float]:
+    """The reference element: the tractor's axle midpoint forward, the PoI backward (m, world).
+
+    Args:
+        m: a ``state.MarvState``.
+        sign: +1 forward, -1 backward (``direction``).
+        geom: chain lengths.
+    """
     if sign > 0:
         return m.x0, m.y0
     return chain.poi_of(m.x0, m.y0, np.asarray(m.psi, float), geom)

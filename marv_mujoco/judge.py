@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from marv_mujoco.backends.base import Contact
-from marv_mujoco.controllers import chain
+from marv_mujoco.controllers import chain, maneuver
 from marv_mujoco.controllers.chain import hitch_angles
 from marv_mujoco.controllers.state import Commands, SystemState
 from marv_mujoco.scenario import Scenario
@@ -159,8 +159,7 @@ class Judge:
 
     def _element(self) -> str:
         """The element whose progress ends the path: the tractor's axle on a forward end."""
-        end = self.path.direction_at(self.path.length) if hasattr(self.path, "direction_at") \
-            else self.speed
+        end = maneuver.direction(self.path, self.path.length, self.speed)
         return "tractor's axle" if end > 0 else "PoI"
 
     def _at_end(self, s: float) -> bool:

@@ -11,13 +11,11 @@ import math
 import time
 from dataclasses import dataclass
 
-import numpy as np
-
 from marv_mujoco import controller_kinds
 from marv_mujoco.actuation import CommandChannel
 from marv_mujoco.backends import BackendDivergedError, KinematicBackend
 from marv_mujoco.backends.kinematic import Bodies
-from marv_mujoco.controllers import ControllerConfig, chain, interface
+from marv_mujoco.controllers import ControllerConfig, interface, maneuver
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
@@ -79,11 +77,8 @@ class _Truth:
         self.path, self.geometry, self.s, self.speed = path, geometry, path_s, speed
 
     def __call__(self, state) -> tuple[float, float]:
-        m = state.marv
-        forward = (self.path.direction_at(self.s) if hasattr(self.path, "direction_at")
-                   else self.speed) > 0
-        x, y = (m.x0, m.y0) if forward else chain.poi_of(m.x0, m.y0, np.asarray(m.psi, float),
-                                                          self.geometry)
+        sign = maneuver.direction(self.path, self.s, self.speed)
+        x, y = maneuver.reference_point(state.marv, sign, self.geometry)
         cp = self.path.closest(x, y, self.s)
         self.s = cp.s
         return cp.s, math.hypot(cp.x - x, cp.y - y)

@@ -559,8 +559,7 @@ def _initial_chain(path, init: InitialSpec, ctrl: ControllerParams):
     # reversing, the tractor's axle forward.
     heading = math.remainder(pt.phi + init.heading_offset, 2 * math.pi)
     gamma = np.asarray(init.gamma if init.gamma else (0.0,) * geom.n_trailers, float)
-    travel = ctrl.path_speed * (path.direction_at(init.path_s) if hasattr(path, "direction_at")
-                                else 1)
+    travel = maneuver.direction(path, init.path_s, ctrl.path_speed)
     if travel > 0:
         psi = chain.headings(heading, gamma)
         p, yaw = ref, float(psi[0])
