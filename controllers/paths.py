@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+END_TOLERANCE = 1e-6  # m of arc length from the end of an open path that counts as reaching it
+
 
 @dataclass(frozen=True)
 class PathPoint:

@@ -17,11 +17,10 @@ import numpy as np
 from marv_mujoco.backends.base import Contact
 from marv_mujoco.controllers import chain, maneuver
 from marv_mujoco.controllers.chain import hitch_angles
+from marv_mujoco.controllers.paths import END_TOLERANCE
 from marv_mujoco.controllers.state import Commands, SystemState
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
-
-END_TOLERANCE = 1e-6  # m of arc length from the end of an open path that counts as reaching it
 
 
 def goal_error(state: SystemState, geometry, run) -> tuple[float, float]:

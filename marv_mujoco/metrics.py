@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from marv_mujoco.controllers import chain
+from marv_mujoco.controllers.paths import END_TOLERANCE
 from marv_mujoco.models import robots
 from marv_mujoco.status import RunStatus
 
@@ -268,7 +269,8 @@ def goal_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     pos = math.hypot(poi[0] - run.goal[0], poi[1] - run.goal[1])
     head = abs(math.remainder(float(log["trailer_poses"][-1, -1, 2]) - run.goal_heading,
                               2 * math.pi))
-    at_end = math.isclose(float(log["path_s"][-1]), sc.path_geometry.length, abs_tol=1e-6)
+    at_end = math.isclose(float(log["path_s"][-1]), sc.path_geometry.length,
+                          abs_tol=END_TOLERANCE)
     return {"goal_position_error_m": pos, "goal_heading_error_rad": head,
             "goal_reached": bool(at_end and pos <= run.goal_tolerance
                                  and head <= run.goal_heading_tolerance)}
@@ -295,8 +297,8 @@ def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     times = []
     last = len(path.segment_ends) - 1
     for i, end in enumerate(path.segment_ends):
-        # The path's own end counts when reached (the judge's END_TOLERANCE).
-        hit = np.nonzero(s >= end - (1e-6 if i == last else tol))[0]
+        # The path's own end counts when reached, as the judge counts it.
+        hit = np.nonzero(s >= end - (END_TOLERANCE if i == last else tol))[0]
         if not len(hit):
             break
         times.append(float(t[hit[0]]))

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from marv_mujoco.controllers.chain import hitch_angles_batch
-from marv_mujoco.judge import END_TOLERANCE
+from marv_mujoco.controllers.paths import END_TOLERANCE
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
 
