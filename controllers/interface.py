@@ -18,6 +18,7 @@ A controller is an object with
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import Any, Protocol, runtime_checkable
 
 # Output attributes the log knows, with their meaning (the log's keys of the same name
@@ -28,6 +29,15 @@ SIGNALS = frozenset({
     "poi_velocity_ref", "trailer_ref", "tractor_kinematic_ref", "uav_velocity_ref",
     "chain_weight",
 })
+
+
+def output_signals(output_type) -> frozenset:
+    """The signals a frozen output dataclass carries: its fields that the log knows.
+
+    Args:
+        output_type: the dataclass a controller's ``step`` returns.
+    """
+    return frozenset(f.name for f in fields(output_type)) & SIGNALS
 
 
 @runtime_checkable

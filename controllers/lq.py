@@ -41,19 +41,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import chain, formation, forward, maneuver
+from . import chain, formation, forward, interface, maneuver
 from .stack import ControllerConfig, ControllerMemory, tractor_command, uav_command
 from .state import Commands, SystemState
-
-LQ_SIGNALS = frozenset({
-    "q", "q_desired", "q_tilde", "desired_point", "path_s", "path_error",
-    "poi_velocity_ref", "trailer_ref", "tractor_kinematic_ref", "uav_velocity_ref",
-})
 
 
 @dataclass(frozen=True)
 class LqOutput:
-    """Commands and the signals the LQ baseline computes (see ``LQ_SIGNALS``).
+    """Commands and the signals the LQ baseline computes (its fields: ``LQ_SIGNALS``).
 
     Attributes are those of ``stack.ControllerOutput`` of the same names.
     """
@@ -70,6 +65,9 @@ class LqOutput:
     tractor_kinematic_ref: np.ndarray
     uav_velocity_ref: np.ndarray
     memory: ControllerMemory
+
+
+LQ_SIGNALS = interface.output_signals(LqOutput)
 
 
 def rates(x: np.ndarray, c: float, kappa: float, geom, u0: float = -1.0) -> np.ndarray:

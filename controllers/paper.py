@@ -8,17 +8,11 @@ stack drives the backward legs and the forward law the forward ones.
 
 from __future__ import annotations
 
-from . import forward, maneuver, stack
+from . import forward, interface, maneuver, stack
 from .stack import ControllerConfig, ControllerMemory, ControllerOutput
 from .state import SystemState
 
-# Every signal of ``stack.ControllerOutput``.
-PAPER_SIGNALS = frozenset({
-    "q", "q_desired", "q_tilde", "desired_point", "path_s", "path_error", "U",
-    "avoidance_weight", "avoidance_active", "gain_adjust_active", "gains",
-    "poi_velocity_ref", "trailer_ref", "tractor_kinematic_ref", "uav_velocity_ref",
-    "chain_weight",
-})
+PAPER_SIGNALS = interface.output_signals(ControllerOutput)
 
 
 class PaperController:
