@@ -300,10 +300,7 @@ class LqController:
     def reset(self, config: ControllerConfig):
         """The first memory; computes the gain schedule."""
         self.schedule_for(config)
-        first = ControllerMemory(path_s=config.start_s)
-        if isinstance(config.path, maneuver.Maneuver):
-            return maneuver.start_memory(config.path, config.start_s, first)
-        return first
+        return maneuver.first_memory(config, ControllerMemory(path_s=config.start_s))
 
     def step(self, state: SystemState, memory, config: ControllerConfig):
         """One period."""
@@ -312,8 +309,4 @@ class LqController:
         def backward(state, memory, cfg, path=None, speed=None):
             return reverse_step(state, memory, cfg, sched, path, speed)
 
-        if isinstance(config.path, maneuver.Maneuver):
-            return maneuver.drive(state, memory, config, backward, forward.step)
-        if config.params.path_speed > 0:
-            return forward.step(state, memory, config)
-        return backward(state, memory, config)
+        return maneuver.step(state, memory, config, backward, forward.step)

@@ -274,6 +274,41 @@ def start_memory(man: Maneuver, progress: float | None, inner) -> ManeuverMemory
     return ManeuverMemory(i, 0.0, replace(inner, path_s=leg.local(s - leg.start)))
 
 
+def first_memory(config, first):
+    """The first memory of a controller made of a reversing law and a forward one.
+
+    Args:
+        config: the ``stack.ControllerConfig``.
+        first: the laws' first memory (a ``stack.ControllerMemory``).
+
+    Returns:
+        `first` on a plain path; on a manoeuvre, a :class:`ManeuverMemory` around it.
+    """
+    if isinstance(config.path, Maneuver):
+        return start_memory(config.path, config.start_s, first)
+    return first
+
+
+def step(state, memory, config, backward_law, forward_law):
+    """One period of a controller made of a reversing law and a forward one.
+
+    On a manoeuvre the leg decides which law drives (``drive``); on any other
+    path the sign of V_e does.
+
+    Args:
+        state: the measured ``SystemState``.
+        memory: the last period's (from ``first_memory`` at the start).
+        config: the ``stack.ControllerConfig``.
+        backward_law: ``law(state, memory, cfg, path=, speed=)`` reversing.
+        forward_law: the same forward.
+    """
+    if isinstance(config.path, Maneuver):
+        return drive(state, memory, config, backward_law, forward_law)
+    if config.params.path_speed > 0:
+        return forward_law(state, memory, config)
+    return backward_law(state, memory, config)
+
+
 def drive(state, memory: ManeuverMemory, cfg, backward_law, forward_law):
     """One period on a manoeuvre: pick the leg, its speed and its law.
 

@@ -23,15 +23,8 @@ class PaperController:
 
     def reset(self, config: ControllerConfig):
         """The first period's memory (a ``ManeuverMemory`` on a manoeuvre)."""
-        first = ControllerMemory(path_s=config.start_s)
-        if isinstance(config.path, maneuver.Maneuver):
-            return maneuver.start_memory(config.path, config.start_s, first)
-        return first
+        return maneuver.first_memory(config, ControllerMemory(path_s=config.start_s))
 
     def step(self, state: SystemState, memory, config: ControllerConfig) -> ControllerOutput:
         """One period (see the module docstring for which law drives)."""
-        if isinstance(config.path, maneuver.Maneuver):
-            return maneuver.drive(state, memory, config, stack.step, forward.step)
-        if config.params.path_speed > 0:
-            return forward.step(state, memory, config)
-        return stack.step(state, memory, config)
+        return maneuver.step(state, memory, config, stack.step, forward.step)
