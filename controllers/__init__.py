@@ -5,8 +5,9 @@ with :class:`ControllerConfig`, :class:`ControllerMemory` and
 :class:`~marv_mujoco.controllers.state.SystemState`.
 """
 
+from .common import ControllerConfig, ControllerMemory, ControllerOutput
 from .params import ControllerParams, Obstacle
-from .stack import ControllerConfig, ControllerMemory, ControllerOutput, step
+from .stack import step
 from .state import Commands, MarvState, SystemState, UavState
 
 __all__ = (

@@ -33,10 +33,11 @@ import math
 import numpy as np
 
 from . import avoidance, chain, formation
-from .stack import (
+from .common import (
     ControllerConfig,
     ControllerMemory,
     ControllerOutput,
+    start_step,
     tractor_command,
     uav_command,
 )
@@ -113,16 +114,11 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig, pa
         commands imply.
     """
     P = cfg.params
-    geom = P.geometry
     law = P.forward
-    V = P.path_speed if speed is None else speed
-    path = cfg.path if path is None else path
-    m = state.marv
-    psi = np.asarray(m.psi, float)
-    gamma = chain.hitch_angles(psi)
     d = law.lookahead
+    start = start_step(state, memory, cfg, path, speed, from_axle=True)
+    V, m, psi, cp = start.speed, start.marv, start.psi, start.closest
 
-    cp = path.closest(m.x0, m.y0, memory.path_s)
     ct, st = math.cos(cp.phi), math.sin(cp.phi)
     p_d = np.array([cp.x + d * ct, cp.y + d * st])
     p = np.array([m.x0 + d * math.cos(psi[0]), m.y0 + d * math.sin(psi[0])])
@@ -142,9 +138,9 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig, pa
     uav_world, uk, uav_cmd = uav_command(state, axle_v, q, q_ref_dot, psi[0], m.psi_rate[0],
                                          memory, P)
 
-    u, w = chain.forward_transmission(u0r, w0r, gamma, geom)
-    px, py = chain.poi_of(m.x0, m.y0, psi, geom)
-    poi_v = chain.poi_velocity(u[-1], w[-1], psi[-1], geom.poi_offset)
+    u, w = chain.forward_transmission(u0r, w0r, start.gamma, P.geometry)
+    px, py = start.poi
+    poi_v = chain.poi_velocity(u[-1], w[-1], psi[-1], P.geometry.poi_offset)
     U = np.array([avoidance.potential(px, py, o, P.potential) for o in cfg.obstacles])
     new_mem = ControllerMemory(cp.s, (u0r, w0r), float(w[-1]), tuple(float(v) for v in uk),
                                0, -1, True)

@@ -11,7 +11,7 @@ A controller is an object with
   a frozen record with ``commands`` (``state.Commands``), ``memory`` (for the
   next period) and the attributes named in ``signals``.
 
-``config`` is ``stack.ControllerConfig`` (parameters, path, obstacles, hull);
+``config`` is ``common.ControllerConfig`` (parameters, path, obstacles, hull);
 ``state`` is ``state.SystemState``. The scenario names a controller with
 ``[controller] kind``, which ``marv_mujoco.controller_kinds`` resolves.
 """

@@ -42,7 +42,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import chain, formation, forward, interface, maneuver
-from .stack import ControllerConfig, ControllerMemory, tractor_command, uav_command
+from .common import (
+    ControllerConfig,
+    ControllerMemory,
+    start_step,
+    tractor_command,
+    uav_command,
+)
 from .state import Commands, SystemState
 
 
@@ -50,7 +56,7 @@ from .state import Commands, SystemState
 class LqOutput:
     """Commands and the signals the LQ baseline computes (its fields: ``LQ_SIGNALS``).
 
-    Attributes are those of ``stack.ControllerOutput`` of the same names.
+    Attributes are those of ``common.ControllerOutput`` of the same names.
     """
 
     commands: Commands
@@ -249,13 +255,9 @@ def reverse_step(state: SystemState, memory: ControllerMemory, cfg: ControllerCo
     """
     P = cfg.params
     geom = P.geometry
-    Ve = P.path_speed if speed is None else speed
-    path = cfg.path if path is None else path
-    m = state.marv
-    psi = np.asarray(m.psi, float)
-    gamma = chain.hitch_angles(psi)
-    px, py = chain.poi_of(m.x0, m.y0, psi, geom)
-    cp = path.closest(px, py, memory.path_s)
+    start = start_step(state, memory, cfg, path, speed)
+    Ve, m, psi, gamma, cp = start.speed, start.marv, start.psi, start.gamma, start.closest
+    px, py = start.poi
     n_x, n_y = -math.sin(cp.phi), math.cos(cp.phi)
     x = np.array([(px - cp.x) * n_x + (py - cp.y) * n_y,
                   float(formation.wrap_angle(psi[-1] - cp.phi)), *gamma])

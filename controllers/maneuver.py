@@ -249,7 +249,7 @@ class ManeuverMemory:
     Attributes:
         leg: index of the leg being driven.
         speed: |v| of the last period, m/s (0 before the leg's first).
-        inner: the memory of the law driving the leg (``stack.ControllerMemory``).
+        inner: the memory of the law driving the leg (``common.ControllerMemory``).
         u0: the tractor's kinematic speed reference u_0ref of the last period, m/s.
     """
 
@@ -265,7 +265,7 @@ def start_memory(man: Maneuver, progress: float | None, inner) -> ManeuverMemory
     Args:
         man: the manoeuvre.
         progress: m, where the run starts (None: 0).
-        inner: the leg law's first memory (a ``stack.ControllerMemory``); its
+        inner: the leg law's first memory (a ``common.ControllerMemory``); its
             search hint is replaced by the leg's.
     """
     s = 0.0 if progress is None else progress
@@ -278,8 +278,8 @@ def first_memory(config, first):
     """The first memory of a controller made of a reversing law and a forward one.
 
     Args:
-        config: the ``stack.ControllerConfig``.
-        first: the laws' first memory (a ``stack.ControllerMemory``).
+        config: the ``common.ControllerConfig``.
+        first: the laws' first memory (a ``common.ControllerMemory``).
 
     Returns:
         `first` on a plain path; on a manoeuvre, a :class:`ManeuverMemory` around it.
@@ -298,7 +298,7 @@ def step(state, memory, config, backward_law, forward_law):
     Args:
         state: the measured ``SystemState``.
         memory: the last period's (from ``first_memory`` at the start).
-        config: the ``stack.ControllerConfig``.
+        config: the ``common.ControllerConfig``.
         backward_law: ``law(state, memory, cfg, path=, speed=)`` reversing.
         forward_law: the same forward.
     """
@@ -315,7 +315,7 @@ def drive(state, memory: ManeuverMemory, cfg, backward_law, forward_law):
     Args:
         state: the measured ``SystemState``.
         memory: the last period's.
-        cfg: the ``stack.ControllerConfig`` whose path is a :class:`Maneuver`.
+        cfg: the ``common.ControllerConfig`` whose path is a :class:`Maneuver`.
         backward_law: ``law(state, memory, cfg, path=, speed=)`` for legs driven
             in reverse (the reference element is the PoI).
         forward_law: the same for legs driven forward (the tractor's axle).

@@ -9,7 +9,7 @@ stack drives the backward legs and the forward law the forward ones.
 from __future__ import annotations
 
 from . import forward, interface, maneuver, stack
-from .stack import ControllerConfig, ControllerMemory, ControllerOutput
+from .common import ControllerConfig, ControllerMemory, ControllerOutput
 from .state import SystemState
 
 PAPER_SIGNALS = interface.output_signals(ControllerOutput)
