@@ -79,3 +79,19 @@ def test_the_detector_and_the_map_never_see_the_simulator(name):
 def test_segmentation_is_read_by_tests_only():
     users = [p for p in (ROOT / "marv_mujoco").rglob("*.py") if ".segment(" in p.read_text()]
     assert users == [], users
+
+
+def _imports_stack(path) -> bool:
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level == 1:
+            if node.module == "stack" or (node.module is None and
+                                          any(a.name == "stack" for a in node.names)):
+                return True
+    return False
+
+
+def test_only_the_paper_controller_imports_the_papers_stack():
+    # The shared types and the period's start and end live in common.py, so the
+    # other laws (lq, forward, maneuver, ...) never reach into the paper's law.
+    users = {p.name for p in CONTROLLER_FILES if _imports_stack(p)}
+    assert users <= {"__init__.py", "paper.py"}, users
