@@ -49,6 +49,7 @@ from .common import (
     tractor_command,
     uav_command,
 )
+from .params import LQ_CURVATURES
 from .state import Commands, SystemState
 
 
@@ -219,9 +220,15 @@ def schedule(geom, design, kappa_max: float) -> Schedule:
         geom: chain lengths.
         design: a ``params.LqDesign``.
         kappa_max: 1/m, the largest path curvature scheduled.
+
+    Raises:
+        ValueError: ``design.curvatures`` not in ``params.LQ_CURVATURES``.
     """
     n = geom.n_trailers
-    count = max(3, design.curvatures | 1)
+    count = design.curvatures
+    if count not in LQ_CURVATURES:
+        raise ValueError(f"lq.curvatures = {count!r}: must be an odd integer in "
+                         f"{LQ_CURVATURES[0]}..{LQ_CURVATURES[-1]}")
     grid = np.linspace(-kappa_max, kappa_max, count)
     Q = np.diag([design.q_lateral, design.q_heading, *([design.q_gamma] * n)])
     R = np.array([[design.r_curvature]])

@@ -254,6 +254,12 @@ class CuspDesign:
     switch_distance: float = 0.01
 
 
+# The LQ schedule's sizes: odd, so that the line (kappa = 0) is a grid point, and at
+# most 1001: each costs a Newton and a Riccati solve at setup (about 5 ms), so the
+# largest takes seconds, and linear interpolation is far finer than any path needs.
+LQ_CURVATURES = range(3, 1002, 2)
+
+
 @dataclass(frozen=True)
 class LqDesign:
     """The LQ baseline's weights (``controllers/lq.py``), on deviations from the steady turn.
@@ -266,7 +272,7 @@ class LqDesign:
             w_0 / |u_0| (the LQ is posed per metre of path, so its gains do not
             depend on the speed).
         curvatures: how many curvatures the gains are scheduled on, evenly
-            over [-kappa_max, kappa_max] (odd, so the line is one of them).
+            over [-kappa_max, kappa_max]: one of ``LQ_CURVATURES``.
     """
 
     q_lateral: float = 4.0

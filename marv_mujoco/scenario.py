@@ -32,6 +32,7 @@ from marv_mujoco.actuation import ActuatorLimits
 from marv_mujoco.controllers import chain, formation, interface, maneuver
 from marv_mujoco.controllers.params import (
     DEG,
+    LQ_CURVATURES,
     Ablation,
     AvoidanceDesign,
     BebopModel,
@@ -76,8 +77,8 @@ _RESERVED_NAMES = frozenset({"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in ra
                              *(f"LPT{i}" for i in range(1, 10))})
 _RESERVED_CHARS = frozenset('<>:"/\\|?*')
 # Ranges of integer fields other than +-MAX_MAGNITUDE: the seed is what numpy's
-# generators accept.
-_INT_RANGES = {"run.seed": (0, 2 ** 63 - 1)}
+# generators accept; the LQ schedule's size is odd and bounded (params.LQ_CURVATURES).
+_INT_RANGES = {"run.seed": range(2 ** 63), "lq.curvatures": LQ_CURVATURES}
 
 
 class ScenarioError(ValueError):
@@ -422,9 +423,11 @@ def _coerce(src: str, key: str, value: Any, type_str: str):
     if t == "int":
         if not (isinstance(value, int) and not isinstance(value, bool)):
             raise _err(src, key, value, "expected an integer")
-        lo, hi = _INT_RANGES.get(key, (-MAX_MAGNITUDE, MAX_MAGNITUDE))
-        if not lo <= value <= hi:
-            raise _err(src, key, value, f"must be an integer in {lo}..{hi}")
+        allowed = _INT_RANGES.get(key, range(-int(MAX_MAGNITUDE), int(MAX_MAGNITUDE) + 1))
+        if value not in allowed:
+            kind = "an integer" if allowed.step == 1 else \
+                ("an odd" if allowed.start % 2 else "an even") + " integer"
+            raise _err(src, key, value, f"must be {kind} in {allowed[0]}..{allowed[-1]}")
         return value
     if t in ("float", "float|None"):
         if not is_num:

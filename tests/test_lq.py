@@ -90,3 +90,22 @@ def test_lq_on_the_2_m_circle(backend):
     want = np.degrees(chain.steady_state_gammas(1.0 / r_last, GEOM))
     steady = np.degrees(np.abs(a["gamma"][late]).mean(axis=0))
     assert steady == pytest.approx(want, abs=0.5)
+
+
+@pytest.mark.parametrize("count", [3, 7])
+def test_the_schedule_has_exactly_the_curvatures_asked_for(count):
+    # The recorded lq.curvatures is the number of gains the controller uses.
+    s = lq.schedule(GEOM, LqDesign(curvatures=count), KMAX)
+    assert len(s.kappa) == count and abs(s.kappa[count // 2]) < 1e-12  # the line
+
+
+@pytest.mark.parametrize("count", [4, 2, 1, 0, -3, 1003, 999_999])
+def test_curvatures_the_schedule_would_change_or_that_cost_minutes_are_refused(count):
+    # Even counts were silently rounded up (4 ran 5); huge ones spent minutes in setup.
+    msg = rf"lq.curvatures = {count}: must be an odd integer in 3\.\.1001$"
+    with pytest.raises(ValueError, match=msg):
+        lq.schedule(GEOM, LqDesign(curvatures=count), KMAX)
+    with pytest.raises(scn.ScenarioError, match=msg):
+        scn.with_settings(scn.load("paper-circle"), {"lq.curvatures": count}, "test")
+    assert scn.with_settings(scn.load("paper-circle"), {"lq.curvatures": 1001},
+                             "test").controller.lq.curvatures == 1001
