@@ -96,8 +96,8 @@ class ControllerMemory:
 
 
 @dataclass(frozen=True)
-class ControllerOutput:
-    """Commands and the intermediate signals worth logging.
+class PathOutput:
+    """Commands and the signals every law here computes (the LQ baseline's whole output).
 
     Attributes:
         commands: what the robots receive.
@@ -107,19 +107,12 @@ class ControllerOutput:
         desired_point: (2,) path point used as (x_fd, y_fd), m.
         path_s: its arc length, m.
         path_error: distance from the PoI to the path, m.
-        U: (M,) potential of every obstacle.
-        avoidance_weight: sigma of the dominant obstacle.
-        avoidance_active: sigma > 0.
-        gain_adjust_active: eqs. (31)-(33) in force.
-        gains: (5,) K_1f (x, y, z), k_u, k_w in use.
-        poi_velocity_ref: (2,) PoI velocity after avoidance, m/s, world.
+        poi_velocity_ref: (2,) PoI velocity reference, m/s, world (after avoidance,
+            where the law avoids).
         trailer_ref: (2,) (u_Nref, w_Nref) of the last trailer.
         tractor_kinematic_ref: (2,) (u_0ref, w_0ref) before compensation.
         uav_velocity_ref: (4,) UAV world (vx, vy, vz, yaw rate) reference.
         memory: memory for the next step.
-        chain_weight: activation weight of the chain task (0 with ``elements = "poi"``).
-        chain_clearance: m, the smallest footprint-to-surface distance the chain
-            task saw (inf when no element was in range or with ``"poi"``).
     """
 
     commands: Commands
@@ -129,16 +122,33 @@ class ControllerOutput:
     desired_point: np.ndarray
     path_s: float
     path_error: float
-    U: np.ndarray
-    avoidance_weight: float
-    avoidance_active: bool
-    gain_adjust_active: bool
-    gains: np.ndarray
     poi_velocity_ref: np.ndarray
     trailer_ref: np.ndarray
     tractor_kinematic_ref: np.ndarray
     uav_velocity_ref: np.ndarray
     memory: ControllerMemory = field(repr=False)
+
+
+@dataclass(frozen=True)
+class ControllerOutput(PathOutput):
+    """Commands and the intermediate signals worth logging: the paper stack's and forward law's.
+
+    Attributes (beyond :class:`PathOutput`'s):
+        U: (M,) potential of every obstacle.
+        avoidance_weight: sigma of the dominant obstacle.
+        avoidance_active: sigma > 0.
+        gain_adjust_active: eqs. (31)-(33) in force.
+        gains: (5,) K_1f (x, y, z), k_u, k_w in use.
+        chain_weight: activation weight of the chain task (0 with ``elements = "poi"``).
+        chain_clearance: m, the smallest footprint-to-surface distance the chain
+            task saw (inf when no element was in range or with ``"poi"``).
+    """
+
+    U: np.ndarray = field(kw_only=True)
+    avoidance_weight: float = field(kw_only=True)
+    avoidance_active: bool = field(kw_only=True)
+    gain_adjust_active: bool = field(kw_only=True)
+    gains: np.ndarray = field(kw_only=True)
     chain_weight: float = 0.0
     chain_clearance: float = math.inf
 

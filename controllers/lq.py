@@ -45,6 +45,7 @@ from . import chain, formation, forward, interface, maneuver
 from .common import (
     ControllerConfig,
     ControllerMemory,
+    PathOutput,
     start_step,
     tractor_command,
     uav_command,
@@ -54,24 +55,12 @@ from .state import Commands, SystemState
 
 
 @dataclass(frozen=True)
-class LqOutput:
+class LqOutput(PathOutput):
     """Commands and the signals the LQ baseline computes (its fields: ``LQ_SIGNALS``).
 
-    Attributes are those of ``common.ControllerOutput`` of the same names.
+    Attributes are those of :class:`common.PathOutput`; the LQ has no obstacle
+    potential, avoidance or gain adjustment to report.
     """
-
-    commands: Commands
-    q: np.ndarray
-    q_desired: np.ndarray
-    q_tilde: np.ndarray
-    desired_point: np.ndarray
-    path_s: float
-    path_error: float
-    poi_velocity_ref: np.ndarray
-    trailer_ref: np.ndarray
-    tractor_kinematic_ref: np.ndarray
-    uav_velocity_ref: np.ndarray
-    memory: ControllerMemory
 
 
 LQ_SIGNALS = interface.output_signals(LqOutput)
