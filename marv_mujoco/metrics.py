@@ -302,7 +302,9 @@ def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
         if not len(hit):
             break
         times.append(float(t[hit[0]]))
-    starts = [float(t[0]), *times[:-1]]
+    # Each reached segment began where the one before it ended; a run that stopped
+    # short of a segment's end (interrupted, failed, too short) counts only those reached.
+    starts = [float(t[0]), *times][:len(times)]
     return {"segments_reached": len(times), "segment_end_times_s": times,
             "segment_durations_s": [b - a for a, b in zip(starts, times, strict=True)]}
 
