@@ -438,6 +438,22 @@ class TrajectoryLog:
         self.static = {"obstacles": table, "obstacles_believed": table.copy()}
         self.extra: dict[str, np.ndarray] = {}
 
+    def signal_shapes(self, perceived: bool = False) -> dict[str, tuple | None]:
+        """Per-row shape of each controller signal this log writes or the runner reads.
+
+        path_s and path_error are scalars; None stands for any length.
+
+        Args:
+            perceived: the controller avoids the perceived map: its U has the map's
+                length (the log's U is then NaN, ``map_U`` holds it).
+        """
+        shapes: dict[str, tuple | None] = {"path_s": (), "path_error": ()}
+        shapes.update({k.signal: self.data[k.name].shape[1:] for k in self._keys
+                       if k.signal is not None})
+        if perceived and "U" in shapes:
+            shapes["U"] = None
+        return shapes
+
     def set_believed_obstacles(self, obstacles, known: bool = True) -> None:
         """Record the obstacles as the controller knows them (default: the true ones).
 

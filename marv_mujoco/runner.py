@@ -16,6 +16,7 @@ from marv_mujoco.actuation import CommandChannel
 from marv_mujoco.backends import BackendDivergedError, KinematicBackend
 from marv_mujoco.backends.kinematic import Bodies
 from marv_mujoco.controllers import ControllerConfig, interface, maneuver
+from marv_mujoco.guard import ControllerError, Guard
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
@@ -142,7 +143,8 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
             scenario's ``[controller] kind``; it is checked against the protocol.
 
     Returns:
-        The result; a run that fails (``judge``) or is interrupted keeps its log.
+        The result; a run that fails (``judge``), whose controller fails (status
+        error, ``guard``) or that is interrupted keeps its log.
     """
     if controller is not None:
         interface.check(controller)
@@ -162,7 +164,7 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
     if perceived:  # what has not been seen does not exist for the controller
         cfg = cfg.with_obstacles(())
     prow = None
-    mem = controller.reset(cfg)
+    guard = Guard(controller, log.signal_shapes(perceived))
     # The controller's path progress is the truth unless the sensing layer altered
     # what it saw, or it reports none.
     own_truth = plant.sensing_faults or not {"path_s", "path_error"} <= controller.signals
@@ -170,6 +172,7 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
     verdict = None
     t0 = time.perf_counter()
     try:
+        mem = guard.reset(cfg)
         for k in range(n_steps + 1):
             true_state = backend.observe()
             state, fresh = sensor.measure(true_state)
@@ -177,7 +180,7 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
                 prow = perception.step(k, true_state, state)
                 if perceived and perception.obstacles() is not cfg.obstacles:
                     cfg = cfg.with_obstacles(perception.obstacles())
-            out = controller.step(state, mem, cfg)
+            out = guard.step(state, mem, cfg)
             mem = out.memory
             act = channel.transmit(out.commands)
             path_s, path_error = truth(true_state) if own_truth else (out.path_s, out.path_error)
@@ -196,6 +199,8 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
             judge.final(f"ran the full {n_steps * Ts:g} s")
     except BackendDivergedError as exc:
         status, reason = RunStatus.DIVERGED, f"diverged: {exc}"
+    except ControllerError as exc:
+        status, reason = RunStatus.ERROR, str(exc)
     except KeyboardInterrupt as exc:
         what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
         status, reason = RunStatus.INTERRUPTED, f"{what} at t = {log.last_time():.1f} s"

@@ -50,7 +50,9 @@ MEANINGS = MappingProxyType({
                            "run.goal_tolerance or run.goal_heading_tolerance of it, or the run "
                            "ended before the path did",
     RunStatus.INVALID: "the scenario was refused before the run (a sweep's row)",
-    RunStatus.ERROR: "the run raised an exception (a sweep's row; the reason says where)",
+    RunStatus.ERROR: "the controller raised, or returned what the interface does not allow "
+                     "(the reason names the controller, the time and the fault; everything "
+                     "logged so far is kept), or a sweep's run raised (the reason says where)",
     RunStatus.INTERRUPTED: "Ctrl-C stopped the run; everything logged so far is kept",
 })
 
@@ -65,6 +67,7 @@ class ExitCode(IntEnum):
     OK = 0
     RUN_FAILED = 1
     BAD_INPUT = 2
+    RUN_ERROR = 3
     OS_ERROR = 74
     INTERRUPTED = 130
     TERMINATED = 143
@@ -77,6 +80,10 @@ EXIT_MEANINGS = MappingProxyType({
                          "files are written; status and reason say what happened and when)",
     ExitCode.BAD_INPUT: "bad input: one line names the file, the key or flag, the value and "
                         "what is allowed; nothing was written",
+    ExitCode.RUN_ERROR: "a run stopped on an error (status error): its controller raised or "
+                        "returned what the interface does not allow; all its files are "
+                        "written, and the reason names the controller, the time and the "
+                        "fault",
     ExitCode.OS_ERROR: "the system refused a read or a write (disk full, read-only folder, "
                        "name too long, ...): one line names the file and the reason; earlier "
                        "files of the same name are kept",
@@ -93,4 +100,6 @@ def exit_code(status: RunStatus) -> ExitCode:
         return ExitCode.INTERRUPTED
     if status is RunStatus.INVALID:
         return ExitCode.BAD_INPUT
+    if status is RunStatus.ERROR:
+        return ExitCode.RUN_ERROR
     return ExitCode.RUN_FAILED
