@@ -25,7 +25,8 @@ import dataclasses
 import numpy as np
 
 _MISSING = object()
-_SCALARS = (float, int, bool, np.float64, np.bool_, np.int64)
+_SCALARS = frozenset((float, int, bool, np.float64, np.bool_, np.int64))
+_F64 = np.dtype(np.float64)
 _NUMERIC = "biuf"
 _COMMANDS = (("tractor", (2,)), ("uav", (4,)))
 
@@ -78,9 +79,15 @@ def read_only(state):
     instant, so flagging them costs no copy (``scripts/bench_guard.py``).
     """
     m, u = state.marv, state.uav
-    for a in (m.psi, m.psi_rate, u.pos, u.vel):
-        if type(a) is np.ndarray:
-            a.flags.writeable = False
+    try:  # unrolled: setflags is about twice as fast as the flags attribute
+        m.psi.setflags(write=False)
+        m.psi_rate.setflags(write=False)
+        u.pos.setflags(write=False)
+        u.vel.setflags(write=False)
+    except AttributeError:  # a backend of sequences: flag those that are arrays
+        for a in (m.psi, m.psi_rate, u.pos, u.vel):
+            if isinstance(a, np.ndarray):
+                a.setflags(write=False)
     return state
 
 
@@ -88,7 +95,7 @@ def _array_problem(value, shape: tuple) -> str | None:
     """Why `value` is not a numeric array of `shape`, or None."""
     if type(value) is np.ndarray:
         a = value
-    elif type(value) in _SCALARS:
+    elif value.__class__ in _SCALARS:
         return None if shape == () else f"is the scalar {value!r}, expected shape {shape}"
     else:
         try:
@@ -167,6 +174,13 @@ class Guard:
             return "an output without memory"
         for name, shape in self._shapes:
             v = getattr(out, name, _MISSING)
+            kind = v.__class__
+            # The common cases inline, the float64 dtype by identity: this runs every period.
+            if kind is np.ndarray:
+                if v.shape == shape and (v.dtype is _F64 or v.dtype.kind in _NUMERIC):
+                    continue
+            elif kind in _SCALARS and shape == ():
+                continue
             if v is _MISSING:
                 return f"no {name!r}, a signal it declares"
             if shape is not None:
