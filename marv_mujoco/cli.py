@@ -25,7 +25,7 @@ from marv_mujoco import scenario as scn
 from marv_mujoco.backends import BACKENDS
 from marv_mujoco.log import LogError
 from marv_mujoco.perception import PerceptionSetupError
-from marv_mujoco.status import ExitCode, RunStatus, Terminated, exit_code
+from marv_mujoco.status import ExitCode, RunStatus, Terminated, exit_code, tally
 from marv_mujoco.video.gl import RenderSetupError
 from marv_mujoco.video.options import CAMERAS, MAX_FRAMES, QUALITIES, VideoOptions
 
@@ -191,7 +191,7 @@ def _scenario(args) -> scn.Scenario:
     if args.duration is not None:
         settings["run.duration"] = args.duration
         flags.append("--duration")
-    if getattr(args, "controller", None):
+    if getattr(args, "controller", None) is not None:  # '' is refused, not ignored
         settings["controller.kind"] = args.controller
         flags.append("--controller")
     if getattr(args, "elements", None):
@@ -361,11 +361,9 @@ def _cmd_sweep(args) -> int:
         res = sweep.run_sweep(spec, out, engine=args.engine, workers=workers,
                               address=args.address, report=not args.no_report,
                               progress=progress, force=args.force)
-    ok = sum(bool(r.get("success")) for r in res.rows)
-    failed = sum(RunStatus(r["status"]).failed for r in res.rows)
     print(f"{spec.name}: {len(res.rows)} runs recorded ({res.executed} run now, {res.skipped} "
-          f"already done), {ok} successful, {failed} failed; {res.wall_time:.1f} s; "
-          f"results in {out}")
+          f"already done), {tally(RunStatus(r['status']) for r in res.rows)}; "
+          f"{res.wall_time:.1f} s; results in {out}")
     if res.interrupted:
         print("marv-sim: interrupted; rerun the same command to finish the sweep",
               file=sys.stderr)

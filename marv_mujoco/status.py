@@ -7,6 +7,8 @@ Nothing else spells a status or an exit code.
 
 from __future__ import annotations
 
+from collections import Counter
+from collections.abc import Iterable
 from enum import Enum, IntEnum
 from types import MappingProxyType
 
@@ -30,7 +32,21 @@ class RunStatus(Enum):
         return MEANINGS[self]
 
     @property
+    def succeeded(self) -> bool:
+        """The run succeeded: it completed (``success`` in the sweeps, exit status 0)."""
+        return self is RunStatus.COMPLETED
+
+    @property
     def failed(self) -> bool:
+        """The run failed: every status but completed and interrupted.
+
+        Jackknife, divergence, collision, stall and a missed goal are failures of
+        the vehicles; invalid and error are runs that could not be judged.
+        """
+        return self not in (RunStatus.COMPLETED, RunStatus.INTERRUPTED)
+
+    @property
+    def no_outcome(self) -> bool:
         """The run gave no vehicle outcome to judge: it could not start, raised or blew up."""
         return self in (RunStatus.INVALID, RunStatus.ERROR, RunStatus.DIVERGED)
 
@@ -53,6 +69,23 @@ MEANINGS = MappingProxyType({
     RunStatus.ERROR: "the run raised an exception (a sweep's row; the reason says where)",
     RunStatus.INTERRUPTED: "Ctrl-C stopped the run; everything logged so far is kept",
 })
+
+
+def tally(statuses: Iterable[RunStatus]) -> str:
+    """'N succeeded, M failed (k jackknife, ...)': runs counted by ``succeeded`` and ``failed``.
+
+    The failures are broken down by status, in the enum's order; interrupted
+    runs, neither, are counted after them.
+    """
+    counts = Counter(statuses)
+    ok = sum(n for s, n in counts.items() if s.succeeded)
+    bad = [(s, counts[s]) for s in RunStatus if s.failed and counts[s]]
+    text = f"{ok} succeeded, {sum(n for _, n in bad)} failed"
+    if bad:
+        text += " (" + ", ".join(f"{n} {s.value}" for s, n in bad) + ")"
+    if counts[RunStatus.INTERRUPTED]:
+        text += f", {counts[RunStatus.INTERRUPTED]} interrupted"
+    return text
 
 
 class Terminated(KeyboardInterrupt):

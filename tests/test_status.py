@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from marv_mujoco.status import EXIT_MEANINGS, MEANINGS, ExitCode, RunStatus, exit_code
+from marv_mujoco.status import EXIT_MEANINGS, MEANINGS, ExitCode, RunStatus, exit_code, tally
 
 ROOT = Path(__file__).resolve().parents[1] / "marv_mujoco"
 
@@ -22,9 +22,26 @@ def test_exit_code_of_a_status(status, code):
     assert exit_code(status) == code
 
 
-def test_failed_statuses_are_those_without_a_vehicle_outcome():
-    assert {s for s in RunStatus if s.failed} == {RunStatus.INVALID, RunStatus.ERROR,
-                                                  RunStatus.DIVERGED}
+def test_statuses_without_a_vehicle_outcome():
+    assert {s for s in RunStatus if s.no_outcome} == {RunStatus.INVALID, RunStatus.ERROR,
+                                                      RunStatus.DIVERGED}
+
+
+def test_every_status_but_completed_and_interrupted_is_a_failure():
+    """One definition: what exit status 1 and docs/outputs.md call failures, and invalid/error."""
+    assert {s for s in RunStatus if s.succeeded} == {RunStatus.COMPLETED}
+    assert {s for s in RunStatus if not s.failed} == {RunStatus.COMPLETED,
+                                                      RunStatus.INTERRUPTED}
+    for s in RunStatus:  # exit 1 is a failure of the vehicles, and every one of them fails
+        assert s.failed == (exit_code(s) in (ExitCode.RUN_FAILED, ExitCode.BAD_INPUT))
+
+
+def test_the_tally_counts_jackknifes_and_collisions_as_failures():
+    statuses = [RunStatus.COMPLETED, RunStatus.JACKKNIFE, RunStatus.JACKKNIFE,
+                RunStatus.COLLISION, RunStatus.MISSED_GOAL, RunStatus.INVALID]
+    assert tally(statuses) == ("1 succeeded, 5 failed (2 jackknife, 1 collision, "
+                               "1 missed_goal, 1 invalid)")
+    assert tally([RunStatus.COMPLETED] * 3) == "3 succeeded, 0 failed"
 
 
 def test_no_module_spells_a_status_outside_the_enum():

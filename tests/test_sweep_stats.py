@@ -11,6 +11,7 @@ from marv_mujoco.sweep.stats import (
     backend_pairs,
     failed,
     groups,
+    no_outcome,
     paired_differences,
     pairs_over,
     value_label,
@@ -41,11 +42,11 @@ ROWS = [
 def test_a_groups_counts_and_means():
     g1, g2 = groups(ROWS, "a", categorical=True)
     assert (g1.label, g1.position, g1.n) == ("1", 1.0, 5)
-    assert (g1.success, g1.jackknife, g1.collision, g1.no_lap, g1.failed) == (1, 2, 1, 1, 1)
+    assert (g1.success, g1.jackknife, g1.collision, g1.no_lap, g1.no_outcome) == (1, 2, 1, 1, 1)
     # Means over the rows that have a number (None is skipped; NaN is a number and spreads).
     assert g1.mean_max_gamma_deg == pytest.approx((50 + 96 + 50 + 50) / 4)
     assert math.isnan(g1.mean_path_error_rms_m)
-    assert (g2.label, g2.position, g2.n, g2.success, g2.failed) == ("2", 2.0, 1, 1, 0)
+    assert (g2.label, g2.position, g2.n, g2.success, g2.no_outcome) == ("2", 2.0, 1, 1, 0)
     assert g2.mean_max_gamma_deg == 30.0 and g2.mean_path_error_rms_m == 0.01
 
 
@@ -66,9 +67,11 @@ def test_a_jackknife_counts_from_the_status_or_from_the_metric():
 
 
 def test_failed_is_the_statuses_verdict_and_unknown_statuses_are_not_failures():
-    assert [failed(r) for r in ROWS] == [False, False, False, False, True, False]
-    assert failed({"status": "no such status"}) is False
-    assert failed({}) is False
+    assert [failed(r) for r in ROWS] == [False, True, True, True, True, False]
+    assert [no_outcome(r) for r in ROWS] == [False, False, False, False, True, False]
+    for check in (failed, no_outcome):
+        assert check({"status": "no such status"}) is False
+        assert check({}) is False
 
 
 def test_categorical_groups_order_numbers_by_value_and_labels_as_text():

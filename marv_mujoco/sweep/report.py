@@ -201,12 +201,12 @@ def write_report(spec: SweepSpec, rows: list[dict], out: Path) -> Path:
         fig = f"rates_{_slug(key)}.png"
         _rate_figure(key, gs, out / fig)
         lines = [[g.label, str(g.n), _pct(g.success, g.n), str(g.jackknife), str(g.collision),
-                  str(g.no_lap), str(g.failed),
+                  str(g.no_lap), str(g.no_outcome),
                   "" if math.isnan(g.mean_max_gamma_deg) else f"{g.mean_max_gamma_deg:.1f}",
                   "" if math.isnan(g.mean_path_error_rms_m)
                   else f"{1000 * g.mean_path_error_rms_m:.1f}"] for g in gs]
         md += [f"## `{key}`", "",
-               _table([key, "runs", "success", "jackknife", "collision", "no lap", "failed",
+               _table([key, "runs", "success", "jackknife", "collision", "no lap", "no outcome",
                        "mean max abs gamma, deg", "mean path error RMS, mm"], lines), "",
                f"![{key}]({fig})", ""]
     grid_keys = [k for k, _ in spec.grid if canonical(k) != BACKEND_KEY]

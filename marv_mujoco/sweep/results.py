@@ -43,7 +43,7 @@ def is_complete(row: Any) -> bool:
         return False
     if status is RunStatus.INTERRUPTED:
         return False
-    return status.failed or all(isinstance(row.get(k), bool) for k in OUTCOME)
+    return status.no_outcome or all(isinstance(row.get(k), bool) for k in OUTCOME)
 
 
 class Journal:

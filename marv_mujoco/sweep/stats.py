@@ -14,12 +14,23 @@ from marv_mujoco.status import RunStatus
 from .spec import BACKEND_KEY, canonical
 
 
-def failed(row: dict) -> bool:
-    """The row's run gave no outcome to judge (``RunStatus.failed``)."""
+def _status(row: dict) -> RunStatus | None:
     try:
-        return RunStatus(row.get("status")).failed
+        return RunStatus(row.get("status"))
     except ValueError:
-        return False
+        return None
+
+
+def failed(row: dict) -> bool:
+    """The row's run failed (``RunStatus.failed``: any status but completed and interrupted)."""
+    status = _status(row)
+    return status is not None and status.failed
+
+
+def no_outcome(row: dict) -> bool:
+    """The row's run gave no outcome to judge (``RunStatus.no_outcome``)."""
+    status = _status(row)
+    return status is not None and status.no_outcome
 
 
 def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -48,7 +59,8 @@ class Group:
         label: the value, or the bin as [lo, hi).
         position: x position for plots (the value, or the bin centre; index if categorical).
         n: rows.
-        success, jackknife, collision, no_lap, failed: counts.
+        success, jackknife, collision, no_lap: counts.
+        no_outcome: rows whose run gave no outcome (invalid, error, diverged).
         mean_max_gamma_deg, mean_path_error_rms_m: over rows that have them (nan if none).
     """
 
@@ -59,7 +71,7 @@ class Group:
     jackknife: int
     collision: int
     no_lap: int
-    failed: int
+    no_outcome: int
     mean_max_gamma_deg: float
     mean_path_error_rms_m: float
 
@@ -75,7 +87,7 @@ def _group(label: str, pos: float, rows: list[dict]) -> Group:
                      for r in rows),
                  sum(bool(r.get("collision")) for r in rows),
                  sum(r.get("lap_completed") is False for r in rows),
-                 sum(failed(r) for r in rows),
+                 sum(no_outcome(r) for r in rows),
                  _mean(rows, "max_abs_gamma_deg"), _mean(rows, "path_error_rms_m"))
 
 
