@@ -422,3 +422,63 @@ def reference_point(m, sign: int, geom) -> tuple[float, float]:
     if sign > 0:
         return m.x0, m.y0
     return chain.poi_of(m.x0, m.y0, np.asarray(m.psi, float), geom)
+
+
+def end_progress(path, speed: float) -> float | None:
+    """The arc length (manoeuvre progress) of the end the MARV travels to, m.
+
+    Args:
+        path: a manoeuvre or any other path.
+        speed: V_e, m/s: on a plain open path its sign picks the end (a manoeuvre
+            always runs from 0 to its length).
+
+    Returns:
+        None on a path without an end: a closed one, or an endless line.
+    """
+    if path.closed or not math.isfinite(path.length):
+        return None
+    return path.length if speed > 0 or isinstance(path, Maneuver) else 0.0
+
+
+def short_of_end(path, s, speed: float) -> bool | np.ndarray:
+    """Whether progress s lies short of the end, on the stretch that the end's element follows.
+
+    That stretch is a manoeuvre's last leg (the whole of any other open path):
+    at a cusp the new element's progress jumps, and an element that starts at
+    or past the end of a short last leg projects onto the end without having
+    driven there.
+
+    Args:
+        path: a manoeuvre or any other path.
+        s: m, arc length(s) (manoeuvre progress), a scalar or an array.
+        speed: V_e, m/s.
+
+    Returns:
+        A bool, or a bool array of s's shape (all False on a path without an end).
+    """
+    end = end_progress(path, speed)
+    if end is None:
+        return np.zeros(np.shape(s), bool) if np.ndim(s) else False
+    start = path.legs[-1].start if isinstance(path, Maneuver) else -math.inf
+    return (s >= start) & (abs(s - end) > paths.END_TOLERANCE)
+
+
+def end_arrivals(path, s, speed: float) -> np.ndarray:
+    """(T,) whether each instant's progress arrives at the path's end.
+
+    Instant k arrives when its progress is within ``paths.END_TOLERANCE`` of the
+    end and instant k - 1 was short of it on the last leg (``short_of_end``):
+    the element drove there. The first instant never arrives.
+
+    Args:
+        path: a manoeuvre or any other path.
+        s: (T,) m, progress at each instant.
+        speed: V_e, m/s.
+    """
+    s = np.asarray(s, float)
+    end = end_progress(path, speed)
+    out = np.zeros(s.shape, bool)
+    if end is None or len(s) < 2:
+        return out
+    out[1:] = (np.abs(s[1:] - end) <= paths.END_TOLERANCE) & short_of_end(path, s[:-1], speed)
+    return out

@@ -23,16 +23,24 @@ from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
 
 
-def goal_error(state: SystemState, geometry, run) -> tuple[float, float]:
+def goal_error(state: SystemState, geometry, run) -> tuple[float, float | None]:
     """(distance, heading error) of the PoI's pose from ``run.goal``: m, rad (wrapped).
 
-    The heading is the last trailer's.
+    The heading is the last trailer's; its error is None where the goal has no
+    ``goal_heading`` (only the position is judged then).
     """
     m = state.marv
     psi = np.asarray(m.psi, float)
     px, py = chain.poi_of(m.x0, m.y0, psi, geometry)
-    return (math.hypot(px - run.goal[0], py - run.goal[1]),
-            math.remainder(float(psi[-1]) - run.goal_heading, 2 * math.pi))
+    heading = None if run.goal_heading is None else \
+        math.remainder(float(psi[-1]) - run.goal_heading, 2 * math.pi)
+    return math.hypot(px - run.goal[0], py - run.goal[1]), heading
+
+
+def goal_met(run, position_error: float, heading_error: float | None) -> bool:
+    """Whether a final pose's errors (m, rad) are within ``run``'s goal tolerances."""
+    return position_error <= run.goal_tolerance and (
+        heading_error is None or abs(heading_error) <= run.goal_heading_tolerance)
 
 
 @dataclass(frozen=True)
@@ -68,6 +76,8 @@ class Judge:
         self.s_last = sc.initial.path_s
         self.first: Verdict | None = None  # the first failure that did not end the run
         self.k = 0
+        self.end = maneuver.end_progress(self.path, self.speed)
+        self.short = False  # the last instant's progress was short of the end (on its leg)
 
     def _advance(self, s: float) -> None:
         """Add the step's progress along the path in the direction of V_e, m."""
@@ -94,12 +104,13 @@ class Judge:
             None while the run goes on.
         """
         self._advance(path_s)
+        arrived = self._arrives(path_s)
         verdict = self._failure(state, path_error, commands, contacts)
         self.k += 1
         if verdict is not None and not verdict.stops:
             self.first = self.first or verdict
             return None
-        if verdict is None and self._at_end(path_s):
+        if verdict is None and arrived:
             verdict = self._goal(state) if self.run.goal else Verdict(
                 RunStatus.COMPLETED, f"the {self._element()} reached the end of the path at "
                 f"t = {state.t:.1f} s", True)
@@ -149,28 +160,30 @@ class Judge:
         """The verdict at the end of a path with a goal: reached or missed."""
         run = self.run
         pos, heading = goal_error(state, self.geometry, run)
-        ok = pos <= run.goal_tolerance and abs(heading) <= run.goal_heading_tolerance
+        ok = goal_met(run, pos, heading)
         what = "reached its goal" if ok else "missed its goal"
+        off = f"{pos:.3f} m off (tolerance {run.goal_tolerance:g} m; no run.goal_heading)" \
+            if heading is None else (f"{pos:.3f} m and {abs(heading):.3f} rad off (tolerances "
+                                     f"{run.goal_tolerance:g} m, "
+                                     f"{run.goal_heading_tolerance:g} rad)")
         return Verdict(RunStatus.COMPLETED if ok else RunStatus.MISSED_GOAL,
-                       f"the PoI {what} at t = {state.t:.1f} s: {pos:.3f} m and "
-                       f"{abs(heading):.3f} rad off (tolerances {run.goal_tolerance:g} m, "
-                       f"{run.goal_heading_tolerance:g} rad)", True)
+                       f"the PoI {what} at t = {state.t:.1f} s: {off}", True)
 
     def _element(self) -> str:
         """The element whose progress ends the path: the tractor's axle on a forward end."""
         end = maneuver.direction(self.path, self.path.length, self.speed)
         return "tractor's axle" if end > 0 else "PoI"
 
-    def _at_end(self, s: float) -> bool:
-        if self.path.closed or not math.isfinite(self.path.length):
-            return False
-        end = self.path.length if self.speed > 0 else 0.0
-        return abs(s - end) <= END_TOLERANCE
+    def _arrives(self, s: float) -> bool:
+        """Whether progress s arrives at the end (``maneuver.end_arrivals``, one instant)."""
+        was_short, self.short = self.short, bool(maneuver.short_of_end(self.path, s,
+                                                                       self.speed))
+        return self.end is not None and was_short and abs(s - self.end) <= END_TOLERANCE
 
     def final(self, completed_reason: str) -> tuple[RunStatus, str]:
         """Status and reason of a run that went to its end without a stopping verdict."""
         if self.first is None:
-            if self.run.goal and not self.path.closed:
+            if self.run.goal:  # a goal not reached is missed, whatever the path
                 return RunStatus.MISSED_GOAL, (f"{completed_reason} before the PoI reached the "
                                                "end of its path and its goal")
             return RunStatus.COMPLETED, completed_reason

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from marv_mujoco.controllers import chain
-from marv_mujoco.controllers.paths import END_TOLERANCE
+from marv_mujoco.controllers import chain, maneuver
+from marv_mujoco.judge import goal_met
 from marv_mujoco.models import robots
 from marv_mujoco.status import RunStatus
 
@@ -259,21 +259,20 @@ def goal_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
 
     Returns:
         ``goal_position_error_m`` (m), ``goal_heading_error_rad`` (|wrapped|, the
-        last trailer's heading) and ``goal_reached`` (both within tolerance at
-        the end of the path, as the run's status says).
+        last trailer's heading; None without ``run.goal_heading``) and
+        ``goal_reached`` (the run's last instant arrived at the path's end,
+        ``maneuver.end_arrivals``, within the tolerances: ``judge.goal_met``).
     """
     run = sc.run
     if not run.goal or not len(log["t"]):
         return {}
     poi = log["poi"][-1]
     pos = math.hypot(poi[0] - run.goal[0], poi[1] - run.goal[1])
-    head = abs(math.remainder(float(log["trailer_poses"][-1, -1, 2]) - run.goal_heading,
-                              2 * math.pi))
-    at_end = math.isclose(float(log["path_s"][-1]), sc.path_geometry.length,
-                          abs_tol=END_TOLERANCE)
+    head = None if run.goal_heading is None else abs(math.remainder(
+        float(log["trailer_poses"][-1, -1, 2]) - run.goal_heading, 2 * math.pi))
+    arrived = maneuver.end_arrivals(sc.path_geometry, log["path_s"], sc.controller.path_speed)
     return {"goal_position_error_m": pos, "goal_heading_error_rad": head,
-            "goal_reached": bool(at_end and pos <= run.goal_tolerance
-                                 and head <= run.goal_heading_tolerance)}
+            "goal_reached": bool(arrived[-1] and goal_met(run, pos, head))}
 
 
 def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
@@ -296,9 +295,10 @@ def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     tol = sc.controller.cusp.switch_distance
     times = []
     last = len(path.segment_ends) - 1
+    arrivals = maneuver.end_arrivals(path, s, sc.controller.path_speed)
     for i, end in enumerate(path.segment_ends):
-        # The path's own end counts when reached, as the judge counts it.
-        hit = np.nonzero(s >= end - (END_TOLERANCE if i == last else tol))[0]
+        # The path's own end counts when the element arrives there, as the judge counts it.
+        hit = np.nonzero(arrivals if i == last else s >= end - tol)[0]
         if not len(hit):
             break
         times.append(float(t[hit[0]]))

@@ -28,6 +28,7 @@ import numpy as np
 import tomli_w
 
 from marv_mujoco import controller_kinds, log
+from marv_mujoco import scenario_checks as checks
 from marv_mujoco.actuation import ActuatorLimits
 from marv_mujoco.controllers import chain, formation, interface, maneuver
 from marv_mujoco.controllers.params import (
@@ -215,7 +216,8 @@ class RunSpec:
             stall_fraction |V_e| stall_time along the path in the last stall_time s.
         stall_fraction: of the distance V_e would have covered (dimensionless).
         goal: (x, y), m, world: where the PoI must end the path (empty: no goal).
-        goal_heading: rad, world: the last trailer's heading at the goal.
+        goal_heading: rad, world: the last trailer's heading at the goal (None: the
+            heading is not judged, only the position).
         goal_tolerance: m: the PoI's final distance from the goal that reaches it.
         goal_heading_tolerance: rad: the final heading error that reaches it.
     """
@@ -232,7 +234,7 @@ class RunSpec:
     stall_time: float = 20.0
     stall_fraction: float = 0.1
     goal: tuple[float, ...] = ()
-    goal_heading: float = 0.0
+    goal_heading: float | None = None
     goal_tolerance: float = 0.15
     goal_heading_tolerance: float = 0.1
 
@@ -485,6 +487,9 @@ def _build(src: str, table: str, cls, data: Any, prefix: str):
         if name not in types:
             raise _err(src, full, value, f"unknown key; allowed keys of [{table}]: "
                        + ", ".join(sorted(types)) + " (numbers also as <key>_deg)")
+        if name in kwargs:  # `hue` and `hue_deg`: one key given twice
+            raise _err(src, full, value, f"{prefix}.{name} is given twice, as {name} and "
+                       f"{name}_deg; give one")
         v = _coerce(src, full, value, str(types[name]))
         if scale != 1.0:
             if isinstance(v, tuple):
@@ -735,16 +740,10 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
         raise _err(source, "sensing.obstacle_offsets", [list(o) for o in offsets],
                    f"needs one [dx, dy] per obstacle ({len(obstacles)})")
     check_backend_support(sc)
-    tractor, gamma, _uav, _ = _initial_chain(sc.path_geometry, init, ctrl)
-    psi = chain.headings(tractor[2], gamma)
-    line = chain.centre_line(chain.axle_positions(tractor[0], tractor[1], psi, geom), psi, geom)
-    half_width = robots.chain_half_width()
-    for i, o in enumerate(obstacles):
-        d = float(chain.polyline_distance(line, (o.x, o.y)))
-        if d < o.radius + half_width:
-            raise _err(source, f"obstacles[{i}]", {"x": o.x, "y": o.y, "radius": o.radius},
-                       f"overlaps the initial MARV pose (centre {d:.3f} m from the chain; "
-                       f"needs > radius + {half_width:g} m, half the widest vehicle)")
+    problem = checks.hitch_angles(run, ctrl.avoidance) or checks.goal(run, path, sc.path_geometry) \
+        or checks.start_clear(obstacles, *_initial_chain(sc.path_geometry, init, ctrl), geom)
+    if problem:
+        raise _err(source, *problem)
     return sc
 
 

@@ -1,0 +1,124 @@
+"""Checks of a resolved scenario that no single field's type, sign or range can say.
+
+Each check returns a :data:`Problem`, ``(key, value, allowed)``, or None;
+``scenario.parse`` turns the first problem into its one-line ``ScenarioError``.
+The checks see the scenario's parts, never the TOML, so this module does not
+import ``scenario`` (which imports it).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from marv_mujoco.controllers import chain, maneuver
+from marv_mujoco.models import robots
+
+Problem = tuple[str, Any, str]
+DEG = math.pi / 180.0
+# A wrapped hitch angle's magnitude never exceeds 180 deg: a limit or a hold
+# above it could never be reached.
+MAX_HITCH = math.pi
+
+
+def _deg(rad: float) -> str:
+    return f"{math.degrees(rad):.6g} deg"
+
+
+def _in_deg(rad: float) -> float:
+    """rad as the degrees a scenario wrote (rounded off the conversion's last bits)."""
+    return round(math.degrees(rad), 9)
+
+
+def hitch_angles(run, avoidance) -> Problem | None:
+    """run.jackknife_limit, avoidance.hitch_hold and hitch_band against each other and 180 deg.
+
+    Args:
+        run: the ``RunSpec``.
+        avoidance: the ``params.AvoidanceDesign``.
+    """
+    if run.jackknife_limit > MAX_HITCH:
+        return ("run.jackknife_limit_deg", _in_deg(run.jackknife_limit),
+                "must be within 0..180 deg: |gamma| (wrapped) never exceeds 180 deg, so a "
+                "larger limit could never be reached")
+    if avoidance.hitch_hold >= MAX_HITCH:
+        return ("avoidance.hitch_hold_deg", _in_deg(avoidance.hitch_hold),
+                "must be within 0..180 deg (exclusive): the hold is a hitch angle's magnitude")
+    if avoidance.hitch_band > avoidance.hitch_hold:
+        return ("avoidance.hitch_band_deg", _in_deg(avoidance.hitch_band),
+                f"must be within 0..avoidance.hitch_hold ({_deg(avoidance.hitch_hold)}): the "
+                "hitch terms fade in over this margin below the hold, from |gamma| = "
+                "hitch_hold - hitch_band >= 0")
+    if avoidance.elements == "all" and avoidance.hitch_hold >= run.jackknife_limit:
+        return ("avoidance.hitch_hold_deg", _in_deg(avoidance.hitch_hold),
+                f"must be below run.jackknife_limit ({_deg(run.jackknife_limit)}) with "
+                'avoidance.elements = "all": the run stops at the limit before the hold acts')
+    return None
+
+
+def goal(run, path_spec, path) -> Problem | None:
+    """A goal needs a path with an end; a goal heading needs a goal.
+
+    The run judges its goal where the reference element reaches the end of the
+    path (``judge``); a closed path or an endless line has no end, so a goal
+    there could never be reached.
+
+    Args:
+        run: the ``RunSpec``.
+        path_spec: the ``PathSpec`` (for its kind in the message).
+        path: the built path (``controllers.paths`` or a manoeuvre).
+    """
+    if run.goal and maneuver.end_progress(path, 1.0) is None:
+        why = "closed" if path.closed else "an endless line"
+        return ("run.goal", list(run.goal),
+                f"needs a path with an end, and path.kind = {path_spec.kind!r} is {why}: the "
+                "goal is judged where the PoI reaches the path's end; remove run.goal, or use "
+                'an open polyline or path.kind = "segments" ending at the goal')
+    if run.goal_heading is not None and not run.goal:
+        return ("run.goal_heading", run.goal_heading,
+                "needs run.goal = [x, y]: it is the last trailer's heading at the goal")
+    return None
+
+
+def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
+                geometry) -> Problem | None:
+    """No obstacle may touch a vehicle's collision hull at the start.
+
+    The test is the kinematic backend's contact test (``KinematicBackend.
+    obstacle_contacts``) on the same hull (``models.robots.chain_hull``: chassis,
+    boxes and the tyres' bounding squares; the UAV's footprint below an
+    obstacle's top), so the judge can never find a contact at t = 0 that the
+    loader let through. MuJoCo's collision geoms lie inside that hull.
+
+    Args:
+        obstacles: the ``Obstacle`` s.
+        tractor: (x, y, psi_0) of the tractor's axle midpoint, m, rad.
+        gamma: (N,) initial hitch angles, rad.
+        uav_pos: (3,) the UAV's start, m, world.
+        uav_yaw: rad.
+        geometry: the chain's lengths.
+    """
+    psi = chain.headings(tractor[2], gamma)
+    axles = chain.axle_positions(tractor[0], tractor[1], psi, geometry)
+    hull = chain.Hull(robots.chain_hull(geometry.n_trailers))
+    uav = robots.bebop()
+    fp = (uav.footprint.rear, uav.footprint.front, uav.footprint.half_width)
+    names = ["the tractor", *(f"trailer {i}" for i in range(1, geometry.n_trailers + 1))]
+    for i, o in enumerate(obstacles):
+        d = hull.distances(axles, psi, (o.x, o.y))
+        what, gap = None, 0.0
+        if float(d.min()) < o.radius:
+            what, gap = names[int(hull.element[int(np.argmin(d))])], float(d.min())
+        elif uav_pos[2] - uav.hull_half_height < o.height:
+            gap = float(chain.footprint_distances([uav_pos[:2]], [uav_yaw], [fp],
+                                                  (o.x, o.y))[0])
+            what = "the UAV" if gap < o.radius else None
+        if what is not None:
+            return (f"obstacles[{i}]", {"x": o.x, "y": o.y, "radius": o.radius},
+                    f"touches {what} at the start: its collision hull (models.robots."
+                    f"chain_hull, tyres included) is {gap:.3f} m from the centre, inside the "
+                    f"radius; move the obstacle at least {o.radius - gap:.3f} m away or make it "
+                    "smaller")
+    return None
