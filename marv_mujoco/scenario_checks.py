@@ -28,7 +28,7 @@ def _deg(rad: float) -> str:
 
 
 def _in_deg(rad: float) -> float:
-    """rad as the degrees a scenario wrote (rounded off the conversion's last bits)."""
+    """An angle in degrees, as a scenario wrote it (rounded off the conversion's last bits)."""
     return round(math.degrees(rad), 9)
 
 
@@ -117,8 +117,8 @@ def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
             what = "the UAV" if gap < o.radius else None
         if what is not None:
             return (f"obstacles[{i}]", {"x": o.x, "y": o.y, "radius": o.radius},
-                    f"touches {what} at the start: its collision hull (models.robots."
-                    f"chain_hull, tyres included) is {gap:.3f} m from the centre, inside the "
-                    f"radius; move the obstacle at least {o.radius - gap:.3f} m away or make it "
-                    "smaller")
+                    f"overlaps the initial MARV pose: it touches {what}, whose collision hull "
+                    f"(models.robots.chain_hull, tyres included) is {gap:.3f} m from its "
+                    f"centre, inside the radius; move it at least {o.radius - gap:.3f} m away "
+                    "or make it smaller")
     return None

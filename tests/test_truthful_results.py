@@ -162,7 +162,8 @@ def contacts_at_start(sc):
 
 def test_an_obstacle_beside_a_tyre_is_refused():
     """(2.30, 1.69): outside radius + 0.19 m of the centre line, inside the tyre's square."""
-    with pytest.raises(scn.ScenarioError, match=r"obstacles\[0\].*touches the tractor"):
+    with pytest.raises(scn.ScenarioError, match=r"obstacles\[0\].*overlaps the initial MARV "
+                                                r"pose: it touches the tractor"):
         scn.parse(paper_doc() | {"obstacles": [{"x": 2.30, "y": 1.69, "radius": 0.1}]})
 
 
