@@ -33,7 +33,11 @@ def _in_deg(rad: float) -> float:
 
 
 def hitch_angles(run, avoidance) -> Problem | None:
-    """run.jackknife_limit, avoidance.hitch_hold and hitch_band against each other and 180 deg.
+    """Hitch-angle limits against what a hitch can take and against each other.
+
+    run.jackknife_limit and avoidance.hitch_hold within 180 deg, hitch_band
+    within the hold, steady_gamma_limit below 90 deg (``chain.
+    curvature_for_gamma_limit``).
 
     Args:
         run: the ``RunSpec``.
@@ -43,6 +47,10 @@ def hitch_angles(run, avoidance) -> Problem | None:
         return ("run.jackknife_limit_deg", _in_deg(run.jackknife_limit),
                 "must be within 0..180 deg: |gamma| (wrapped) never exceeds 180 deg, so a "
                 "larger limit could never be reached")
+    if avoidance.steady_gamma_limit >= MAX_HITCH / 2:
+        return ("avoidance.steady_gamma_limit_deg", _in_deg(avoidance.steady_gamma_limit),
+                "must be within 0..90 deg (exclusive): a steady turn's hitch angles stay below "
+                "90 deg at every curvature, so a larger limit caps nothing")
     if avoidance.hitch_hold >= MAX_HITCH:
         return ("avoidance.hitch_hold_deg", _in_deg(avoidance.hitch_hold),
                 "must be within 0..180 deg (exclusive): the hold is a hitch angle's magnitude")
@@ -70,6 +78,9 @@ def goal(run, path_spec, path) -> Problem | None:
         path_spec: the ``PathSpec`` (for its kind in the message).
         path: the built path (``controllers.paths`` or a manoeuvre).
     """
+    if run.goal_heading_tolerance > MAX_HITCH:
+        return ("run.goal_heading_tolerance_deg", _in_deg(run.goal_heading_tolerance),
+                "must be within 0..180 deg: a wrapped heading error never exceeds 180 deg")
     if run.goal and maneuver.end_progress(path, 1.0) is None:
         why = "closed" if path.closed else "an endless line"
         return ("run.goal", list(run.goal),

@@ -83,6 +83,14 @@ def test_goal_reached_in_the_summary_agrees_with_the_status_on_a_reversing_path(
     assert s["goal_reached"] is True and s["goal_position_error_m"] < 0.15
 
 
+def test_the_batched_environment_refuses_a_goal_it_cannot_judge():
+    pytest.importorskip("gymnasium")
+    from marv_mujoco.envs.vector import MarvFormationVectorEnv
+    sc = scn.parse(reversing_polyline(goal=[0.0, 0.0]))
+    with pytest.raises(ValueError, match=r"run.goal = \[0.0, 0.0\]: the batched environment"):
+        MarvFormationVectorEnv(2, sc)
+
+
 # --- 2. the end of a path is where the element drove to, not where it projects ---------
 
 def short_cusp(back_to):
@@ -208,6 +216,9 @@ def test_an_obstacle_under_the_uav_taller_than_its_altitude_is_refused():
     ("avoidance", {"hitch_hold_deg": 30.0, "hitch_band_deg": 40.0}, "hitch_band_deg = 40.0"),
     ("avoidance", {"elements": "all", "hitch_hold_deg": 96.0}, "below run.jackknife_limit"),
     ("run", {"jackknife_limit_deg": 181.0}, "run.jackknife_limit_deg = 181.0"),
+    ("avoidance", {"steady_gamma_limit_deg": 90.0}, "steady_gamma_limit_deg = 90.0"),
+    ("run", {"goal": [1.0, 0.0], "goal_heading_tolerance_deg": 200.0},
+     "goal_heading_tolerance_deg = 200.0"),
 ])
 def test_hitch_angles_beyond_what_a_hitch_can_take_are_refused(table, values, needle):
     with pytest.raises(scn.ScenarioError) as e:
