@@ -18,6 +18,7 @@ from marv_mujoco.backends.kinematic import Bodies
 from marv_mujoco.controllers import ControllerConfig, interface, maneuver
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
+from marv_mujoco.perception import BlindCameraError
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
 from marv_mujoco.sensing import Sensor, believed_obstacles
 from marv_mujoco.status import RunStatus, Terminated
@@ -196,6 +197,8 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
             judge.final(f"ran the full {n_steps * Ts:g} s")
     except BackendDivergedError as exc:
         status, reason = RunStatus.DIVERGED, f"diverged: {exc}"
+    except BlindCameraError as exc:  # never a silent "nothing seen"
+        status, reason = RunStatus.ERROR, f"error: {exc}"
     except KeyboardInterrupt as exc:
         what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
         status, reason = RunStatus.INTERRUPTED, f"{what} at t = {log.last_time():.1f} s"

@@ -50,7 +50,9 @@ MEANINGS = MappingProxyType({
                            "run.goal_tolerance or run.goal_heading_tolerance of it, or the run "
                            "ended before the path did",
     RunStatus.INVALID: "the scenario was refused before the run (a sweep's row)",
-    RunStatus.ERROR: "the run raised an exception (a sweep's row; the reason says where)",
+    RunStatus.ERROR: "the run raised an exception (a sweep's row; the reason says where), "
+                     "or the UAV camera's frame could not show the floor (the reason says "
+                     "when; what was computed is kept)",
     RunStatus.INTERRUPTED: "Ctrl-C stopped the run; everything logged so far is kept",
 })
 

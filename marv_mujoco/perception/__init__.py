@@ -11,3 +11,7 @@ are for evaluation and the log only. Importing the package imports no MuJoCo.
 
 class PerceptionSetupError(RuntimeError):
     """No off-screen OpenGL context for the camera; the message says what to set."""
+
+
+class BlindCameraError(RuntimeError):
+    """A frame that cannot show the floor: the run stops with status ``error``, its log kept."""

@@ -20,6 +20,7 @@ from marv_mujoco.controllers.params import Obstacle
 from marv_mujoco.controllers.state import SystemState
 from marv_mujoco.models import robots
 
+from . import BlindCameraError
 from .camera import CameraPose, Intrinsics, project
 from .detect import FrameResult, SelfMask, body_parts, detect
 from .obstacle_map import ObstacleMap, Track
@@ -119,6 +120,10 @@ class Perception:
 
         Returns:
             The period's row; ``obstacles()`` then gives the updated map.
+
+        Raises:
+            BlindCameraError: the frame cannot show the floor (one colour, or the
+                camera outside its clip planes); the runner ends the run as ``error``.
         """
         in_view = self._truth_in_view(true)
         if k % self.period:
@@ -128,7 +133,15 @@ class Perception:
         lost = self._drop.random() < sp.drop_rate
         if lost:
             return PerceptionRow(False, True, self._none, tuple(self.map.tracks), in_view)
-        rgb = self.renderer.render(self._qpos(true))
+        try:
+            rgb = self.renderer.render(self._qpos(true))
+        except BlindCameraError as exc:
+            raise BlindCameraError(f"the UAV camera is blind at t = {true.t:.1f} s: {exc}") \
+                from None
+        if (rgb == rgb[0, 0]).all():  # the floor's texture is never one colour
+            raise BlindCameraError(
+                f"the UAV camera is blind at t = {true.t:.1f} s: its frame is one colour "
+                f"{tuple(int(v) for v in rgb[0, 0])}, so it cannot show the floor")
         if sp.pixel_noise > 0.0:
             noisy = rgb + sp.pixel_noise * self._noise.standard_normal(rgb.shape)
             rgb = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)

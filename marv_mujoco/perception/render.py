@@ -5,7 +5,10 @@ The scene is whatever composed model the run has: the MuJoCo backend's own
 scene posed from the ideal state (``backends.scene_pose``). Either way a frame
 is qpos -> mj_kinematics -> mjv_updateScene -> mjr_render from the model's
 camera, so perception is the same in kind on both backends. Markers (geom
-group 1: the path, the influence discs) are not in the camera's view.
+group 1: the path, the influence discs) are not in the camera's view. The
+clip planes follow the camera's height and field of view (``clip``), not the
+scene's size; a pose whose frame cannot show the floor raises
+``BlindCameraError``.
 
 The look is the fast one of a software renderer: no shadows, reflections,
 skybox or multisampling, coarse primitive meshes.
@@ -16,7 +19,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from . import PerceptionSetupError
+from . import BlindCameraError, PerceptionSetupError
+from .clip import CameraPlanes, clip_planes
 
 
 def geom_ids(rgb: np.ndarray, scn: mujoco.MjvScene) -> np.ndarray:
@@ -86,6 +90,7 @@ class CameraRenderer:
         self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self.cam.fixedcamid = m.camera(camera).id
         self.rect = mujoco.MjrRect(0, 0, width, height)
+        self.planes = CameraPlanes(m, self.cam.fixedcamid, width / height, self.opt.geomgroup)
         self._buf = np.empty((height, width, 3), np.uint8)
 
     def close(self) -> None:
@@ -98,9 +103,16 @@ class CameraRenderer:
         d.qpos[:] = qpos
         mujoco.mj_kinematics(m, d)
         mujoco.mj_camlight(m, d)
+        near, far = self.planes.planes(d)
+        z = self.planes.height(d)
+        if not near < z < far:
+            raise BlindCameraError(
+                f"the camera is {z:.3g} m above the floor, outside its clip planes "
+                f"({near:.3g}..{far:.3g} m): the frame cannot show the floor")
         self.ctx.make_current()
-        mujoco.mjv_updateScene(m, d, self.opt, self.pert, self.cam, mujoco.mjtCatBit.mjCAT_ALL,
-                               scn)
+        with clip_planes(m, near, far):
+            mujoco.mjv_updateScene(m, d, self.opt, self.pert, self.cam,
+                                   mujoco.mjtCatBit.mjCAT_ALL, scn)
         mujoco.mjr_render(self.rect, scn, self.con)
         mujoco.mjr_readPixels(self._buf, None, self.rect, self.con)
         return self._buf[::-1]
