@@ -328,8 +328,28 @@ class LogError(ValueError):
     """A trajectory file that is not a log of this tool (the message says what is wrong)."""
 
 
+def row_sources(chain_task: bool = False, perception=None) -> frozenset[str]:
+    """The sources whose keys a run writes on every row (the controller's own aside).
+
+    The one answer to "which keys does this run's log hold", for the writer
+    (``TrajectoryLog``) and the reader (``load``) alike.
+
+    Args:
+        chain_task: ``[avoidance] elements = "all"``.
+        perception: the ``[perception]`` table, or None.
+    """
+    on = perception is not None and perception.enabled
+    return frozenset({EVERY_RUN, CONTROLLER} | ({CHAIN_TASK} if chain_task else set())
+                     | ({PERCEPTION} if on else set()))
+
+
+def scenario_sources(sc) -> frozenset[str]:
+    """``row_sources`` of a scenario's run."""
+    return row_sources(sc.controller.avoidance.elements == "all", sc.perception)
+
+
 def validate(arrays: dict[str, np.ndarray], n_trailers: int, n_obstacles: int,
-             widths: tuple[int, int] = (0, 0)) -> list[str]:
+             widths: tuple[int, int] = (0, 0), sources=frozenset({EVERY_RUN})) -> list[str]:
     """What is wrong with a loaded log, against ``SCHEMA`` and the scenario's sizes.
 
     Args:
@@ -337,12 +357,17 @@ def validate(arrays: dict[str, np.ndarray], n_trailers: int, n_obstacles: int,
         n_trailers: N of its scenario.
         n_obstacles: M of its scenario.
         widths: (D, K) of its ``[perception]`` table.
+        sources: the sources whose keys it must hold (``row_sources``) besides the
+            static ones; a key of a controller's signal depends on the controller
+            and is never required.
 
     Returns:
         One line per problem; empty for a sound log.
     """
     problems = []
-    missing = [k.name for k in SCHEMA if k.source in (EVERY_RUN, STATIC) and k.name not in arrays]
+    required = (set(sources) - {CONTROLLER}) | {STATIC}
+    missing = [k.name for k in SCHEMA if k.source in required and k.signal is None
+               and k.name not in arrays]
     if missing:
         problems.append("missing " + ", ".join(missing))
     unknown = sorted(set(arrays) - set(BY_NAME))
@@ -397,7 +422,7 @@ def load(path, sc) -> dict[str, np.ndarray]:
         raise LogError(f"{path}: not a readable trajectory ({type(exc).__name__}: "
                        f"{exc})") from None
     problems = validate(arrays, sc.controller.geometry.n_trailers, len(sc.obstacles),
-                        widths(sc.perception))
+                        widths(sc.perception), scenario_sources(sc))
     if problems:
         raise LogError(f"{path}: not a trajectory of this scenario: " + "; ".join(problems[:4])
                        + (f"; and {len(problems) - 4} more" if len(problems) > 4 else ""))
@@ -423,11 +448,9 @@ class TrajectoryLog:
         self.geom = geom
         self.capacity = capacity
         self.n = 0
-        on = perception is not None and perception.enabled
-        self.widths = widths(perception) if on else (0, 0)
-        self._keys = tuple(k for k in SCHEMA if (k.source in (EVERY_RUN, CONTROLLER)
-                                                 or (chain_task and k.source == CHAIN_TASK)
-                                                 or (on and k.source == PERCEPTION))
+        sources = row_sources(chain_task, perception)
+        self.widths = widths(perception) if PERCEPTION in sources else (0, 0)
+        self._keys = tuple(k for k in SCHEMA if k.source in sources
                            and (k.signal is None or signals is None or k.signal in signals))
         self.data = {}
         for k in self._keys:
