@@ -249,7 +249,7 @@ def _cmd_run(args) -> int:
     from tqdm import tqdm
 
     from marv_mujoco import log as trajectory_log
-    from marv_mujoco.metrics import HEADLINE_KEYS
+    from marv_mujoco.metrics import HEADLINE_KEYS, overflow_warning
     from marv_mujoco.models import robots
     from marv_mujoco.outputs import write_run
     from marv_mujoco.runner import simulate
@@ -281,6 +281,9 @@ def _cmd_run(args) -> int:
         if video is not None:
             _render(sc, result.log.arrays(), video, opts, gl_backend, args.quiet)
     print(f"{summary['status']}: {summary['reason']}; outputs in {out}")
+    warning = overflow_warning(summary)
+    if warning:  # a full map is not a failure of the run, but it is never silent
+        print(f"marv-sim: {warning}", file=sys.stderr)
     return exit_code(RunStatus(summary["status"]))
 
 

@@ -246,6 +246,10 @@ SCHEMA: tuple[Key, ...] = (
     _k("map_U", ("K",), "1", "potential of each confirmed track as the controller computed it "
        "(with perceived obstacles; NaN otherwise)", lambda r: r.map_rows()[2],
        source=PERCEPTION),
+    _k("map_overflow", (), "1", "detections dropped so far because every map slot was taken "
+       "(perception.max_tracks): an obstacle first seen while it is full never reaches the "
+       "controller",
+       lambda r: r.loop.perception.overflow, source=PERCEPTION),
     _k("obstacles_in_view", ("M",), "", "ground truth: the obstacle's top lies wholly in the "
        "frame, seen from the true UAV pose", lambda r: r.loop.perception.in_view, "bool",
        PERCEPTION),

@@ -310,6 +310,34 @@ def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
 REJECTION_REASONS = ("border", "marv_body", "size", "shape")  # log codes 1..4
 
 
+def map_overflow(log: dict[str, np.ndarray], max_tracks: int) -> dict:
+    """Detections a full obstacle map dropped: how many, and when it first happened.
+
+    Args:
+        log: the trajectory arrays (``map_overflow`` is cumulative).
+        max_tracks: the map's slots (``[perception] max_tracks``).
+
+    Returns:
+        ``dropped_detections``, ``first_s`` (None if never) and ``max_tracks``.
+    """
+    count = log["map_overflow"]
+    rows = np.flatnonzero(count > 0)
+    return {"dropped_detections": int(count[-1]) if len(count) else 0,
+            "first_s": float(log["t"][rows[0]]) if len(rows) else None,
+            "max_tracks": int(max_tracks)}
+
+
+def overflow_warning(summary: dict) -> str | None:
+    """The line a full map adds to a run's reason, or None if it never was."""
+    o = summary.get("perception", {}).get("map_overflow")
+    if not o or not o["dropped_detections"]:
+        return None
+    return (f"warning: the obstacle map was full ({o['max_tracks']} tracks) from "
+            f"t = {o['first_s']:.1f} s and dropped {o['dropped_detections']} detections: "
+            "obstacles first seen while it was full never reached the controller (raise "
+            "perception.max_tracks)")
+
+
 def perception_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     """What the camera made of each obstacle and decoy (empty without perception).
 
@@ -379,6 +407,7 @@ def perception_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
             "obstacles": obstacles,
             "false_tracks": false_tracks,
             "decoys": decoys,
+            "map_overflow": map_overflow(log, sc.perception.max_tracks),
         },
         "perception_obstacles_confirmed": n_conf,
         "perception_false_tracks": false_tracks,

@@ -1,5 +1,6 @@
 """A perceived run's log: render refuses one that lacks a key it needs, in one line."""
 
+import json
 import shutil
 
 import numpy as np
@@ -56,3 +57,40 @@ def test_render_of_a_perceived_log_without_its_map_is_refused_in_one_line(percei
     refused(capsys, ["render", str(run / "trajectory.npz")],
             "not a trajectory of this scenario", "missing map")
     assert not (run / "video.mp4").exists()
+
+
+FULL_MAP = """
+[perception]
+max_tracks = 1
+
+[[obstacles]]
+x = 1.65
+y = -0.8
+radius = 0.1
+
+[[obstacles]]
+x = 2.35
+y = -0.8
+radius = 0.1
+"""
+
+
+def test_a_full_map_is_counted_in_the_log_and_the_summary_and_warned_about(tmp_path, capsys):
+    base = scn.scenario_path("paper-circle-perceived").read_text()
+    base = base[:base.index("[perception]")]  # its perception table and obstacles replaced
+    p = tmp_path / "full.toml"
+    p.write_text(base + FULL_MAP.replace("[perception]", "[perception]\nenabled = true\n"
+                                         'obstacles = "perceived"'))
+    out = tmp_path / "r"
+    assert main(["run", str(p), "--backend", "kinematic", "--duration", "2", "--no-plots",
+                 "--quiet", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    with np.load(out / "trajectory.npz") as z:
+        count, t, frames = z["map_overflow"], z["t"], z["frame_processed"]
+    # One slot, two posts in every frame: the second is dropped from the first frame on.
+    assert count[0] == 1 and count[-1] == frames.sum() and np.all(np.diff(count) >= 0)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["perception"]["map_overflow"] == {
+        "dropped_detections": int(frames.sum()), "first_s": 0.0, "max_tracks": 1}
+    assert f"map was full (1 tracks) from t = 0.0 s and dropped {int(frames.sum())}" in err
+    assert "perception.max_tracks" in err and t[-1] == pytest.approx(2.0)

@@ -40,6 +40,7 @@ class PerceptionRow:
         result: the detector's output (empty without a frame).
         tracks: the map after this period.
         in_view: (M,) bool, each true obstacle's top wholly in the image (true pose).
+        overflow: detections dropped so far because every map slot was taken.
     """
 
     frame: bool
@@ -47,6 +48,7 @@ class PerceptionRow:
     result: FrameResult
     tracks: tuple[Track, ...]
     in_view: np.ndarray
+    overflow: int = 0
 
 
 class Perception:
@@ -127,12 +129,14 @@ class Perception:
         """
         in_view = self._truth_in_view(true)
         if k % self.period:
-            return PerceptionRow(False, False, self._none, tuple(self.map.tracks), in_view)
+            return PerceptionRow(False, False, self._none, tuple(self.map.tracks), in_view,
+                                 self.map.overflow)
         sp = self.spec
         # The drop stream draws once per frame, the noise stream once per rendered frame.
         lost = self._drop.random() < sp.drop_rate
         if lost:
-            return PerceptionRow(False, True, self._none, tuple(self.map.tracks), in_view)
+            return PerceptionRow(False, True, self._none, tuple(self.map.tracks), in_view,
+                                 self.map.overflow)
         try:
             rgb = self.renderer.render(self._qpos(true))
         except BlindCameraError as exc:
@@ -159,4 +163,5 @@ class Perception:
             return bool(self._inside(c, r, front)[0] and not masked(c, r)[0])
 
         self.map.update(result.detections, true.t, visible)
-        return PerceptionRow(True, False, result, tuple(self.map.tracks), in_view)
+        return PerceptionRow(True, False, result, tuple(self.map.tracks), in_view,
+                             self.map.overflow)
