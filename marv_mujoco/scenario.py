@@ -700,8 +700,7 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
         if isinstance(o, dict) and "center" not in o:
             raise _err(source, f"decoys[{i}]", o, "needs center = [x, y] (m)")
     decoys = _build_array(source, data, "decoys", Decoy)
-    if "perception" in parts:
-        _check_perception(source, parts["perception"], ctrl.sample_time)
+    _check_perception(source, parts.get("perception", PerceptionSpec()), ctrl, decoys)
     rows = round(periods) + 1
     nq = robots.scene_qpos_size(geom.n_trailers) if run.backend == "mujoco" else None
     widths = log.widths(parts["perception"]) if "perception" in parts else (0, 0)
@@ -748,8 +747,11 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
     return sc
 
 
-def _check_perception(src: str, p: PerceptionSpec, sample_time: float) -> None:
-    """Ranges of [perception] that one field's sign cannot say."""
+def _check_perception(src: str, p: PerceptionSpec, ctrl: ControllerParams,
+                      decoys: tuple[Decoy, ...]) -> None:
+    """Ranges of [perception] and [[decoys]] that one field's sign cannot say."""
+    _check_decoys(src, decoys)
+    sample_time = ctrl.sample_time
     w, h = p.resolution
     if not (1 <= w <= MAX_RESOLUTION and 1 <= h <= MAX_RESOLUTION):
         raise _err(src, "perception.resolution", list(p.resolution),
@@ -787,10 +789,32 @@ def _check_perception(src: str, p: PerceptionSpec, sample_time: float) -> None:
             raise _err(src, f"perception.{key}", getattr(p, key), "must be <= 1000")
     if p.enabled:
         try:
-            robots.bebop()
+            bebop = robots.bebop()
         except (KeyError, ValueError) as exc:
             raise _err(src, "perception.enabled", True,
                        f"the UAV model has no usable down camera ({exc})") from None
+        _check_obstacle_height(src, p, ctrl, bebop.camera_pos[2])
+
+
+def _check_obstacle_height(src: str, p: PerceptionSpec, ctrl: ControllerParams,
+                           mount_z: float) -> None:
+    """The tops the detector looks for must lie below the camera of the formation's UAV."""
+    q = formation.desired_formation(0.0, 0.0, 0.0, ctrl.path_speed, ctrl.shape)
+    uav_z = float(formation.inverse_transform(q)[5])
+    camera_z = uav_z + mount_z
+    if not p.obstacle_height < camera_z:
+        raise _err(src, "perception.obstacle_height", p.obstacle_height,
+                   f"must be below the UAV camera, at {camera_z:.3g} m (the UAV flies at "
+                   f"shape.rho sin(shape.beta) = {uav_z:.3g} m, its camera {-mount_z:g} m "
+                   "lower): the camera cannot see tops above it")
+
+
+def _check_decoys(src: str, decoys: tuple[Decoy, ...]) -> None:
+    """Each decoy's colour channel lies within 0..1 (a sign check cannot say so)."""
+    for i, d in enumerate(decoys):
+        if not all(0.0 <= c <= 1.0 for c in d.rgb):
+            raise _err(src, f"decoys[{i}].rgb", list(d.rgb),
+                       "expected [r, g, b], each within 0..1")
 
 
 def _build_array(src: str, data: dict, name: str, cls) -> tuple:

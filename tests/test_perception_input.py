@@ -1,0 +1,48 @@
+"""[perception] and [[decoys]] values outside what they mean are refused in one line."""
+
+import tomllib
+
+import pytest
+
+from marv_mujoco import scenario as scn
+
+
+def _doc():
+    return tomllib.loads(scn.dumps(scn.load("paper-circle-perceived")))
+
+
+@pytest.mark.parametrize("rgb", [[5.0, 0.0, 0.0], [0.5, -0.1, 0.2], [0.2, 0.2, 1.01]])
+def test_a_decoy_colour_outside_0_to_1_is_refused(rgb):
+    doc = _doc()
+    doc["decoys"][0]["rgb"] = rgb
+    with pytest.raises(scn.ScenarioError, match=r"decoys\[0\]\.rgb = .*(each within 0\.\.1|>= 0)"):
+        scn.parse(doc, "bad.toml")
+
+
+def test_a_decoy_colour_is_checked_without_a_perception_table_too():
+    doc = _doc()
+    del doc["perception"]
+    doc["decoys"][0]["rgb"] = [5.0, 0.0, 0.0]
+    with pytest.raises(scn.ScenarioError, match=r"decoys\[0\]\.rgb"):
+        scn.parse(doc, "bad.toml")
+
+
+def test_obstacle_tops_above_the_camera_are_refused_naming_the_camera_altitude():
+    doc = _doc()
+    doc["perception"]["obstacle_height"] = 1.3  # the camera is at 1.299 - 0.04 m
+    with pytest.raises(scn.ScenarioError,
+                       match=r"perception\.obstacle_height = 1\.3: must be below the UAV "
+                             r"camera, at 1\.26 m \(the UAV flies at shape\.rho sin\(shape\.beta\)"
+                             r" = 1\.3 m, its camera 0\.04 m lower\)"):
+        scn.parse(doc, "bad.toml")
+    doc["perception"]["obstacle_height"] = 1.2
+    assert scn.parse(doc, "ok.toml").perception.obstacle_height == 1.2
+
+
+def test_a_low_formation_refuses_the_default_height_only_with_the_camera_on():
+    doc = _doc()
+    doc["shape"]["beta"] = 0.2  # rad: the UAV at 1.5 sin(0.2) = 0.30 m
+    with pytest.raises(scn.ScenarioError, match="perception.obstacle_height = 0.35"):
+        scn.parse(doc, "bad.toml")
+    doc["perception"]["enabled"] = False
+    scn.parse(doc, "ok.toml")
