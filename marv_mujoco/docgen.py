@@ -7,14 +7,16 @@ and a test fails when a file and its source disagree.
 
 from __future__ import annotations
 
+import inspect
 import re
 from collections.abc import Callable
-from dataclasses import fields
+from dataclasses import MISSING, fields
 from types import MappingProxyType
 
 from marv_mujoco.envs.observation import ObservationSpec
 from marv_mujoco.envs.reward import TERMS, UAV_TERMS, RewardWeights, UavRewardWeights
 from marv_mujoco.log import schema_markdown
+from marv_mujoco.perception.spec import PerceptionSpec
 from marv_mujoco.status import EXIT_MEANINGS, MEANINGS
 
 
@@ -45,6 +47,51 @@ def _reward_table(terms, weights) -> str:
     return "\n".join(lines) + "\n"
 
 
+def attribute_docs(cls) -> dict[str, str]:
+    """Each attribute's text in a class's Google-style ``Attributes:`` section, joined.
+
+    Raises:
+        KeyError: a dataclass field has no entry there.
+    """
+    doc = inspect.getdoc(cls) or ""
+    section = doc.split("Attributes:", 1)[1] if "Attributes:" in doc else ""
+    out: dict[str, str] = {}
+    name = None
+    for line in section.splitlines():
+        m = re.match(r"^ {4}(\w+): (.*)$", line)
+        if m:
+            name, out[m.group(1)] = m.group(1), m.group(2)
+        elif line.startswith(" " * 8) and name:
+            out[name] += " " + line.strip()
+        elif line.strip():
+            break  # the section ends at the first line that is neither
+    missing = [f.name for f in fields(cls) if f.name not in out]
+    if missing:
+        raise KeyError(f"{cls.__name__} documents no {', '.join(missing)}")
+    return out
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "false" if not v else "true"
+    if isinstance(v, str):
+        return f'`"{v}"`'
+    if isinstance(v, tuple):
+        return "[" + ", ".join(_toml_value(c) for c in v) + "]"
+    return repr(v)
+
+
+def _perception_table() -> str:
+    """The [perception] keys: each field of ``PerceptionSpec``, its default and its docstring."""
+    doc = attribute_docs(PerceptionSpec)
+    lines = ["| key | default | meaning |", "|---|---|---|"]
+    for f in fields(PerceptionSpec):
+        default = "" if f.default is MISSING else _toml_value(f.default)
+        text = doc[f.name].replace("``", "`").replace("|", "/")  # reST literals, table cells
+        lines.append(f"| `{f.name}` | {default} | {text} |")
+    return "\n".join(lines) + "\n"
+
+
 BLOCKS: MappingProxyType[str, Callable[[], str]] = MappingProxyType({
     "trajectory-schema": schema_markdown,
     "run-statuses": _status_table,
@@ -52,6 +99,7 @@ BLOCKS: MappingProxyType[str, Callable[[], str]] = MappingProxyType({
     "env-observation": _observation_table,
     "env-reward": lambda: _reward_table(TERMS, RewardWeights()),
     "env-uav-reward": lambda: _reward_table(UAV_TERMS, UavRewardWeights()),
+    "perception-keys": _perception_table,
 })
 _BLOCK = re.compile(r"(<!-- generated: ([\w-]+) -->\n)(.*?)(<!-- end generated -->)", re.S)
 

@@ -46,3 +46,41 @@ def test_a_low_formation_refuses_the_default_height_only_with_the_camera_on():
         scn.parse(doc, "bad.toml")
     doc["perception"]["enabled"] = False
     scn.parse(doc, "ok.toml")
+
+
+def test_the_obstacle_height_has_one_home():
+    from marv_mujoco.controllers.params import Obstacle
+    from marv_mujoco.perception.spec import PerceptionSpec
+
+    assert PerceptionSpec().obstacle_height == Obstacle(0.0, 0.0).height
+    # A changed obstacle default reaches perception: the field's default is the obstacle's.
+    assert PerceptionSpec.__dataclass_fields__["obstacle_height"].default is Obstacle.height
+
+
+def test_the_perception_key_table_is_generated_from_the_dataclass():
+    import dataclasses
+    from pathlib import Path
+
+    from marv_mujoco import docgen
+    from marv_mujoco.perception.spec import PerceptionSpec
+
+    page = (Path(__file__).parent.parent / "docs" / "perception.md").read_text()
+    assert "<!-- generated: perception-keys -->" in page
+    table = docgen.BLOCKS["perception-keys"]()
+    for f in dataclasses.fields(PerceptionSpec):
+        assert f"| `{f.name}` | " in table
+    assert "| `obstacle_height` | 0.35 |" in table and "| `resolution` | [160, 120] |" in table
+
+    @dataclasses.dataclass
+    class Undocumented:
+        """No entry for b.
+
+        Attributes:
+            a: m, one.
+        """
+
+        a: float = 1.0
+        b: float = 2.0
+
+    with pytest.raises(KeyError, match="documents no b"):
+        docgen.attribute_docs(Undocumented)

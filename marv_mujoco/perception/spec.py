@@ -2,11 +2,14 @@
 
 The one module of ``perception/`` that ``scenario.py`` reads: definitions only,
 no imports from the rest of the package (it sits below the scenario loader).
+The attributes' docstrings are the key table of docs/perception.md (``docgen``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from marv_mujoco.controllers.params import Obstacle
 
 SOURCES = ("oracle", "perceived")
 MAX_RESOLUTION = 4096  # px, either side
@@ -39,7 +42,8 @@ class PerceptionSpec:
             unfiltered at 16.
         border: px; a blob this close to the image's edge is cut off and rejected.
         obstacle_height: m, the height of the obstacles' tops, where the camera
-            sees them (the scenario's default obstacle height).
+            sees them (by default an obstacle's own default height); below the
+            camera.
         self_mask_margin: m, how far the mask of the MARV's own bodies (from its
             measured pose and the models' boxes) reaches beyond them.
         confirm_after: detections a track needs before the controller sees it.
@@ -47,7 +51,8 @@ class PerceptionSpec:
             (since it appeared) that must have detected it, 0..1.
         gate: m, a detection farther than this from every track starts a new one.
         forget_after: frames a tentative track may go unseen while in view.
-        max_tracks: tracks the map holds (also the width of the logged map).
+        max_tracks: tracks the map holds (also the width of the logged map); a full
+            map drops new obstacles and counts them (``map_overflow``).
         max_detections: detections and rejections logged per frame.
         pixel_noise: std of Gaussian noise added to every channel, 8-bit levels.
         drop_rate: probability that a frame is lost, 0..1 (1: the camera is blind).
@@ -66,7 +71,7 @@ class PerceptionSpec:
     roundness: float = 0.07
     smoothing: int = 3
     border: int = 2
-    obstacle_height: float = 0.35
+    obstacle_height: float = Obstacle.height  # one home: the obstacle's default
     self_mask_margin: float = 0.03
     confirm_after: int = 3
     confirm_ratio: float = 0.5

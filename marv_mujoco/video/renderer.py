@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from marv_mujoco.controllers.params import Obstacle
 from marv_mujoco.perception.render import geom_ids
 
 from .options import QUALITIES
@@ -62,7 +63,7 @@ class Overlay:
     text: str
     detections: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     tracks: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
-    top: float = 0.35
+    top: float = Obstacle.height
 
 
 DETECTION_RGBA = (0.1, 1.0, 0.2, 1.0)
