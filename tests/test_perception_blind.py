@@ -83,3 +83,25 @@ def test_a_blank_frame_ends_the_run_as_an_error_and_keeps_its_log(monkeypatch):
     assert "blind at t = 1.2 s" in r.reason and "one colour (0, 0, 0)" in r.reason, r.reason
     log = r.log.arrays()
     assert log["t"][-1] == pytest.approx(1.1) and log["frame_processed"].sum() == 6
+
+
+def test_the_videos_uav_inset_sees_the_obstacle_in_a_70_m_scene():
+    from marv_mujoco.video.renderer import FrameRenderer, View
+
+    sc = _scene({"path.radius": 70.0})
+    be = MujocoBackend(sc, *scn.initial_conditions(sc))
+    tractor, gamma, _, _ = scn.initial_conditions(sc)
+    psi = chain.headings(tractor[2], gamma)
+    s = SystemState(0.0, MarvState(tractor[0], tractor[1], psi, 0.0, 0.0, np.zeros(len(psi))),
+                    UavState(np.array([OBSTACLE.x, OBSTACLE.y + 0.3, 1.3]), np.zeros(3), 0.0,
+                             0.0))
+    r = FrameRenderer(be.model, 320, 240)
+    try:
+        rgb = r.render(qpos_of_state(s, sc.controller.geometry, scene_layout(be)),
+                       View(lookat=(OBSTACLE.x, OBSTACLE.y, 0.0)), None).copy()
+    finally:
+        r.close()
+    w, h = 320 // 4, 240 // 4
+    inset = rgb[12:12 + h, 320 - 12 - w:320 - 12]  # top right, 12 px in
+    # The obstacle's top, and the floor's checkerboard around it (black when clipped).
+    assert colour_mask(inset, SPEC).sum() > 10 and np.median(inset) > 100

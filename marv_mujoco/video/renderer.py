@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from marv_mujoco.controllers.params import Obstacle
+from marv_mujoco.perception.clip import CameraPlanes, clip_planes
 from marv_mujoco.perception.render import geom_ids
 
 from .options import QUALITIES
@@ -144,6 +145,9 @@ class FrameRenderer:
             self.inset_cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
             self.inset_cam.fixedcamid = m.camera(inset_camera).id
             self.inset = inset_camera
+            # The inset shows what the UAV's camera sees: the same clip planes.
+            self.inset_planes = CameraPlanes(m, self.inset_cam.fixedcamid, width / height,
+                                             self.inset_opt.geomgroup)
         self.rgb = np.empty((height, width, 3), np.uint8)
 
     def close(self) -> None:
@@ -224,8 +228,9 @@ class FrameRenderer:
         if self.inset:
             w, h = self.width // 4, self.height // 4
             x, y, b = self.width - w - 12, self.height - h - 12, 2
-            mujoco.mjv_updateScene(m, d, self.inset_opt, self.pert, self.inset_cam,
-                                   mujoco.mjtCatBit.mjCAT_ALL, self.inset_scn)
+            with clip_planes(m, *self.inset_planes.planes(d)):
+                mujoco.mjv_updateScene(m, d, self.inset_opt, self.pert, self.inset_cam,
+                                       mujoco.mjtCatBit.mjCAT_ALL, self.inset_scn)
             if overlay is not None and not self.segmentation:
                 for dx, dy, dr in overlay.detections:
                     z = overlay.top + 0.005
