@@ -198,7 +198,7 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
     except BackendDivergedError as exc:
         status, reason = RunStatus.DIVERGED, f"diverged: {exc}"
     except BlindCameraError as exc:  # never a silent "nothing seen"
-        status, reason = RunStatus.ERROR, f"error: {exc}"
+        status, reason = RunStatus.ERROR, str(exc)
     except KeyboardInterrupt as exc:
         what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
         status, reason = RunStatus.INTERRUPTED, f"{what} at t = {log.last_time():.1f} s"
