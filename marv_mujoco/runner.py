@@ -19,6 +19,7 @@ from marv_mujoco.controllers import ControllerConfig, interface, maneuver
 from marv_mujoco.guard import ControllerError, Guard
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
+from marv_mujoco.perception import BlindCameraError
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
 from marv_mujoco.sensing import Sensor, believed_obstacles
 from marv_mujoco.status import RunStatus, Terminated
@@ -199,7 +200,7 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
             judge.final(f"ran the full {n_steps * Ts:g} s")
     except BackendDivergedError as exc:
         status, reason = RunStatus.DIVERGED, f"diverged: {exc}"
-    except ControllerError as exc:
+    except (ControllerError, BlindCameraError) as exc:  # never a silent "nothing seen"
         status, reason = RunStatus.ERROR, str(exc)
     except KeyboardInterrupt as exc:
         what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"

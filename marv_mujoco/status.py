@@ -67,8 +67,10 @@ MEANINGS = MappingProxyType({
                            "ended before the path did",
     RunStatus.INVALID: "the scenario was refused before the run (a sweep's row)",
     RunStatus.ERROR: "the controller raised, or returned what the interface does not allow "
-                     "(the reason names the controller, the time and the fault; everything "
-                     "logged so far is kept), or a sweep's run raised (the reason says where)",
+                     "(the reason names the controller, the time and the fault), or the UAV "
+                     "camera's frame could not show the floor (the reason says when); "
+                     "everything logged so far is kept. A sweep's row: its run raised (the "
+                     "reason says where)",
     RunStatus.INTERRUPTED: "Ctrl-C stopped the run; everything logged so far is kept",
 })
 

@@ -20,6 +20,7 @@ from marv_mujoco.controllers.params import Obstacle
 from marv_mujoco.controllers.state import SystemState
 from marv_mujoco.models import robots
 
+from . import BlindCameraError
 from .camera import CameraPose, Intrinsics, project
 from .detect import FrameResult, SelfMask, body_parts, detect
 from .obstacle_map import ObstacleMap, Track
@@ -39,6 +40,7 @@ class PerceptionRow:
         result: the detector's output (empty without a frame).
         tracks: the map after this period.
         in_view: (M,) bool, each true obstacle's top wholly in the image (true pose).
+        overflow: detections dropped so far because every map slot was taken.
     """
 
     frame: bool
@@ -46,6 +48,7 @@ class PerceptionRow:
     result: FrameResult
     tracks: tuple[Track, ...]
     in_view: np.ndarray
+    overflow: int = 0
 
 
 class Perception:
@@ -119,16 +122,30 @@ class Perception:
 
         Returns:
             The period's row; ``obstacles()`` then gives the updated map.
+
+        Raises:
+            BlindCameraError: the frame cannot show the floor (one colour, or the
+                camera outside its clip planes); the runner ends the run as ``error``.
         """
         in_view = self._truth_in_view(true)
         if k % self.period:
-            return PerceptionRow(False, False, self._none, tuple(self.map.tracks), in_view)
+            return PerceptionRow(False, False, self._none, tuple(self.map.tracks), in_view,
+                                 self.map.overflow)
         sp = self.spec
         # The drop stream draws once per frame, the noise stream once per rendered frame.
         lost = self._drop.random() < sp.drop_rate
         if lost:
-            return PerceptionRow(False, True, self._none, tuple(self.map.tracks), in_view)
-        rgb = self.renderer.render(self._qpos(true))
+            return PerceptionRow(False, True, self._none, tuple(self.map.tracks), in_view,
+                                 self.map.overflow)
+        try:
+            rgb = self.renderer.render(self._qpos(true))
+        except BlindCameraError as exc:
+            raise BlindCameraError(f"the UAV camera is blind at t = {true.t:.1f} s: {exc}") \
+                from None
+        if (rgb == rgb[0, 0]).all():  # the floor's texture is never one colour
+            raise BlindCameraError(
+                f"the UAV camera is blind at t = {true.t:.1f} s: its frame is one colour "
+                f"{tuple(int(v) for v in rgb[0, 0])}, so it cannot show the floor")
         if sp.pixel_noise > 0.0:
             noisy = rgb + sp.pixel_noise * self._noise.standard_normal(rgb.shape)
             rgb = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
@@ -146,4 +163,5 @@ class Perception:
             return bool(self._inside(c, r, front)[0] and not masked(c, r)[0])
 
         self.map.update(result.detections, true.t, visible)
-        return PerceptionRow(True, False, result, tuple(self.map.tracks), in_view)
+        return PerceptionRow(True, False, result, tuple(self.map.tracks), in_view,
+                             self.map.overflow)
