@@ -68,6 +68,17 @@ def test_registered_id_makes_the_env():
     assert env.action_space.shape == (2,)
 
 
+@pytest.mark.parametrize("mode", ["human", "ansi"])
+def test_make_refuses_a_render_mode_it_cannot_give(mode):
+    # Gymnasium would wrap "human" in HumanRendering, and reset would then need pygame.
+    with pytest.raises(ValueError, match=f"render_mode = '{mode}': allowed None, 'rgb_array', "
+                                         "'rgb_array_list'"):
+        gym.make(envs.ENV_ID, backend="kinematic", render_mode=mode)
+    env = gym.make(envs.ENV_ID, backend="kinematic", render_mode="rgb_array_list")
+    assert isinstance(env.unwrapped, MarvFormationEnv)
+    assert env.unwrapped.render_mode == "rgb_array" and env.render_mode == "rgb_array_list"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_paper_policy_reproduces_the_run_bit_for_bit(backend, paper_run, paper_run_mujoco):

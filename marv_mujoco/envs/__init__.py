@@ -16,7 +16,7 @@ from .reward import RewardWeights, UavRewardWeights
 ENV_ID = "marv_mujoco/MarvFormation-v0"
 
 if ENV_ID not in gym.registry:
-    gym.register(id=ENV_ID, entry_point="marv_mujoco.envs.formation_env:MarvFormationEnv",
+    gym.register(id=ENV_ID, entry_point="marv_mujoco.envs.formation_env:make_env",
                  vector_entry_point="marv_mujoco.envs.vector:MarvFormationVectorEnv")
 
 __all__ = ["ACTION_MODES", "ENV_ID", "MarvFormationEnv", "ObservationSpec", "PaperPolicy",

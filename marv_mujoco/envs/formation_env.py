@@ -80,11 +80,7 @@ class MarvFormationEnv(gym.Env):
                  observation: ObservationSpec | None = None, camera: str = "chase"):
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode = {action_mode!r}: allowed {', '.join(ACTION_MODES)}")
-        if render_mode == "human":
-            raise ValueError("render_mode = 'human': no window is offered; use 'rgb_array' "
-                             "(frames from the off-screen video renderer)")
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise ValueError(f"render_mode = {render_mode!r}: allowed None, 'rgb_array'")
+        _check_render_mode(render_mode, RENDER_MODES)
         if camera not in ("chase", "overview"):
             raise ValueError(f"camera = {camera!r}: allowed chase, overview")
         sc = scenario if isinstance(scenario, Scenario) else load(os.fspath(scenario))
@@ -310,6 +306,38 @@ class MarvFormationEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _check_render_mode(render_mode, allowed: tuple[str, ...]) -> None:
+    """Refuse a render mode outside ``allowed`` (None is always allowed) in one line."""
+    if render_mode is not None and render_mode not in allowed:
+        window = " (no window is offered: frames come from the off-screen video renderer)" \
+            if render_mode == "human" else ""
+        raise ValueError(f"render_mode = {render_mode!r}: allowed None, "
+                         f"{', '.join(repr(m) for m in allowed)}{window}")
+
+
+def make_env(render_mode: str | None = None, **kwargs) -> gym.Env:
+    """``gymnasium.make``'s entry point for ``MarvFormationEnv``.
+
+    Gymnasium wraps a class whose ``metadata["render_modes"]`` lacks "human"
+    in ``HumanRendering`` (which needs pygame and a display) and passes it
+    "rgb_array"; this function has no metadata, so the mode reaches it
+    unchanged and "human" is refused when the environment is made.
+    "rgb_array_list" keeps Gymnasium's meaning: the frames of an episode,
+    collected by ``RenderCollection``.
+
+    Args:
+        render_mode: None, "rgb_array" or "rgb_array_list".
+        **kwargs: ``MarvFormationEnv``'s.
+
+    Raises:
+        ValueError: any other render mode, "human" included.
+    """
+    _check_render_mode(render_mode, (*RENDER_MODES, "rgb_array_list"))
+    if render_mode == "rgb_array_list":
+        return gym.wrappers.RenderCollection(MarvFormationEnv(render_mode="rgb_array", **kwargs))
+    return MarvFormationEnv(render_mode=render_mode, **kwargs)
 
 
 def _effort(command, ctrl_range: np.ndarray) -> float:
