@@ -423,3 +423,24 @@ def test_error_terms_stop_growing_at_their_cap():
     d = np.linalg.norm(obs[env.obs_spec.slices["uav_position_error"]])
     assert d > 0.3
     assert info["reward_terms"]["formation"] == -4.0 * env.reward_weights.formation
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_pickled_env_continues_bit_for_bit(backend, tmp_path):
+    import pickle
+    env = MarvFormationEnv("paper-circle", backend=backend)
+    policy = PaperPolicy(env)
+    obs, _ = env.reset(seed=3)
+    for _ in range(3):
+        obs, *_ = env.step(policy(obs))
+    copy, copy_policy = pickle.loads(pickle.dumps((env, policy)))  # mid-episode
+    o1 = o2 = obs
+    for _ in range(10):
+        o1, r1, t1, u1, i1 = env.step(policy(o1))
+        o2, r2, t2, u2, i2 = copy.step(copy_policy(o2))
+        np.testing.assert_array_equal(o1, o2)
+        assert (r1, t1, u1, i1["reward_terms"], i1["t"]) == (r2, t2, u2, i2["reward_terms"], i2["t"])
+    if backend == "mujoco":  # the MJCF tree, dropped from the pickle, is composed again
+        env.plant.backend.save_model(tmp_path / "a.xml")
+        copy.plant.backend.save_model(tmp_path / "b.xml")
+        assert (tmp_path / "a.xml").read_text() == (tmp_path / "b.xml").read_text()

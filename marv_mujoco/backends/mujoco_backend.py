@@ -57,6 +57,7 @@ class MujocoBackend:
         root, names = compose(sc)
         xml, assets = to_xml(root)
         self.root, self.xml, self.assets = root, xml, assets
+        self._scenario = sc  # composes the MJCF tree again after unpickling
         self.model = mujoco.MjModel.from_xml_string(xml, assets)
         self.data = mujoco.MjData(self.model)
         self.names: SceneNames = names
@@ -160,6 +161,21 @@ class MujocoBackend:
         yaw = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
         uav = UavState(d.qpos[b:b + 3].copy(), d.qvel[v:v + 3].copy(), yaw, float(d.qvel[v + 5]))
         return SystemState(float(d.time), marv, uav)
+
+    def __getstate__(self) -> dict:
+        """Everything but the MJCF tree, which does not unpickle (dm_control's recursion).
+
+        ``model`` and ``data`` pickle whole (MuJoCo's own support), so an
+        unpickled backend continues bit for bit; the tree, needed only by
+        ``save_model``, is composed again from the scenario.
+        """
+        state = dict(self.__dict__)
+        state["root"] = None
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.root = compose(self._scenario)[0]
 
     def save_model(self, path) -> None:
         """Write the composed scene (self-contained MJCF), so the run can be replayed.

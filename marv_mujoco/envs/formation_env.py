@@ -289,6 +289,13 @@ class MarvFormationEnv(gym.Env):
             return Commands(a.copy(), out.commands.uav)
         return out.commands
 
+    # -- pickling -------------------------------------------------------------
+    def __getstate__(self) -> dict:
+        """The episode without the renderer's GL context (``render`` opens a new one)."""
+        state = dict(self.__dict__)
+        state["_renderer"] = None
+        return state
+
     # -- rendering ------------------------------------------------------------
     def render(self):
         """The current frame (uint8 RGB, H x W x 3) from the video renderer, or None."""
