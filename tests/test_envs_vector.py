@@ -124,6 +124,8 @@ def test_every_row_equals_a_single_env_with_its_seed_across_autoresets(variant):
 def test_the_batch_refuses_what_it_cannot_simulate_and_bad_actions():
     with pytest.raises(ValueError, match="num_envs = 0"):
         MarvFormationVectorEnv(0)
+    with pytest.raises(ValueError, match="num_envs = True"):
+        MarvFormationVectorEnv(True)
     with pytest.raises(ValueError, match="ideal sensing"):
         MarvFormationVectorEnv(2, randomisation=Randomisation(position_std=(0.0, 0.01)))
     noisy = with_settings(load("paper-circle"), {"sensing.position_std": 0.01}, "test")
@@ -183,3 +185,26 @@ def test_reset_mask_resets_only_the_rows_asked_for():
     assert info["t"].tolist() == [venv.t[0], 0.0, venv.t[2]] and venv.t[0] > 0
     with pytest.raises(ValueError, match="reset_mask"):
         venv.reset(options={"reset_mask": np.zeros(3, bool)})
+
+
+def test_make_vec_refuses_too_many_rows_before_allocating():
+    import gymnasium as gym
+
+    import marv_mujoco.envs as envs
+    with pytest.raises(ValueError, match=r"num_envs = 10000000: must be an integer in "
+                                         r"\[1, 100000\]"):
+        gym.make_vec(envs.ENV_ID, num_envs=10**7)
+    assert MarvFormationVectorEnv(np.int64(2)).num_envs == 2
+
+
+def test_the_batchs_memory_does_not_grow_with_the_episodes_length():
+    import tracemalloc
+    long = with_settings(load("paper-circle"), {"run.duration": 20000.0}, "test")  # 2e5 steps
+    tracemalloc.start()
+    try:
+        venv = MarvFormationVectorEnv(20_000, long)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert venv.n_steps == 200_000
+    assert peak < 200e6  # a per-step record would take 32 GB

@@ -2,7 +2,9 @@
 
 Each row has its own progress record, check counter and first non-stopping
 failure; a row is checked only when asked (``rows``), so rows reset or left
-out keep their records.
+out keep their records. The record keeps only the last stall window + 1
+checks (a ring), all the checks read: its memory does not grow with the
+episode's length.
 """
 
 from __future__ import annotations
@@ -28,7 +30,8 @@ class BatchJudge:
 
     Args:
         sc: the scenario (its run settings, path and speed; every row shares them).
-        steps: control periods of an episode.
+        steps: control periods of an episode (unused: the record is a ring of the
+            stall window's checks).
         rows: B.
     """
 
@@ -37,7 +40,8 @@ class BatchJudge:
         self.speed = sc.controller.path_speed
         self.path = sc.path_geometry
         self.window = max(1, round(sc.run.stall_time / sc.controller.sample_time))
-        self.progress = np.zeros((rows, steps + 1))
+        # Cumulative progress of check k is at column k % (window + 1).
+        self.progress = np.zeros((rows, self.window + 1))
         self.s_last = np.zeros(rows)
         self.first = np.full(rows, NONE)
         self.k = np.zeros(rows, int)
@@ -55,7 +59,7 @@ class BatchJudge:
     def last_progress(self, rows: np.ndarray) -> np.ndarray:
         """(R,) the rows' cumulative progress at their last check, m (0 before any)."""
         k = self.k[rows]
-        return np.where(k > 0, self.progress[rows, np.maximum(k - 1, 0)], 0.0)
+        return np.where(k > 0, self.progress[rows, (k - 1) % self.progress.shape[1]], 0.0)
 
     def check(self, rows: np.ndarray, psi: np.ndarray, path_s: np.ndarray,
               path_error: np.ndarray, contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -81,14 +85,15 @@ class BatchJudge:
         self.s_last[rows] = path_s
         k = self.k[rows]
         here = self.last_progress(rows) + ds * math.copysign(1.0, self.speed)
-        self.progress[rows, k] = here
+        ring = self.progress.shape[1]
+        self.progress[rows, k % ring] = here
         first = self.first[rows]
         gamma = np.abs(hitch_angles_batch(psi))
         jk = gamma.max(axis=1) > run.jackknife_limit
         dv = path_error > run.divergence_path_error
         col = contact & ((first == NONE) | self.stop_collision)
         w = self.window
-        back = self.progress[rows, np.maximum(k - w, 0)]
+        back = self.progress[rows, np.maximum(k - w, 0) % ring]
         stl = (k >= w) & ((first == NONE) | self.stop_stall) & (here - back < self._need)
         code = np.select([jk, dv, col, stl], [JACKKNIFE, DIVERGED, COLLISION, STALLED], NONE)
         stops = (code == JACKKNIFE) | (code == DIVERGED) | \

@@ -37,6 +37,9 @@ from .observation import BatchState, ObservationSpec, observe_batch
 from .randomise import Randomisation, draw_scenario
 from .reward import ERROR_CAP, FORMATION_SCALE, PATH_ERROR_SCALE, TERMS, RewardWeights
 
+# Rows of one batch: as a sweep's runs (sweep.spec.MAX_JOBS), refused beyond this before
+# anything is allocated (each row holds its state, observation, stall record and a generator).
+MAX_NUM_ENVS = 100_000
 _STATUS = np.array(["", *(c.value for c in bj.CODES)], dtype=object)  # by code + 1
 
 
@@ -54,7 +57,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         render_mode: None only.
 
     Raises:
-        ValueError: num_envs < 1, or a scenario or randomisation the batch
+        ValueError: num_envs outside [1, MAX_NUM_ENVS], or a scenario or randomisation the batch
             cannot simulate (sensing faults, command drops, actuator limits).
     """
 
@@ -64,8 +67,11 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                  randomisation: Randomisation | None = None, reward: RewardWeights | None = None,
                  observation: ObservationSpec | None = None, backend: str = "kinematic",
                  action_mode: str = "full", render_mode: str | None = None):
-        if not (isinstance(num_envs, int) and num_envs >= 1):
-            raise ValueError(f"num_envs = {num_envs!r}: must be an integer >= 1")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or \
+                not 1 <= num_envs <= MAX_NUM_ENVS:
+            raise ValueError(f"num_envs = {num_envs!r}: must be an integer in "
+                             f"[1, {MAX_NUM_ENVS}]")
+        num_envs = int(num_envs)
         if (backend, action_mode, render_mode) != ("kinematic", "full", None):
             raise ValueError(f"backend = {backend!r}, action_mode = {action_mode!r}, render_mode = "
                              f"{render_mode!r}: the batched environment is the kinematic backend "
