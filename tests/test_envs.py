@@ -336,6 +336,27 @@ def test_two_agent_rewards_split_the_terms():
         pz.step({"marv": acts["marv"]})
 
 
+@pytest.mark.parametrize("actions, message", [
+    ({"marv": [-0.1, 0.0, 0.0, 0.0], "uav": [0.0, 0.0]}, r"marv's action of shape \(4,\): its "
+     r"space takes \(2,\)"),
+    ({"marv": [-0.1, 0.0], "uav": [0.0] * 4, "ghost": [0.0]}, "unknown agent.*'ghost'"),
+    ({"marv": [[-0.1], [0.0]], "uav": [0.0] * 4}, r"marv's action of shape \(2, 1\)"),
+    ({"marv": [-0.1, 0.0], "uav": [0.0, 0.0, np.inf, 0.0]}, "uav's action .* not finite"),
+    ({"marv": [-0.1, 0.0], "uav": [0.0, 0.0, 1e3, 0.0]}, r"uav's action\[2\] = 1000 is "
+     "outside"),
+    ({"marv": [-0.1, "x"], "uav": [0.0] * 4}, "marv's action .* not numeric"),
+    ([[-0.1, 0.0], [0.0] * 4], "a dict agent -> action"),
+])
+def test_two_agent_env_checks_each_agents_action_against_its_space(actions, message):
+    pz = MarvUavParallelEnv(backend="kinematic")
+    pz.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        pz.step(actions)
+    assert pz.env.elapsed_steps == 0  # a refused action changed nothing
+    pz.step({"marv": [-0.1, 0.0], "uav": [0.0] * 4})
+    assert pz.env.elapsed_steps == 1
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_render_gives_the_videos_frames_deterministically(backend):
     frames = []

@@ -75,13 +75,11 @@ class MarvUavParallelEnv(ParallelEnv):
 
         Raises:
             ValueError: an agent's action is missing, of the wrong shape, non-finite
-                or outside its space.
+                or outside its space, or an action names an agent that is not
+                in the episode.
+            RuntimeError: the episode has ended (call reset()).
         """
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ValueError(f"no action for agent(s) {', '.join(missing)}")
-        a = np.concatenate([np.asarray(actions["marv"], np.float64).reshape(-1),
-                            np.asarray(actions["uav"], np.float64).reshape(-1)])
+        a = self._check_actions(actions) if self.agents else np.zeros(6)  # ended: the env says so
         obs, _, term, trunc, info = self.env.step(a)
         o = self.env.outcome if info.get("reward_terms") else None
         terms = {"marv": {}, "uav": {}} if o is None else {
@@ -95,6 +93,38 @@ class MarvUavParallelEnv(ParallelEnv):
         if term or trunc:
             self.agents = []
         return out
+
+    def _check_actions(self, actions) -> np.ndarray:
+        """The full environment's action: every agent's, each checked against its own space."""
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict agent -> action, got "
+                             f"{type(actions).__name__}")
+        unknown = [repr(a) for a in actions if a not in self.agents]
+        if unknown:
+            raise ValueError(f"action for unknown agent(s) {', '.join(unknown)}: the agents are "
+                             f"{', '.join(self.agents)}")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"no action for agent(s) {', '.join(missing)}")
+        return np.concatenate([self._check_action(ag, actions[ag]) for ag in self.agents])
+
+    def _check_action(self, agent: str, action) -> np.ndarray:
+        """One agent's action, checked against its own space."""
+        sp = self._act_spaces[agent]
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{agent}'s action {action!r} is not numeric: {exc}") from None
+        if a.shape != sp.shape:
+            raise ValueError(f"{agent}'s action of shape {a.shape}: its space takes {sp.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{agent}'s action {a.tolist()} is not finite")
+        out = (a < sp.low) | (a > sp.high)
+        if np.any(out):
+            i = int(np.argmax(out))
+            raise ValueError(f"{agent}'s action[{i}] = {a[i]:g} is outside [{sp.low[i]:g}, "
+                             f"{sp.high[i]:g}]")
+        return a
 
     def render(self):
         """The current frame (``MarvFormationEnv.render``)."""
