@@ -1,5 +1,6 @@
 """The batched kinematic vector environment equals B single environments."""
 
+import math
 
 import numpy as np
 import pytest
@@ -64,6 +65,11 @@ def _single_rows(sc, rnd, seed, actions):
 
 REVERSE = (-0.2, 0, 0, 0, 0, 0)
 DESCEND = (0, 0, 0, 0, -1.0, 0)
+SLOW = (-0.04, 0, 0, 0, 0, 0)
+GOAL_PATH = {"path.kind": "polyline", "path.waypoints": [[0.0, 0.0], [3.0, 0.0]],
+             "initial.path_s": 1.0, "run.duration": 8.0, "run.stop_on": (),
+             "obstacles[0].x": 0.5, "obstacles[0].y": 1.3, "obstacles[1].x": 2.5,
+             "obstacles[1].y": 2.0}
 # name -> (scenario settings, randomised, scripted rows' actions, statuses that must occur).
 VARIANTS = {
     "paper-circle": ({}, True, {}, {"jackknife"}),
@@ -80,6 +86,12 @@ VARIANTS = {
                    "initial.path_s": 1.0, "run.duration": 8.0, "run.stop_on": (),
                    "obstacles[0].x": 0.5, "obstacles[0].y": 0.3, "obstacles[1].x": 2.5,
                    "obstacles[1].y": 2.0}, False, {0: REVERSE, 1: 0.0}, {"collision"}),
+    # A goal at the open path's end: reached by row 0; row 1 is too slow to get there.
+    "goal": ({**GOAL_PATH, "run.goal": [0.0, 0.0]}, False, {0: REVERSE, 1: SLOW},
+             {"completed", "missed_goal"}),
+    # The same end with the goal's heading turned round: row 0 misses it there.
+    "goal-heading": ({**GOAL_PATH, "run.goal": [0.0, 0.0], "run.goal_heading": math.pi}, False,
+                     {0: REVERSE}, {"missed_goal"}),
 }
 
 
@@ -208,3 +220,23 @@ def test_the_batchs_memory_does_not_grow_with_the_episodes_length():
         tracemalloc.stop()
     assert venv.n_steps == 200_000
     assert peak < 200e6  # a per-step record would take 32 GB
+
+
+def test_the_batch_judge_diverges_a_non_finite_command_as_the_judge_does():
+    from marv_mujoco.controllers.state import Commands as Cmd
+    from marv_mujoco.envs.batch_judge import DIVERGED, BatchJudge
+    env = MarvFormationEnv("paper-circle", backend="kinematic")
+    env.reset(seed=0)
+    st, p = env.true_state, env.plant
+    s, e = p.truth(st)
+    poi = chain.poi_of(st.marv.x0, st.marv.y0, np.asarray(st.marv.psi, float),
+                       p.config.params.geometry)
+    bad = np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0])
+    single = p.judge.check(st, s, e, Cmd(bad[:2], bad[2:]), ())
+    batch = BatchJudge(env.scenario, p.n_steps, 2)
+    batch.reset_rows(np.arange(2), np.full(2, env.scenario.initial.path_s))
+    code, status = batch.check(np.arange(2), np.tile(st.marv.psi, (2, 1)), np.tile(poi, (2, 1)),
+                               np.full(2, s), np.full(2, e), np.stack([bad, np.zeros(6)]),
+                               np.zeros(2, bool))
+    assert single.status.value == "diverged" and "non-finite command" in single.reason
+    assert code.tolist() == [DIVERGED, -1] and status.tolist() == [DIVERGED, -1]

@@ -2,9 +2,10 @@
 
 Each row has its own progress record, check counter and first non-stopping
 failure; a row is checked only when asked (``rows``), so rows reset or left
-out keep their records. The record keeps only the last stall window + 1
-checks (a ring), all the checks read: its memory does not grow with the
-episode's length.
+out keep their records. A non-finite command diverges a row, and an open
+path's end is judged against ``run.goal`` where the scenario has one. The
+record keeps only the last stall window + 1 checks (a ring), all the checks
+read: its memory does not grow with the episode's length.
 """
 
 from __future__ import annotations
@@ -21,8 +22,8 @@ from marv_mujoco.status import RunStatus
 # Row codes: index into CODES; NONE is no verdict.
 NONE = -1
 CODES = (RunStatus.JACKKNIFE, RunStatus.DIVERGED, RunStatus.COLLISION, RunStatus.STALLED,
-         RunStatus.COMPLETED)
-JACKKNIFE, DIVERGED, COLLISION, STALLED, COMPLETED = range(len(CODES))
+         RunStatus.COMPLETED, RunStatus.MISSED_GOAL)
+JACKKNIFE, DIVERGED, COLLISION, STALLED, COMPLETED, MISSED_GOAL = range(len(CODES))
 
 
 class BatchJudge:
@@ -37,6 +38,7 @@ class BatchJudge:
 
     def __init__(self, sc: Scenario, steps: int, rows: int):
         self.run = sc.run
+        self.goal = sc.run.goal and not sc.path_geometry.closed  # a closed path has no end
         self.speed = sc.controller.path_speed
         self.path = sc.path_geometry
         self.window = max(1, round(sc.run.stall_time / sc.controller.sample_time))
@@ -61,15 +63,19 @@ class BatchJudge:
         k = self.k[rows]
         return np.where(k > 0, self.progress[rows, (k - 1) % self.progress.shape[1]], 0.0)
 
-    def check(self, rows: np.ndarray, psi: np.ndarray, path_s: np.ndarray,
-              path_error: np.ndarray, contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``Judge.check`` for the given rows (their commands are finite by construction).
+    def check(self, rows: np.ndarray, psi: np.ndarray, poi: np.ndarray, path_s: np.ndarray,
+              path_error: np.ndarray, commands: np.ndarray,
+              contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``Judge.check`` for the given rows.
 
         Args:
             rows: (R,) row indices.
             psi: (R, N+1) true headings, rad.
+            poi: (R, 2) true PoI positions, m, world (the goal's check).
             path_s: (R,) true PoI arc lengths, m.
             path_error: (R,) true PoI distances to the path, m.
+            commands: (R, C) what the rows' controllers asked for (a non-finite
+                one diverges the row).
             contact: (R,) a vehicle touches an obstacle.
 
         Returns:
@@ -90,7 +96,7 @@ class BatchJudge:
         first = self.first[rows]
         gamma = np.abs(hitch_angles_batch(psi))
         jk = gamma.max(axis=1) > run.jackknife_limit
-        dv = path_error > run.divergence_path_error
+        dv = (path_error > run.divergence_path_error) | ~np.isfinite(commands).all(axis=1)
         col = contact & ((first == NONE) | self.stop_collision)
         w = self.window
         back = self.progress[rows, np.maximum(k - w, 0) % ring]
@@ -102,11 +108,22 @@ class BatchJudge:
         failed_on = (code != NONE) & ~stops
         self.first[rows] = np.where(failed_on & (first == NONE), code, first)
         code = np.where(failed_on, NONE, code)
-        code = np.where((code == NONE) & self._at_end(path_s), COMPLETED, code)
+        code = np.where((code == NONE) & self._at_end(path_s), self._end_code(psi, poi), code)
         first = self.first[rows]
         status = np.where((code != NONE) & (first != NONE),
                           np.where(code == COMPLETED, first, code), code)
         return code, status
+
+    def _end_code(self, psi: np.ndarray, poi: np.ndarray) -> np.ndarray:
+        """(R,) the code of rows at the path's end: COMPLETED, or MISSED_GOAL off the goal."""
+        if not self.goal:
+            return np.full(len(psi), COMPLETED)
+        run = self.run
+        pos = np.hypot(poi[:, 0] - run.goal[0], poi[:, 1] - run.goal[1])
+        heading = np.array([math.remainder(float(h) - run.goal_heading, 2 * math.pi)
+                            for h in psi[:, -1]])  # ``judge.goal_error``'s wrap, row by row
+        ok = (pos <= run.goal_tolerance) & (np.abs(heading) <= run.goal_heading_tolerance)
+        return np.where(ok, COMPLETED, MISSED_GOAL)
 
     def _at_end(self, s: np.ndarray) -> np.ndarray:
         if self.path.closed or not math.isfinite(self.path.length):
@@ -116,4 +133,5 @@ class BatchJudge:
 
     def final(self, rows: np.ndarray) -> np.ndarray:
         """(R,) status codes of rows that ran their whole episode (``Judge.final``)."""
-        return np.where(self.first[rows] != NONE, self.first[rows], COMPLETED)
+        return np.where(self.first[rows] != NONE, self.first[rows],
+                        MISSED_GOAL if self.goal else COMPLETED)

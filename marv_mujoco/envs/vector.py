@@ -151,8 +151,11 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                         X[:, k + 4:k + 7], X[:, k + 3])
         return st, axles
 
-    def _observe_and_judge(self, rows: np.ndarray, sel):
+    def _observe_and_judge(self, rows: np.ndarray, sel, commands: np.ndarray):
         """Observe rows (``sel`` indexes them: rows or a slice of all) and make their check.
+
+        ``commands`` (R, 6) are what the rows asked for (zeros at a reset, as the
+        single environment's first check).
 
         Returns:
             (states, observations, path_s, path_error, MARV contact, UAV contact,
@@ -165,12 +168,13 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         self.obs[sel], self.hint[sel] = obs, s
         path_s, err = self._truth(sel, st)
         marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[sel], axles)
-        code, final = self.judge.check(rows, st.psi, path_s, err, marv | uav)
+        code, final = self.judge.check(rows, st.psi, st.poi, path_s, err, commands, marv | uav)
         return st, obs, path_s, err, marv, uav, code, final
 
     def _begin(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Observe and judge freshly reset rows (``MarvFormationEnv.reset``'s first check)."""
-        _, _, path_s, err, _, _, code, _ = self._observe_and_judge(rows, rows)
+        _, _, path_s, err, _, _, code, _ = self._observe_and_judge(rows, rows,
+                                                                   np.zeros((len(rows), 6)))
         if np.any(code != bj.NONE):
             i = int(rows[np.argmax(code != bj.NONE)])
             what = bj.CODES[int(code[code != bj.NONE][0])].value
@@ -287,7 +291,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         # All rows live is the common case: views instead of fancy-indexed copies.
         sel = slice(None) if len(rows) == self.num_envs else rows
         before = self.judge.last_progress(rows)
-        st, obs, path_s, err, marv, uav, code, final = self._observe_and_judge(rows, sel)
+        st, obs, path_s, err, marv, uav, code, final = self._observe_and_judge(rows, sel, C[sel])
         progress = self.judge.last_progress(rows) - before
         w = self.template.reward_weights
         sc = self.template.base_scenario
