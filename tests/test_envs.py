@@ -465,3 +465,25 @@ def test_a_pickled_env_continues_bit_for_bit(backend, tmp_path):
         env.plant.backend.save_model(tmp_path / "a.xml")
         copy.plant.backend.save_model(tmp_path / "b.xml")
         assert (tmp_path / "a.xml").read_text() == (tmp_path / "b.xml").read_text()
+
+
+def test_every_env_class_and_pettingzoos_factories_are_exported():
+    from pettingzoo.test import api_test
+    assert {"MarvFormationEnv", "MarvFormationVectorEnv", "MarvUavParallelEnv", "parallel_env",
+            "env"} <= set(envs.__all__)
+    assert isinstance(envs.parallel_env(backend="kinematic"), envs.MarvUavParallelEnv)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # its advice on agents' names and unbounded spaces
+        api_test(envs.env(backend="kinematic"), num_cycles=20)
+
+
+def test_render_fps_is_the_scenarios_control_rate():
+    sc = load("paper-circle")
+    fast = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller,
+                                                                  sample_time=0.05))
+    for scenario, fps in ((sc, 1.0 / sc.controller.sample_time), (fast, 20.0)):
+        assert MarvFormationEnv(scenario, backend="kinematic").metadata["render_fps"] == fps
+        assert envs.parallel_env(scenario=scenario, backend="kinematic").metadata[
+            "render_fps"] == fps
+        assert gym.make(envs.ENV_ID, scenario=scenario,
+                        backend="kinematic").metadata["render_fps"] == fps

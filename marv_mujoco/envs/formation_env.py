@@ -71,7 +71,8 @@ class MarvFormationEnv(gym.Env):
             ends the scenario refuses (it names the key).
     """
 
-    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 10}
+    # render_fps is the instance's (``__init__``): one frame per control period.
+    metadata = {"render_modes": list(RENDER_MODES)}
 
     def __init__(self, scenario: str | os.PathLike | Scenario = "paper-circle",
                  backend: str | None = None, action_mode: str = "full",
@@ -89,6 +90,7 @@ class MarvFormationEnv(gym.Env):
                 raise ValueError(f"backend = {backend!r}: allowed {', '.join(BACKENDS)}")
             sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=backend))
         self.base_scenario = sc
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / sc.controller.sample_time}
         self.action_mode = action_mode
         self.render_mode = render_mode
         self.randomisation = randomisation = randomisation or Randomisation()

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 from gymnasium import spaces
-from pettingzoo import ParallelEnv
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
 
 from .formation_env import MarvFormationEnv
 from .reward import RewardWeights, UavRewardWeights, marv_terms, uav_terms
@@ -31,7 +32,8 @@ class MarvUavParallelEnv(ParallelEnv):
             weighs the ``marv`` agent's terms).
     """
 
-    metadata = {"name": "marv_uav_v0", "render_modes": ["rgb_array"], "render_fps": 10}
+    # render_fps is the instance's: one frame per control period of its scenario.
+    metadata = {"name": "marv_uav_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
 
     def __init__(self, uav_reward: UavRewardWeights | None = None, **kwargs):
         if "action_mode" in kwargs:
@@ -41,6 +43,7 @@ class MarvUavParallelEnv(ParallelEnv):
         self.uav_reward = uav_reward or UavRewardWeights()
         self.marv_reward: RewardWeights = self.env.reward_weights
         self.render_mode = self.env.render_mode
+        self.metadata = {**type(self).metadata, "render_fps": self.env.metadata["render_fps"]}
         sl = self.env.obs_spec.slices
         self._index = {"marv": np.concatenate([np.arange(sl[b].start, sl[b].stop)
                                                for b in MARV_BLOCKS]),
@@ -133,3 +136,17 @@ class MarvUavParallelEnv(ParallelEnv):
     def close(self):
         """Free the renderer."""
         self.env.close()
+
+
+def parallel_env(**kwargs) -> MarvUavParallelEnv:
+    """PettingZoo's factory of the parallel form: ``MarvUavParallelEnv(**kwargs)``."""
+    return MarvUavParallelEnv(**kwargs)
+
+
+def env(**kwargs) -> AECEnv:
+    """PettingZoo's factory of the agent-by-agent (AEC) form of ``parallel_env(**kwargs)``.
+
+    ``marv`` acts first, then ``uav``; the formation steps once both have
+    (``pettingzoo.utils.conversions.parallel_to_aec``).
+    """
+    return parallel_to_aec(parallel_env(**kwargs))
