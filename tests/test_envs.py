@@ -8,13 +8,15 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pettingzoo.test import parallel_api_test
 
 import marv_mujoco.envs as envs
 from marv_mujoco.controllers import ControllerMemory, chain, step
-from marv_mujoco.envs import MarvFormationEnv, PaperPolicy, Randomisation
+from marv_mujoco.envs import MarvFormationEnv, PaperPolicy, Randomisation, RewardWeights
 from marv_mujoco.envs.parallel import MarvUavParallelEnv
-from marv_mujoco.scenario import ScenarioError, load
+from marv_mujoco.scenario import ScenarioError, load, with_settings
 
 BACKENDS = ("kinematic", "mujoco")
 STATE_KEYS = ("tractor_pose", "trailer_poses", "uav_pos", "uav_yaw", "tractor_velocity")
@@ -325,7 +327,7 @@ def test_two_agent_rewards_split_the_terms():
     acts = {"marv": np.array([-0.1, 0.0]), "uav": np.array([0.0, 0.0, 0.0, 0.0])}
     obs, rew, term, trunc, info = pz.step(acts)
     assert set(info["marv"]["reward_terms"]) == {"progress", "path_error", "hitch_margin",
-                                                 "effort", "jackknife", "collision"}
+                                                 "effort", "jackknife", "collision", "stall"}
     assert set(info["uav"]["reward_terms"]) == {"formation", "effort", "collision"}
     assert info["uav"]["reward_terms"]["effort"] == 0.0  # the UAV asked for nothing
     o = pz.env.outcome
@@ -487,3 +489,86 @@ def test_render_fps_is_the_scenarios_control_rate():
             "render_fps"] == fps
         assert gym.make(envs.ENV_ID, scenario=scenario,
                         backend="kinematic").metadata["render_fps"] == fps
+
+
+def _worst_going_on(limit, bounds):
+    """A step at every bounded term's worst that ends nothing: far off, at the hitch limit."""
+    from marv_mujoco.envs.reward import StepOutcome
+    return StepOutcome(progress=0.0, path_error=1e9, max_gamma=limit,
+                       tractor_effort=bounds.tractor_effort, uav_effort=bounds.uav_effort,
+                       status=None, marv_contact=False, uav_contact=False,
+                       uav_formation_error=1e9)
+
+
+@given(weights=st.lists(st.floats(0.0, 1e3), min_size=7, max_size=7),
+       stall=st.floats(1.0, 10.0), window=st.integers(1, 500), steps_left=st.integers(0, 10**5),
+       fraction=st.floats(0.0, 0.99), stall_time=st.floats(0.1, 100.0),
+       out=st.tuples(st.floats(0.0, 1e3), st.floats(0.0, 1.0), st.floats(0.0, 1.0),
+                     st.floats(0.0, 1.0), st.floats(0.0, 1e3)))
+@settings(max_examples=300, deadline=None)
+def test_stopping_never_returns_more_than_going_on(weights, stall, window, steps_left, fraction,
+                                                  stall_time, out):
+    """A property over the reward's terms and their bounds, for any weights (stall >= 1).
+
+    Stopped: over its stall window a chain earns at most the window's progress
+    (the other terms are <= 0), then the stall term. Going on instead, without
+    stalling, jackknifing or colliding, it makes progress >= 0 and each step
+    costs at most the bounded terms' worst. The stall must cost more than the
+    difference, over the window and every step left.
+    """
+    from marv_mujoco.envs.reward import (
+        StallBounds,
+        StepOutcome,
+        max_effort,
+        reward_terms,
+        step_cost_bound,
+    )
+    from marv_mujoco.models import robots
+    w = RewardWeights(*weights, stall=stall)
+    limit, ts, length = 1.2, 0.1, 0.015
+    b = StallBounds(window, fraction * stall_time / ts, max_effort(robots.pioneer().ctrl_range),
+                    max_effort(robots.bebop().ctrl_range))
+    # Stopped, at its best: the whole window's progress in one otherwise perfect step, then
+    # the stall (a stopped chain's other steps earn <= 0).
+    stopped = StepOutcome(progress=b.progress * length, path_error=0.0, max_gamma=0.0,
+                          tractor_effort=0.0, uav_effort=0.0, status=None, marv_contact=False,
+                          uav_contact=False, uav_formation_error=0.0, stalled=True,
+                          steps_left=steps_left)
+    best_stopped = sum(reward_terms(stopped, w, length, limit, b).values())
+    worst_step = sum(reward_terms(_worst_going_on(limit, b), w, length, limit, b).values())
+    assert worst_step == pytest.approx(-step_cost_bound(w, b, True), rel=1e-12)
+    # <= at the window's supremum: a window that stalls makes strictly less progress.
+    going_on = (window + steps_left) * worst_step
+    assert best_stopped <= going_on + 1e-12 * max(1.0, abs(going_on))
+    # The bound is the terms' own: any step within the ranges that ends nothing costs less.
+    e, g, te, ue, d = out
+    step = StepOutcome(progress=0.0, path_error=e, max_gamma=g * limit,
+                       tractor_effort=te * b.tractor_effort, uav_effort=ue * b.uav_effort,
+                       status=None, marv_contact=False, uav_contact=False, uav_formation_error=d)
+    assert sum(reward_terms(step, w, length, limit, b).values()) >= worst_step
+
+
+@pytest.mark.parametrize("stop_on", [("collision", "stalled"), ()])
+def test_a_stall_pays_its_penalty_and_stopping_returns_less_than_driving(stop_on):
+    from marv_mujoco.envs.reward import stall_cost
+    sc = with_settings(load("paper-circle"), {"run.stall_time": 2.0, "run.duration": 6.0,
+                                              "run.stop_on": stop_on}, "test")
+    env = MarvFormationEnv(sc, backend="kinematic")
+    stopped, stalls = _episode(env, lambda obs: np.zeros(6)), []
+    for k, info in enumerate(stopped[2], start=1):
+        if info["reward_terms"]["stall"]:
+            stalls.append((k, info["reward_terms"]["stall"]))
+    window = env.plant.judge.window
+    assert [k for k, _ in stalls] == [window]  # once, when the window has elapsed
+    want = stall_cost(env.reward_weights, env._stall_bounds, env.plant.n_steps - window, True)
+    assert stalls[0][1] == pytest.approx(-want, rel=1e-12) and want > 0
+    assert stopped[3] == bool(stop_on) and stopped[2][-1]["status"] == "stalled"
+    driven = _episode(env, PaperPolicy(env))
+    assert sum(stopped[1]) < sum(driven[1])
+    pz = MarvUavParallelEnv(scenario=sc, backend="kinematic")
+    pz.reset(seed=0)
+    for _ in range(window):
+        _, rew, *_, infos = pz.step({"marv": np.zeros(2), "uav": np.zeros(4)})
+    assert infos["marv"]["reward_terms"]["stall"] == pytest.approx(
+        -stall_cost(pz.marv_reward, pz.env._stall_bounds, pz.env.plant.n_steps - window, False))
+    assert "stall" not in infos["uav"]["reward_terms"]

@@ -27,7 +27,7 @@ from marv_mujoco.status import RunStatus
 
 from .observation import ObservationSpec, observe
 from .randomise import Randomisation, draw_scenario, episode_scenario
-from .reward import RewardWeights, StepOutcome, reward_terms
+from .reward import RewardWeights, StepOutcome, reward_terms, stall_bounds
 
 ACTION_MODES = ("full", "tractor", "poi")
 RENDER_MODES = ("rgb_array",)
@@ -157,6 +157,9 @@ class MarvFormationEnv(gym.Env):
         self._mem = ControllerMemory(path_s=self.scenario.initial.path_s)
         self.elapsed_steps = 0
         self._ended = None
+        self._stall_bounds = stall_bounds(self.scenario, self.plant.judge.window,
+                                          self._tractor_range, self._uav_range)
+        self._judge_first = None  # the judge's first failure, as last seen
         self._sense()
         verdict = self._judge(Commands(np.zeros(2), np.zeros(4)))
         if verdict is not None:  # the scenario starts in a failed state
@@ -222,8 +225,7 @@ class MarvFormationEnv(gym.Env):
             marv_contact=any(c.vehicle == "marv" for c in self._contacts),
             uav_contact=any(c.vehicle == "uav" for c in self._contacts),
             uav_formation_error=math.sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2]))
-        terms = reward_terms(self.outcome, self.reward_weights, self.step_length,
-                             self.scenario.run.jackknife_limit)
+        terms = self._reward_terms()
         terminated = verdict is not None
         truncated = not terminated and self.elapsed_steps >= p.n_steps
         if terminated:
@@ -233,6 +235,23 @@ class MarvFormationEnv(gym.Env):
             status, self._ended = p.judge.final(f"ran the full {p.n_steps * p.sample_time:g} s")
             info.update(status=status.value, reason=self._ended)
         return self._obs.copy(), float(sum(terms.values())), terminated, truncated, info
+
+    def _reward_terms(self) -> dict[str, float]:
+        """The step's terms (``reward.reward_terms``), with the stall the checks found here.
+
+        A stall is found where it ends the episode (``run.stop_on`` names it) or
+        where the judge records it as the run's first failure and goes on.
+        """
+        first = self.plant.judge.first
+        new_stall = first is not None and first is not self._judge_first and \
+            first.status is RunStatus.STALLED
+        self._judge_first = first
+        stops = RunStatus.STALLED.value in self.scenario.run.stop_on
+        stalled = new_stall or (stops and self.outcome.status is RunStatus.STALLED)
+        self.outcome = dataclasses.replace(self.outcome, stalled=stalled,
+                                           steps_left=self.plant.n_steps - self.elapsed_steps)
+        return reward_terms(self.outcome, self.reward_weights, self.step_length,
+                            self.scenario.run.jackknife_limit, self._stall_bounds)
 
     def _info(self, verdict, terms: dict, drawn: dict, executed: Commands | None = None) -> dict:
         info = {"status": "" if verdict is None else verdict.status.value,

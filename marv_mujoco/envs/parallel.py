@@ -87,7 +87,7 @@ class MarvUavParallelEnv(ParallelEnv):
         o = self.env.outcome if info.get("reward_terms") else None
         terms = {"marv": {}, "uav": {}} if o is None else {
             "marv": marv_terms(o, self.marv_reward, self.env.step_length,
-                               self.env.scenario.run.jackknife_limit),
+                               self.env.scenario.run.jackknife_limit, self.env._stall_bounds),
             "uav": uav_terms(o, self.uav_reward)}
         rewards = {ag: float(sum(terms[ag].values())) for ag in self.agents}
         infos = {ag: {**info, "reward_terms": terms[ag]} for ag in self.agents}

@@ -35,7 +35,15 @@ from . import batch_judge as bj
 from .formation_env import MarvFormationEnv
 from .observation import BatchState, ObservationSpec, observe_batch
 from .randomise import Randomisation, draw_scenario
-from .reward import ERROR_CAP, FORMATION_SCALE, PATH_ERROR_SCALE, TERMS, RewardWeights
+from .reward import (
+    ERROR_CAP,
+    FORMATION_SCALE,
+    PATH_ERROR_SCALE,
+    TERMS,
+    RewardWeights,
+    stall_bounds,
+    stall_cost,
+)
 
 # Rows of one batch: as a sweep's runs (sweep.spec.MAX_JOBS), refused beyond this before
 # anything is allocated (each row holds its state, observation, stall record and a generator).
@@ -107,6 +115,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         self.sample_time = c.sample_time
         self.n_steps = int(round(sc.run.duration / c.sample_time))
         self.judge = bj.BatchJudge(sc, self.n_steps, B)
+        self._stall_bounds = stall_bounds(sc, self.judge.window, self.template._tractor_range,
+                                          self.template._uav_range)
         self._low, self._high = self.single_action_space.low, self.single_action_space.high
         self._tractor_half = 0.5 * (self._high[:2] - self._low[:2])
         self._uav_half = 0.5 * (self._high[2:] - self._low[2:])
@@ -291,6 +301,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         # All rows live is the common case: views instead of fancy-indexed copies.
         sel = slice(None) if len(rows) == self.num_envs else rows
         before = self.judge.last_progress(rows)
+        first_before = self.judge.first[rows]
         st, obs, path_s, err, marv, uav, code, final = self._observe_and_judge(rows, sel, C[sel])
         progress = self.judge.last_progress(rows) - before
         w = self.template.reward_weights
@@ -308,6 +319,11 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
              "jackknife": np.where(code == bj.JACKKNIFE, -w.jackknife, 0.0),
              "collision": np.where(marv | uav, -w.collision, 0.0),
              "formation": -w.formation * np.minimum((d / FORMATION_SCALE) ** 2, ERROR_CAP)}
+        # A stall that ends the row, or the first failure of a row that goes on.
+        stalled = (code == bj.STALLED) | ((first_before == bj.NONE) &
+                                          (self.judge.first[rows] == bj.STALLED))
+        t["stall"] = np.where(stalled, -w.stall * stall_cost(
+            w, self._stall_bounds, self.n_steps - self.elapsed[sel], True), 0.0)
         total = np.zeros(len(rows))
         for name, v in t.items():
             terms[name][sel] = v
