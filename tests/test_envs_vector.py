@@ -89,6 +89,9 @@ VARIANTS = {
     # A goal at the open path's end: reached by row 0; row 1 is too slow to get there.
     "goal": ({**GOAL_PATH, "run.goal": [0.0, 0.0]}, False, {0: REVERSE, 1: SLOW},
              {"completed", "missed_goal"}),
+    # Driving forward: the run judges the tractor's axle, not the PoI.
+    "forward": ({"control.path_speed": 0.15, "run.duration": 8.0}, False,
+                {0: (0.15, 0, 0, 0, 0, 0), 1: (0.1, 0.05, 0, 0, 0, 0)}, set()),
     # The same end with the goal's heading turned round: row 0 misses it there.
     "goal-heading": ({**GOAL_PATH, "run.goal": [0.0, 0.0], "run.goal_heading": math.pi}, False,
                      {0: REVERSE}, {"missed_goal"}),

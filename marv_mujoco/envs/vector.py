@@ -193,9 +193,18 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         return path_s, err
 
     def _truth(self, rows, st: BatchState) -> tuple[np.ndarray, np.ndarray]:
-        cp = self.config.path.closest_batch(st.poi[:, 0], st.poi[:, 1], self.truth_hint[rows])
+        """The true reference element's arc length and path error (``runner._Truth``).
+
+        The element is the PoI reversing and the tractor's axle midpoint driving
+        forward (``maneuver.reference_point``; one path, so V_e's sign decides).
+        """
+        if self.template.base_scenario.controller.path_speed > 0:
+            x, y = st.x0, st.y0
+        else:
+            x, y = st.poi[:, 0], st.poi[:, 1]
+        cp = self.config.path.closest_batch(x, y, self.truth_hint[rows])
         self.truth_hint[rows] = cp.s
-        return cp.s, np.hypot(cp.x - st.poi[:, 0], cp.y - st.poi[:, 1])
+        return cp.s, np.hypot(cp.x - x, cp.y - y)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         """Reset every row, or those of ``options["reset_mask"]`` (as ``SyncVectorEnv``).
