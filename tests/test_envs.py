@@ -8,13 +8,15 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pettingzoo.test import parallel_api_test
 
 import marv_mujoco.envs as envs
 from marv_mujoco.controllers import ControllerMemory, chain, step
-from marv_mujoco.envs import MarvFormationEnv, PaperPolicy, Randomisation
+from marv_mujoco.envs import MarvFormationEnv, PaperPolicy, Randomisation, RewardWeights
 from marv_mujoco.envs.parallel import MarvUavParallelEnv
-from marv_mujoco.scenario import ScenarioError, load
+from marv_mujoco.scenario import ScenarioError, load, with_settings
 
 BACKENDS = ("kinematic", "mujoco")
 STATE_KEYS = ("tractor_pose", "trailer_poses", "uav_pos", "uav_yaw", "tractor_velocity")
@@ -66,6 +68,17 @@ def test_registered_id_makes_the_env():
     env = gym.make(envs.ENV_ID, backend="kinematic", action_mode="tractor")
     assert isinstance(env.unwrapped, MarvFormationEnv)
     assert env.action_space.shape == (2,)
+
+
+@pytest.mark.parametrize("mode", ["human", "ansi"])
+def test_make_refuses_a_render_mode_it_cannot_give(mode):
+    # Gymnasium would wrap "human" in HumanRendering, and reset would then need pygame.
+    with pytest.raises(ValueError, match=f"render_mode = '{mode}': allowed None, 'rgb_array', "
+                                         "'rgb_array_list'"):
+        gym.make(envs.ENV_ID, backend="kinematic", render_mode=mode)
+    env = gym.make(envs.ENV_ID, backend="kinematic", render_mode="rgb_array_list")
+    assert isinstance(env.unwrapped, MarvFormationEnv)
+    assert env.unwrapped.render_mode == "rgb_array" and env.render_mode == "rgb_array_list"
 
 
 @pytest.mark.slow
@@ -314,7 +327,7 @@ def test_two_agent_rewards_split_the_terms():
     acts = {"marv": np.array([-0.1, 0.0]), "uav": np.array([0.0, 0.0, 0.0, 0.0])}
     obs, rew, term, trunc, info = pz.step(acts)
     assert set(info["marv"]["reward_terms"]) == {"progress", "path_error", "hitch_margin",
-                                                 "effort", "jackknife", "collision"}
+                                                 "effort", "jackknife", "collision", "stall"}
     assert set(info["uav"]["reward_terms"]) == {"formation", "effort", "collision"}
     assert info["uav"]["reward_terms"]["effort"] == 0.0  # the UAV asked for nothing
     o = pz.env.outcome
@@ -323,6 +336,27 @@ def test_two_agent_rewards_split_the_terms():
     assert rew["marv"] == pytest.approx(sum(info["marv"]["reward_terms"].values()))
     with pytest.raises(ValueError, match="no action for agent.*uav"):
         pz.step({"marv": acts["marv"]})
+
+
+@pytest.mark.parametrize("actions, message", [
+    ({"marv": [-0.1, 0.0, 0.0, 0.0], "uav": [0.0, 0.0]}, r"marv's action of shape \(4,\): its "
+     r"space takes \(2,\)"),
+    ({"marv": [-0.1, 0.0], "uav": [0.0] * 4, "ghost": [0.0]}, "unknown agent.*'ghost'"),
+    ({"marv": [[-0.1], [0.0]], "uav": [0.0] * 4}, r"marv's action of shape \(2, 1\)"),
+    ({"marv": [-0.1, 0.0], "uav": [0.0, 0.0, np.inf, 0.0]}, "uav's action .* not finite"),
+    ({"marv": [-0.1, 0.0], "uav": [0.0, 0.0, 1e3, 0.0]}, r"uav's action\[2\] = 1000 is "
+     "outside"),
+    ({"marv": [-0.1, "x"], "uav": [0.0] * 4}, "marv's action .* not numeric"),
+    ([[-0.1, 0.0], [0.0] * 4], "a dict agent -> action"),
+])
+def test_two_agent_env_checks_each_agents_action_against_its_space(actions, message):
+    pz = MarvUavParallelEnv(backend="kinematic")
+    pz.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        pz.step(actions)
+    assert pz.env.elapsed_steps == 0  # a refused action changed nothing
+    pz.step({"marv": [-0.1, 0.0], "uav": [0.0] * 4})
+    assert pz.env.elapsed_steps == 1
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -412,3 +446,129 @@ def test_error_terms_stop_growing_at_their_cap():
     d = np.linalg.norm(obs[env.obs_spec.slices["uav_position_error"]])
     assert d > 0.3
     assert info["reward_terms"]["formation"] == -4.0 * env.reward_weights.formation
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_pickled_env_continues_bit_for_bit(backend, tmp_path):
+    import pickle
+    env = MarvFormationEnv("paper-circle", backend=backend)
+    policy = PaperPolicy(env)
+    obs, _ = env.reset(seed=3)
+    for _ in range(3):
+        obs, *_ = env.step(policy(obs))
+    copy, copy_policy = pickle.loads(pickle.dumps((env, policy)))  # mid-episode
+    o1 = o2 = obs
+    for _ in range(10):
+        o1, r1, t1, u1, i1 = env.step(policy(o1))
+        o2, r2, t2, u2, i2 = copy.step(copy_policy(o2))
+        np.testing.assert_array_equal(o1, o2)
+        assert (r1, t1, u1, i1["reward_terms"], i1["t"]) == (r2, t2, u2, i2["reward_terms"], i2["t"])
+    if backend == "mujoco":  # the MJCF tree, dropped from the pickle, is composed again
+        env.plant.backend.save_model(tmp_path / "a.xml")
+        copy.plant.backend.save_model(tmp_path / "b.xml")
+        assert (tmp_path / "a.xml").read_text() == (tmp_path / "b.xml").read_text()
+
+
+def test_every_env_class_and_pettingzoos_factories_are_exported():
+    from pettingzoo.test import api_test
+    assert {"MarvFormationEnv", "MarvFormationVectorEnv", "MarvUavParallelEnv", "parallel_env",
+            "env"} <= set(envs.__all__)
+    assert isinstance(envs.parallel_env(backend="kinematic"), envs.MarvUavParallelEnv)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # its advice on agents' names and unbounded spaces
+        api_test(envs.env(backend="kinematic"), num_cycles=20)
+
+
+def test_render_fps_is_the_scenarios_control_rate():
+    sc = load("paper-circle")
+    fast = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller,
+                                                                  sample_time=0.05))
+    for scenario, fps in ((sc, 1.0 / sc.controller.sample_time), (fast, 20.0)):
+        assert MarvFormationEnv(scenario, backend="kinematic").metadata["render_fps"] == fps
+        assert envs.parallel_env(scenario=scenario, backend="kinematic").metadata[
+            "render_fps"] == fps
+        assert gym.make(envs.ENV_ID, scenario=scenario,
+                        backend="kinematic").metadata["render_fps"] == fps
+
+
+def _worst_going_on(limit, bounds):
+    """A step at every bounded term's worst that ends nothing: far off, at the hitch limit."""
+    from marv_mujoco.envs.reward import StepOutcome
+    return StepOutcome(progress=0.0, path_error=1e9, max_gamma=limit,
+                       tractor_effort=bounds.tractor_effort, uav_effort=bounds.uav_effort,
+                       status=None, marv_contact=False, uav_contact=False,
+                       uav_formation_error=1e9)
+
+
+@given(weights=st.lists(st.floats(0.0, 1e3), min_size=7, max_size=7),
+       stall=st.floats(1.0, 10.0), window=st.integers(1, 500), steps_left=st.integers(0, 10**5),
+       fraction=st.floats(0.0, 0.99), stall_time=st.floats(0.1, 100.0),
+       out=st.tuples(st.floats(0.0, 1e3), st.floats(0.0, 1.0), st.floats(0.0, 1.0),
+                     st.floats(0.0, 1.0), st.floats(0.0, 1e3)))
+@settings(max_examples=300, deadline=None)
+def test_stopping_never_returns_more_than_going_on(weights, stall, window, steps_left, fraction,
+                                                  stall_time, out):
+    """A property over the reward's terms and their bounds, for any weights (stall >= 1).
+
+    Stopped: over its stall window a chain earns at most the window's progress
+    (the other terms are <= 0), then the stall term. Going on instead, without
+    stalling, jackknifing or colliding, it makes progress >= 0 and each step
+    costs at most the bounded terms' worst. The stall must cost more than the
+    difference, over the window and every step left.
+    """
+    from marv_mujoco.envs.reward import (
+        StallBounds,
+        StepOutcome,
+        max_effort,
+        reward_terms,
+        step_cost_bound,
+    )
+    from marv_mujoco.models import robots
+    w = RewardWeights(*weights, stall=stall)
+    limit, ts, length = 1.2, 0.1, 0.015
+    b = StallBounds(window, fraction * stall_time / ts, max_effort(robots.pioneer().ctrl_range),
+                    max_effort(robots.bebop().ctrl_range))
+    # Stopped, at its best: the whole window's progress in one otherwise perfect step, then
+    # the stall (a stopped chain's other steps earn <= 0).
+    stopped = StepOutcome(progress=b.progress * length, path_error=0.0, max_gamma=0.0,
+                          tractor_effort=0.0, uav_effort=0.0, status=None, marv_contact=False,
+                          uav_contact=False, uav_formation_error=0.0, stalled=True,
+                          steps_left=steps_left)
+    best_stopped = sum(reward_terms(stopped, w, length, limit, b).values())
+    worst_step = sum(reward_terms(_worst_going_on(limit, b), w, length, limit, b).values())
+    assert worst_step == pytest.approx(-step_cost_bound(w, b, True), rel=1e-12)
+    # <= at the window's supremum: a window that stalls makes strictly less progress.
+    going_on = (window + steps_left) * worst_step
+    assert best_stopped <= going_on + 1e-12 * max(1.0, abs(going_on))
+    # The bound is the terms' own: any step within the ranges that ends nothing costs less.
+    e, g, te, ue, d = out
+    step = StepOutcome(progress=0.0, path_error=e, max_gamma=g * limit,
+                       tractor_effort=te * b.tractor_effort, uav_effort=ue * b.uav_effort,
+                       status=None, marv_contact=False, uav_contact=False, uav_formation_error=d)
+    assert sum(reward_terms(step, w, length, limit, b).values()) >= worst_step
+
+
+@pytest.mark.parametrize("stop_on", [("collision", "stalled"), ()])
+def test_a_stall_pays_its_penalty_and_stopping_returns_less_than_driving(stop_on):
+    from marv_mujoco.envs.reward import stall_cost
+    sc = with_settings(load("paper-circle"), {"run.stall_time": 2.0, "run.duration": 6.0,
+                                              "run.stop_on": stop_on}, "test")
+    env = MarvFormationEnv(sc, backend="kinematic")
+    stopped, stalls = _episode(env, lambda obs: np.zeros(6)), []
+    for k, info in enumerate(stopped[2], start=1):
+        if info["reward_terms"]["stall"]:
+            stalls.append((k, info["reward_terms"]["stall"]))
+    window = env.plant.judge.window
+    assert [k for k, _ in stalls] == [window]  # once, when the window has elapsed
+    want = stall_cost(env.reward_weights, env._stall_bounds, env.plant.n_steps - window, True)
+    assert stalls[0][1] == pytest.approx(-want, rel=1e-12) and want > 0
+    assert stopped[3] == bool(stop_on) and stopped[2][-1]["status"] == "stalled"
+    driven = _episode(env, PaperPolicy(env))
+    assert sum(stopped[1]) < sum(driven[1])
+    pz = MarvUavParallelEnv(scenario=sc, backend="kinematic")
+    pz.reset(seed=0)
+    for _ in range(window):
+        _, rew, *_, infos = pz.step({"marv": np.zeros(2), "uav": np.zeros(4)})
+    assert infos["marv"]["reward_terms"]["stall"] == pytest.approx(
+        -stall_cost(pz.marv_reward, pz.env._stall_bounds, pz.env.plant.n_steps - window, False))
+    assert "stall" not in infos["uav"]["reward_terms"]

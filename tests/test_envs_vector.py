@@ -1,5 +1,6 @@
 """The batched kinematic vector environment equals B single environments."""
 
+import math
 
 import numpy as np
 import pytest
@@ -64,6 +65,11 @@ def _single_rows(sc, rnd, seed, actions):
 
 REVERSE = (-0.2, 0, 0, 0, 0, 0)
 DESCEND = (0, 0, 0, 0, -1.0, 0)
+SLOW = (-0.04, 0, 0, 0, 0, 0)
+GOAL_PATH = {"path.kind": "polyline", "path.waypoints": [[0.0, 0.0], [3.0, 0.0]],
+             "initial.path_s": 1.0, "run.duration": 8.0, "run.stop_on": (),
+             "obstacles[0].x": 0.5, "obstacles[0].y": 1.3, "obstacles[1].x": 2.5,
+             "obstacles[1].y": 2.0}
 # name -> (scenario settings, randomised, scripted rows' actions, statuses that must occur).
 VARIANTS = {
     "paper-circle": ({}, True, {}, {"jackknife"}),
@@ -80,6 +86,15 @@ VARIANTS = {
                    "initial.path_s": 1.0, "run.duration": 8.0, "run.stop_on": (),
                    "obstacles[0].x": 0.5, "obstacles[0].y": 0.3, "obstacles[1].x": 2.5,
                    "obstacles[1].y": 2.0}, False, {0: REVERSE, 1: 0.0}, {"collision"}),
+    # A goal at the open path's end: reached by row 0; row 1 is too slow to get there.
+    "goal": ({**GOAL_PATH, "run.goal": [0.0, 0.0]}, False, {0: REVERSE, 1: SLOW},
+             {"completed", "missed_goal"}),
+    # Driving forward: the run judges the tractor's axle, not the PoI.
+    "forward": ({"control.path_speed": 0.15, "run.duration": 8.0}, False,
+                {0: (0.15, 0, 0, 0, 0, 0), 1: (0.1, 0.05, 0, 0, 0, 0)}, set()),
+    # The same end with the goal's heading turned round: row 0 misses it there.
+    "goal-heading": ({**GOAL_PATH, "run.goal": [0.0, 0.0], "run.goal_heading": math.pi}, False,
+                     {0: REVERSE}, {"missed_goal"}),
 }
 
 
@@ -124,6 +139,8 @@ def test_every_row_equals_a_single_env_with_its_seed_across_autoresets(variant):
 def test_the_batch_refuses_what_it_cannot_simulate_and_bad_actions():
     with pytest.raises(ValueError, match="num_envs = 0"):
         MarvFormationVectorEnv(0)
+    with pytest.raises(ValueError, match="num_envs = True"):
+        MarvFormationVectorEnv(True)
     with pytest.raises(ValueError, match="ideal sensing"):
         MarvFormationVectorEnv(2, randomisation=Randomisation(position_std=(0.0, 0.01)))
     noisy = with_settings(load("paper-circle"), {"sensing.position_std": 0.01}, "test")
@@ -183,3 +200,46 @@ def test_reset_mask_resets_only_the_rows_asked_for():
     assert info["t"].tolist() == [venv.t[0], 0.0, venv.t[2]] and venv.t[0] > 0
     with pytest.raises(ValueError, match="reset_mask"):
         venv.reset(options={"reset_mask": np.zeros(3, bool)})
+
+
+def test_make_vec_refuses_too_many_rows_before_allocating():
+    import gymnasium as gym
+
+    import marv_mujoco.envs as envs
+    with pytest.raises(ValueError, match=r"num_envs = 10000000: must be an integer in "
+                                         r"\[1, 100000\]"):
+        gym.make_vec(envs.ENV_ID, num_envs=10**7)
+    assert MarvFormationVectorEnv(np.int64(2)).num_envs == 2
+
+
+def test_the_batchs_memory_does_not_grow_with_the_episodes_length():
+    import tracemalloc
+    long = with_settings(load("paper-circle"), {"run.duration": 20000.0}, "test")  # 2e5 steps
+    tracemalloc.start()
+    try:
+        venv = MarvFormationVectorEnv(20_000, long)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert venv.n_steps == 200_000
+    assert peak < 200e6  # a per-step record would take 32 GB
+
+
+def test_the_batch_judge_diverges_a_non_finite_command_as_the_judge_does():
+    from marv_mujoco.controllers.state import Commands as Cmd
+    from marv_mujoco.envs.batch_judge import DIVERGED, BatchJudge
+    env = MarvFormationEnv("paper-circle", backend="kinematic")
+    env.reset(seed=0)
+    st, p = env.true_state, env.plant
+    s, e = p.truth(st)
+    poi = chain.poi_of(st.marv.x0, st.marv.y0, np.asarray(st.marv.psi, float),
+                       p.config.params.geometry)
+    bad = np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0])
+    single = p.judge.check(st, s, e, Cmd(bad[:2], bad[2:]), ())
+    batch = BatchJudge(env.scenario, p.n_steps, 2)
+    batch.reset_rows(np.arange(2), np.full(2, env.scenario.initial.path_s))
+    code, status = batch.check(np.arange(2), np.tile(st.marv.psi, (2, 1)), np.tile(poi, (2, 1)),
+                               np.full(2, s), np.full(2, e), np.stack([bad, np.zeros(6)]),
+                               np.zeros(2, bool))
+    assert single.status.value == "diverged" and "non-finite command" in single.reason
+    assert code.tolist() == [DIVERGED, -1] and status.tolist() == [DIVERGED, -1]

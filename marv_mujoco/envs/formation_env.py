@@ -27,7 +27,7 @@ from marv_mujoco.status import RunStatus
 
 from .observation import ObservationSpec, observe
 from .randomise import Randomisation, draw_scenario, episode_scenario
-from .reward import RewardWeights, StepOutcome, reward_terms
+from .reward import RewardWeights, StepOutcome, reward_terms, stall_bounds
 
 ACTION_MODES = ("full", "tractor", "poi")
 RENDER_MODES = ("rgb_array",)
@@ -71,7 +71,8 @@ class MarvFormationEnv(gym.Env):
             ends the scenario refuses (it names the key).
     """
 
-    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 10}
+    # render_fps is the instance's (``__init__``): one frame per control period.
+    metadata = {"render_modes": list(RENDER_MODES)}
 
     def __init__(self, scenario: str | os.PathLike | Scenario = "paper-circle",
                  backend: str | None = None, action_mode: str = "full",
@@ -80,11 +81,7 @@ class MarvFormationEnv(gym.Env):
                  observation: ObservationSpec | None = None, camera: str = "chase"):
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode = {action_mode!r}: allowed {', '.join(ACTION_MODES)}")
-        if render_mode == "human":
-            raise ValueError("render_mode = 'human': no window is offered; use 'rgb_array' "
-                             "(frames from the off-screen video renderer)")
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise ValueError(f"render_mode = {render_mode!r}: allowed None, 'rgb_array'")
+        _check_render_mode(render_mode, RENDER_MODES)
         if camera not in ("chase", "overview"):
             raise ValueError(f"camera = {camera!r}: allowed chase, overview")
         sc = scenario if isinstance(scenario, Scenario) else load(os.fspath(scenario))
@@ -93,6 +90,7 @@ class MarvFormationEnv(gym.Env):
                 raise ValueError(f"backend = {backend!r}: allowed {', '.join(BACKENDS)}")
             sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=backend))
         self.base_scenario = sc
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / sc.controller.sample_time}
         self.action_mode = action_mode
         self.render_mode = render_mode
         self.randomisation = randomisation = randomisation or Randomisation()
@@ -159,6 +157,9 @@ class MarvFormationEnv(gym.Env):
         self._mem = ControllerMemory(path_s=self.scenario.initial.path_s)
         self.elapsed_steps = 0
         self._ended = None
+        self._stall_bounds = stall_bounds(self.scenario, self.plant.judge.window,
+                                          self._tractor_range, self._uav_range)
+        self._judge_first = None  # the judge's first failure, as last seen
         self._sense()
         verdict = self._judge(Commands(np.zeros(2), np.zeros(4)))
         if verdict is not None:  # the scenario starts in a failed state
@@ -224,8 +225,7 @@ class MarvFormationEnv(gym.Env):
             marv_contact=any(c.vehicle == "marv" for c in self._contacts),
             uav_contact=any(c.vehicle == "uav" for c in self._contacts),
             uav_formation_error=math.sqrt(err[0] * err[0] + err[1] * err[1] + err[2] * err[2]))
-        terms = reward_terms(self.outcome, self.reward_weights, self.step_length,
-                             self.scenario.run.jackknife_limit)
+        terms = self._reward_terms()
         terminated = verdict is not None
         truncated = not terminated and self.elapsed_steps >= p.n_steps
         if terminated:
@@ -235,6 +235,23 @@ class MarvFormationEnv(gym.Env):
             status, self._ended = p.judge.final(f"ran the full {p.n_steps * p.sample_time:g} s")
             info.update(status=status.value, reason=self._ended)
         return self._obs.copy(), float(sum(terms.values())), terminated, truncated, info
+
+    def _reward_terms(self) -> dict[str, float]:
+        """The step's terms (``reward.reward_terms``), with the stall the checks found here.
+
+        A stall is found where it ends the episode (``run.stop_on`` names it) or
+        where the judge records it as the run's first failure and goes on.
+        """
+        first = self.plant.judge.first
+        new_stall = first is not None and first is not self._judge_first and \
+            first.status is RunStatus.STALLED
+        self._judge_first = first
+        stops = RunStatus.STALLED.value in self.scenario.run.stop_on
+        stalled = new_stall or (stops and self.outcome.status is RunStatus.STALLED)
+        self.outcome = dataclasses.replace(self.outcome, stalled=stalled,
+                                           steps_left=self.plant.n_steps - self.elapsed_steps)
+        return reward_terms(self.outcome, self.reward_weights, self.step_length,
+                            self.scenario.run.jackknife_limit, self._stall_bounds)
 
     def _info(self, verdict, terms: dict, drawn: dict, executed: Commands | None = None) -> dict:
         info = {"status": "" if verdict is None else verdict.status.value,
@@ -293,6 +310,13 @@ class MarvFormationEnv(gym.Env):
             return Commands(a.copy(), out.commands.uav)
         return out.commands
 
+    # -- pickling -------------------------------------------------------------
+    def __getstate__(self) -> dict:
+        """The episode without the renderer's GL context (``render`` opens a new one)."""
+        state = dict(self.__dict__)
+        state["_renderer"] = None
+        return state
+
     # -- rendering ------------------------------------------------------------
     def render(self):
         """The current frame (uint8 RGB, H x W x 3) from the video renderer, or None."""
@@ -310,6 +334,38 @@ class MarvFormationEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _check_render_mode(render_mode, allowed: tuple[str, ...]) -> None:
+    """Refuse a render mode outside ``allowed`` (None is always allowed) in one line."""
+    if render_mode is not None and render_mode not in allowed:
+        window = " (no window is offered: frames come from the off-screen video renderer)" \
+            if render_mode == "human" else ""
+        raise ValueError(f"render_mode = {render_mode!r}: allowed None, "
+                         f"{', '.join(repr(m) for m in allowed)}{window}")
+
+
+def make_env(render_mode: str | None = None, **kwargs) -> gym.Env:
+    """``gymnasium.make``'s entry point for ``MarvFormationEnv``.
+
+    Gymnasium wraps a class whose ``metadata["render_modes"]`` lacks "human"
+    in ``HumanRendering`` (which needs pygame and a display) and passes it
+    "rgb_array"; this function has no metadata, so the mode reaches it
+    unchanged and "human" is refused when the environment is made.
+    "rgb_array_list" keeps Gymnasium's meaning: the frames of an episode,
+    collected by ``RenderCollection``.
+
+    Args:
+        render_mode: None, "rgb_array" or "rgb_array_list".
+        **kwargs: ``MarvFormationEnv``'s.
+
+    Raises:
+        ValueError: any other render mode, "human" included.
+    """
+    _check_render_mode(render_mode, (*RENDER_MODES, "rgb_array_list"))
+    if render_mode == "rgb_array_list":
+        return gym.wrappers.RenderCollection(MarvFormationEnv(render_mode="rgb_array", **kwargs))
+    return MarvFormationEnv(render_mode=render_mode, **kwargs)
 
 
 def _effort(command, ctrl_range: np.ndarray) -> float:

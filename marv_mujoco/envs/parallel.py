@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 from gymnasium import spaces
-from pettingzoo import ParallelEnv
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
 
 from .formation_env import MarvFormationEnv
 from .reward import RewardWeights, UavRewardWeights, marv_terms, uav_terms
@@ -31,7 +32,8 @@ class MarvUavParallelEnv(ParallelEnv):
             weighs the ``marv`` agent's terms).
     """
 
-    metadata = {"name": "marv_uav_v0", "render_modes": ["rgb_array"], "render_fps": 10}
+    # render_fps is the instance's: one frame per control period of its scenario.
+    metadata = {"name": "marv_uav_v0", "render_modes": ["rgb_array"], "is_parallelizable": True}
 
     def __init__(self, uav_reward: UavRewardWeights | None = None, **kwargs):
         if "action_mode" in kwargs:
@@ -41,6 +43,7 @@ class MarvUavParallelEnv(ParallelEnv):
         self.uav_reward = uav_reward or UavRewardWeights()
         self.marv_reward: RewardWeights = self.env.reward_weights
         self.render_mode = self.env.render_mode
+        self.metadata = {**type(self).metadata, "render_fps": self.env.metadata["render_fps"]}
         sl = self.env.obs_spec.slices
         self._index = {"marv": np.concatenate([np.arange(sl[b].start, sl[b].stop)
                                                for b in MARV_BLOCKS]),
@@ -75,18 +78,16 @@ class MarvUavParallelEnv(ParallelEnv):
 
         Raises:
             ValueError: an agent's action is missing, of the wrong shape, non-finite
-                or outside its space.
+                or outside its space, or an action names an agent that is not
+                in the episode.
+            RuntimeError: the episode has ended (call reset()).
         """
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ValueError(f"no action for agent(s) {', '.join(missing)}")
-        a = np.concatenate([np.asarray(actions["marv"], np.float64).reshape(-1),
-                            np.asarray(actions["uav"], np.float64).reshape(-1)])
+        a = self._check_actions(actions) if self.agents else np.zeros(6)  # ended: the env says so
         obs, _, term, trunc, info = self.env.step(a)
         o = self.env.outcome if info.get("reward_terms") else None
         terms = {"marv": {}, "uav": {}} if o is None else {
             "marv": marv_terms(o, self.marv_reward, self.env.step_length,
-                               self.env.scenario.run.jackknife_limit),
+                               self.env.scenario.run.jackknife_limit, self.env._stall_bounds),
             "uav": uav_terms(o, self.uav_reward)}
         rewards = {ag: float(sum(terms[ag].values())) for ag in self.agents}
         infos = {ag: {**info, "reward_terms": terms[ag]} for ag in self.agents}
@@ -96,6 +97,38 @@ class MarvUavParallelEnv(ParallelEnv):
             self.agents = []
         return out
 
+    def _check_actions(self, actions) -> np.ndarray:
+        """The full environment's action: every agent's, each checked against its own space."""
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict agent -> action, got "
+                             f"{type(actions).__name__}")
+        unknown = [repr(a) for a in actions if a not in self.agents]
+        if unknown:
+            raise ValueError(f"action for unknown agent(s) {', '.join(unknown)}: the agents are "
+                             f"{', '.join(self.agents)}")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"no action for agent(s) {', '.join(missing)}")
+        return np.concatenate([self._check_action(ag, actions[ag]) for ag in self.agents])
+
+    def _check_action(self, agent: str, action) -> np.ndarray:
+        """One agent's action, checked against its own space."""
+        sp = self._act_spaces[agent]
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{agent}'s action {action!r} is not numeric: {exc}") from None
+        if a.shape != sp.shape:
+            raise ValueError(f"{agent}'s action of shape {a.shape}: its space takes {sp.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{agent}'s action {a.tolist()} is not finite")
+        out = (a < sp.low) | (a > sp.high)
+        if np.any(out):
+            i = int(np.argmax(out))
+            raise ValueError(f"{agent}'s action[{i}] = {a[i]:g} is outside [{sp.low[i]:g}, "
+                             f"{sp.high[i]:g}]")
+        return a
+
     def render(self):
         """The current frame (``MarvFormationEnv.render``)."""
         return self.env.render()
@@ -103,3 +136,17 @@ class MarvUavParallelEnv(ParallelEnv):
     def close(self):
         """Free the renderer."""
         self.env.close()
+
+
+def parallel_env(**kwargs) -> MarvUavParallelEnv:
+    """PettingZoo's factory of the parallel form: ``MarvUavParallelEnv(**kwargs)``."""
+    return MarvUavParallelEnv(**kwargs)
+
+
+def env(**kwargs) -> AECEnv:
+    """PettingZoo's factory of the agent-by-agent (AEC) form of ``parallel_env(**kwargs)``.
+
+    ``marv`` acts first, then ``uav``; the formation steps once both have
+    (``pettingzoo.utils.conversions.parallel_to_aec``).
+    """
+    return parallel_to_aec(parallel_env(**kwargs))

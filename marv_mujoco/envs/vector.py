@@ -35,8 +35,19 @@ from . import batch_judge as bj
 from .formation_env import MarvFormationEnv
 from .observation import BatchState, ObservationSpec, observe_batch
 from .randomise import Randomisation, draw_scenario
-from .reward import ERROR_CAP, FORMATION_SCALE, PATH_ERROR_SCALE, TERMS, RewardWeights
+from .reward import (
+    ERROR_CAP,
+    FORMATION_SCALE,
+    PATH_ERROR_SCALE,
+    TERMS,
+    RewardWeights,
+    stall_bounds,
+    stall_cost,
+)
 
+# Rows of one batch: as a sweep's runs (sweep.spec.MAX_JOBS), refused beyond this before
+# anything is allocated (each row holds its state, observation, stall record and a generator).
+MAX_NUM_ENVS = 100_000
 _STATUS = np.array(["", *(c.value for c in bj.CODES)], dtype=object)  # by code + 1
 
 
@@ -54,7 +65,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         render_mode: None only.
 
     Raises:
-        ValueError: num_envs < 1, or a scenario or randomisation the batch
+        ValueError: num_envs outside [1, MAX_NUM_ENVS], or a scenario or randomisation the batch
             cannot simulate (sensing faults, command drops, actuator limits).
     """
 
@@ -64,8 +75,11 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                  randomisation: Randomisation | None = None, reward: RewardWeights | None = None,
                  observation: ObservationSpec | None = None, backend: str = "kinematic",
                  action_mode: str = "full", render_mode: str | None = None):
-        if not (isinstance(num_envs, int) and num_envs >= 1):
-            raise ValueError(f"num_envs = {num_envs!r}: must be an integer >= 1")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or \
+                not 1 <= num_envs <= MAX_NUM_ENVS:
+            raise ValueError(f"num_envs = {num_envs!r}: must be an integer in "
+                             f"[1, {MAX_NUM_ENVS}]")
+        num_envs = int(num_envs)
         if (backend, action_mode, render_mode) != ("kinematic", "full", None):
             raise ValueError(f"backend = {backend!r}, action_mode = {action_mode!r}, render_mode = "
                              f"{render_mode!r}: the batched environment is the kinematic backend "
@@ -105,6 +119,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         self.sample_time = c.sample_time
         self.n_steps = int(round(sc.run.duration / c.sample_time))
         self.judge = bj.BatchJudge(sc, self.n_steps, B)
+        self._stall_bounds = stall_bounds(sc, self.judge.window, self.template._tractor_range,
+                                          self.template._uav_range)
         self._low, self._high = self.single_action_space.low, self.single_action_space.high
         self._tractor_half = 0.5 * (self._high[:2] - self._low[:2])
         self._uav_half = 0.5 * (self._high[2:] - self._low[2:])
@@ -149,8 +165,11 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                         X[:, k + 4:k + 7], X[:, k + 3])
         return st, axles
 
-    def _observe_and_judge(self, rows: np.ndarray, sel):
+    def _observe_and_judge(self, rows: np.ndarray, sel, commands: np.ndarray):
         """Observe rows (``sel`` indexes them: rows or a slice of all) and make their check.
+
+        ``commands`` (R, 6) are what the rows asked for (zeros at a reset, as the
+        single environment's first check).
 
         Returns:
             (states, observations, path_s, path_error, MARV contact, UAV contact,
@@ -163,12 +182,13 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         self.obs[sel], self.hint[sel] = obs, s
         path_s, err = self._truth(sel, st)
         marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[sel], axles)
-        code, final = self.judge.check(rows, st.psi, path_s, err, marv | uav)
+        code, final = self.judge.check(rows, st.psi, st.poi, path_s, err, commands, marv | uav)
         return st, obs, path_s, err, marv, uav, code, final
 
     def _begin(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Observe and judge freshly reset rows (``MarvFormationEnv.reset``'s first check)."""
-        _, _, path_s, err, _, _, code, _ = self._observe_and_judge(rows, rows)
+        _, _, path_s, err, _, _, code, _ = self._observe_and_judge(rows, rows,
+                                                                   np.zeros((len(rows), 6)))
         if np.any(code != bj.NONE):
             i = int(rows[np.argmax(code != bj.NONE)])
             what = bj.CODES[int(code[code != bj.NONE][0])].value
@@ -177,9 +197,18 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         return path_s, err
 
     def _truth(self, rows, st: BatchState) -> tuple[np.ndarray, np.ndarray]:
-        cp = self.config.path.closest_batch(st.poi[:, 0], st.poi[:, 1], self.truth_hint[rows])
+        """The true reference element's arc length and path error (``runner._Truth``).
+
+        The element is the PoI reversing and the tractor's axle midpoint driving
+        forward (``maneuver.reference_point``; one path, so V_e's sign decides).
+        """
+        if self.template.base_scenario.controller.path_speed > 0:
+            x, y = st.x0, st.y0
+        else:
+            x, y = st.poi[:, 0], st.poi[:, 1]
+        cp = self.config.path.closest_batch(x, y, self.truth_hint[rows])
         self.truth_hint[rows] = cp.s
-        return cp.s, np.hypot(cp.x - st.poi[:, 0], cp.y - st.poi[:, 1])
+        return cp.s, np.hypot(cp.x - x, cp.y - y)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict | None = None):
         """Reset every row, or those of ``options["reset_mask"]`` (as ``SyncVectorEnv``).
@@ -285,7 +314,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         # All rows live is the common case: views instead of fancy-indexed copies.
         sel = slice(None) if len(rows) == self.num_envs else rows
         before = self.judge.last_progress(rows)
-        st, obs, path_s, err, marv, uav, code, final = self._observe_and_judge(rows, sel)
+        first_before = self.judge.first[rows]
+        st, obs, path_s, err, marv, uav, code, final = self._observe_and_judge(rows, sel, C[sel])
         progress = self.judge.last_progress(rows) - before
         w = self.template.reward_weights
         sc = self.template.base_scenario
@@ -302,6 +332,11 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
              "jackknife": np.where(code == bj.JACKKNIFE, -w.jackknife, 0.0),
              "collision": np.where(marv | uav, -w.collision, 0.0),
              "formation": -w.formation * np.minimum((d / FORMATION_SCALE) ** 2, ERROR_CAP)}
+        # A stall that ends the row, or the first failure of a row that goes on.
+        stalled = (code == bj.STALLED) | ((first_before == bj.NONE) &
+                                          (self.judge.first[rows] == bj.STALLED))
+        t["stall"] = np.where(stalled, -w.stall * stall_cost(
+            w, self._stall_bounds, self.n_steps - self.elapsed[sel], True), 0.0)
         total = np.zeros(len(rows))
         for name, v in t.items():
             terms[name][sel] = v
