@@ -1,6 +1,7 @@
 """Speed of the kinematic backend on the paper scenario, controller included.
 
 Usage: python scripts/bench_kinematic.py [--repeats 5]
+       python scripts/bench_kinematic.py --against /path/to/other/checkout [--pairs 9]
 Pins itself to one core, runs the whole closed loop, and reports the
 real-time factor and how the wall time splits between controller and plant,
 all measured in this one process. It then times the controller step with
@@ -8,6 +9,12 @@ all measured in this one process. It then times the controller step with
 recorded states (N = 2, the scenario's two obstacles): over the whole run, and
 over the steps where an element is in range of an obstacle or a hitch nears
 its hold angle (the chain task's terms are built there).
+
+With ``--against``, it instead times the closed loop (``RunResult.wall_time``)
+of this checkout and of another one (a ``git worktree`` of an older commit,
+say), each in a worker process of its own that imports that checkout's code
+(``bench_against``), both pinned to the same core, alternating one run of
+each per pair; it reports every pair and the median ratio.
 """
 
 from __future__ import annotations
@@ -17,6 +24,9 @@ import dataclasses
 import os
 import statistics
 import time
+from pathlib import Path
+
+import bench_against
 
 from marv_mujoco import scenario as scn
 from marv_mujoco.controllers import ControllerConfig, ControllerMemory, chain_avoidance, step
@@ -86,7 +96,13 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--scenario", default="paper-circle")
+    ap.add_argument("--against", type=Path, help="another checkout: alternate its loop with "
+                    "this one's (bench_against.py) instead")
+    ap.add_argument("--pairs", type=int, default=9, help="with --against: runs of each")
     args = ap.parse_args()
+    if args.against is not None:
+        bench_against.compare(args.against, args.pairs, args.scenario)
+        return
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     sc = scn.load(args.scenario)
