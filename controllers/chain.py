@@ -312,6 +312,38 @@ def forward_transmission(u0: float, w0: float, gamma,
     return u, w
 
 
+def heading_rates(u0: float, w0: float, psi, links) -> list[float]:
+    """Yaw rates of every element from the tractor's and the headings (corrected eq. (5)).
+
+    ``forward_transmission``'s w, operation for operation, on the headings
+    instead of the hitch angles (gamma_i = psi_{i-1} - psi_i, unwrapped): the
+    kinematic backend's RK4 evaluates it four times a step, on plain floats.
+
+    Args:
+        u0: tractor forward speed, m/s.
+        w0: tractor yaw rate, rad/s.
+        psi: (N+1,) headings, rad, tractor first (a sequence of floats).
+        links: N (L_{i-1,0}, L_i) pairs, m (``MarvGeometry`` hitch_offsets and
+            trailer_lengths, zipped).
+
+    Returns:
+        w (N+1,), rad/s, tractor first.
+    """
+    cos, sin = math.cos, math.sin
+    out = [w0]
+    up, wp = u0, w0
+    it = iter(psi)
+    prev = next(it)
+    for (lp, li), cur in zip(links, it, strict=True):
+        g = prev - cur
+        c, s = cos(g), sin(g)
+        lw = lp * wp
+        up, wp = up * c + lw * s, (up * s - lw * c) / li
+        out.append(wp)
+        prev = cur
+    return out
+
+
 def inverse_transmission(u_n: float, w_n: float, gamma,
                          geom: MarvGeometry) -> tuple[list[float], list[float]]:
     """Velocities of every element from the last trailer's (corrected eq. (5)).

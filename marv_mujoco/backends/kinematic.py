@@ -11,7 +11,6 @@ with a fixed step under a zero-order-hold command.
 from __future__ import annotations
 
 import math
-import operator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -88,53 +87,30 @@ class KinematicBackend:
         psi = chain.headings(float(tractor_pose[2]), [float(g) for g in gamma]).tolist()
         self.x = [float(tractor_pose[0]), float(tractor_pose[1]), *psi, 0.0, 0.0,
                   *[float(v) for v in uav_pos], float(uav_yaw), 0.0, 0.0, 0.0, 0.0]
-        th = pioneer.theta
-        self._th = th
+        self._links = tuple(zip(geometry.hitch_offsets, geometry.trailer_lengths, strict=True))
+        self._th = pioneer.theta
         self._ku = bebop.Ku
         self._kv = bebop.Kv
 
     def _rates(self, x):
         """Heading rates of every element, corrected eq. (5) forward."""
         n = self._n
-        gamma = map(operator.sub, x[2:2 + n], x[3:3 + n])  # psi_{i-1} - psi_i, unwrapped
-        return chain.forward_transmission(x[n + 3], x[n + 4], gamma, self.geom)[1]
+        return chain.heading_rates(x[n + 3], x[n + 4], x[2:3 + n], self._links)
 
-    def _deriv(self, x, cmd):
-        n = self._n
+    def _coefficients(self, cmd) -> tuple:
+        """What ``_derivative`` reads besides the state, constant over a held period."""
         t1, t2, t3, t4, t5, t6 = self._th
-        u0, w0 = x[n + 3], x[n + 4]
-        psi0 = x[2]
-        d = [u0 * math.cos(psi0), u0 * math.sin(psi0)]
-        d.extend(self._rates(x))
-        d.append((t3 * w0 * w0 - t4 * u0 + cmd[0]) / t1)
-        d.append((-t5 * u0 * w0 - t6 * w0 + cmd[1]) / t2)
-        k = n + 5
-        yaw = x[k + 3]
-        vx, vy, vz, vr = x[k + 4], x[k + 5], x[k + 6], x[k + 7]
-        c, s = math.cos(yaw), math.sin(yaw)
-        ku, kv = self._ku, self._kv
-        bx, by = ku[0] * cmd[2], ku[1] * cmd[3]
-        d.extend((vx, vy, vz, vr,
-                  c * bx - s * by - kv[0] * vx, s * bx + c * by - kv[1] * vy,
-                  ku[2] * cmd[4] - kv[2] * vz, ku[3] * cmd[5] - kv[3] * vr))
-        return d
+        ku = self._ku
+        return (self._links, t1, t2, t3, t4, -t5, t6, cmd[0], cmd[1], ku[0] * cmd[2],
+                ku[1] * cmd[3], ku[2] * cmd[4], ku[3] * cmd[5], *self._kv)
 
     def advance(self, commands: Commands, duration: float) -> None:
         """Integrate `duration` seconds with RK4 under the held commands."""
         cmd = (float(commands.tractor[0]), float(commands.tractor[1]),
                *[float(v) for v in commands.uav])
         steps = max(1, round(duration / self.dt))
-        h = duration / steps
-        x = self.x
-        f = self._deriv
         try:
-            for _ in range(steps):
-                k1 = f(x, cmd)
-                k2 = f([a + 0.5 * h * b for a, b in zip(x, k1, strict=True)], cmd)
-                k3 = f([a + 0.5 * h * b for a, b in zip(x, k2, strict=True)], cmd)
-                k4 = f([a + h * b for a, b in zip(x, k3, strict=True)], cmd)
-                x = [a + h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                     for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)]
+            x = _rk4(self.x, self._n, self._coefficients(cmd), steps, duration / steps)
         except (ValueError, OverflowError):  # math.cos(inf) and the like: the state blew up
             raise BackendDivergedError(
                 f"state overflowed within t = {self.t:.2f} .. {self.t + duration:.2f} s") from None
@@ -185,3 +161,77 @@ class KinematicBackend:
                                          (o.x, o.y))[0] < o.radius:
                 out.append(Contact(j, "uav", "uav"))
         return tuple(sorted(out, key=lambda c: c.obstacle))
+
+
+def _derivative(k: tuple, psi: list, u: float, w: float, yaw: float, vx: float, vy: float,
+                vz: float, vr: float, cos=math.cos, sin=math.sin) -> tuple:
+    """The state's rates where its positions' rates are not already in the arguments.
+
+    Args:
+        k: ``KinematicBackend._coefficients``.
+        psi: headings psi_0..psi_N, rad.
+        u: tractor u0 of eq. (6), m/s.
+        w: tractor w0 of eq. (6), rad/s.
+        yaw: UAV yaw, rad.
+        vx: UAV world velocity x of eq. (8), m/s.
+        vy: UAV world velocity y, m/s.
+        vz: UAV world velocity z, m/s.
+        vr: UAV yaw rate, rad/s.
+        cos: math.cos, bound here so that the hot loop looks it up locally.
+        sin: math.sin, likewise.
+
+    Returns:
+        (x0', y0', [psi_0'..psi_N'], u0', w0', vx', vy', vz', vr'); the UAV's
+        position and yaw rates are its velocity and yaw rate themselves.
+    """
+    links, t1, t2, t3, t4, nt5, t6, c0, c1, bx, by, bz, br, kv0, kv1, kv2, kv3 = k
+    p0 = psi[0]
+    c, s = cos(yaw), sin(yaw)
+    return (u * cos(p0), u * sin(p0), chain.heading_rates(u, w, psi, links),
+            (t3 * w * w - t4 * u + c0) / t1, (nt5 * u * w - t6 * w + c1) / t2,
+            c * bx - s * by - kv0 * vx, s * bx + c * by - kv1 * vy, bz - kv2 * vz, br - kv3 * vr)
+
+
+def _rk4(x: list, n: int, k: tuple, steps: int, h: float) -> list:
+    """`steps` classical RK4 steps of h seconds from the flat state x; the new state.
+
+    The arithmetic is the textbook RK4's, component by component, as
+    ``BatchKinematics.advance`` repeats it (a + h/2 k1, ..., a + h/6 (k1 + 2 k2 +
+    2 k3 + k4)), on plain floats held in locals: no stage state is built for
+    the positions, whose stage values no rate reads.
+    """
+    half, sixth = 0.5 * h, h / 6.0
+    X, Y = x[0], x[1]
+    psi = x[2:3 + n]
+    u, w = x[n + 3], x[n + 4]
+    px, py, pz, yaw, vx, vy, vz, vr = x[n + 5:n + 13]
+    f = _derivative
+    for _ in range(steps):
+        X1, Y1, P1, U1, W1, A1, B1, C1, D1 = f(k, psi, u, w, yaw, vx, vy, vz, vr)
+        vx2, vy2, vz2, vr2 = vx + half * A1, vy + half * B1, vz + half * C1, vr + half * D1
+        X2, Y2, P2, U2, W2, A2, B2, C2, D2 = f(
+            k, [a + half * b for a, b in zip(psi, P1, strict=True)], u + half * U1,
+            w + half * W1, yaw + half * vr, vx2, vy2, vz2, vr2)
+        vx3, vy3, vz3, vr3 = vx + half * A2, vy + half * B2, vz + half * C2, vr + half * D2
+        X3, Y3, P3, U3, W3, A3, B3, C3, D3 = f(
+            k, [a + half * b for a, b in zip(psi, P2, strict=True)], u + half * U2,
+            w + half * W2, yaw + half * vr2, vx3, vy3, vz3, vr3)
+        vx4, vy4, vz4, vr4 = vx + h * A3, vy + h * B3, vz + h * C3, vr + h * D3
+        X4, Y4, P4, U4, W4, A4, B4, C4, D4 = f(
+            k, [a + h * b for a, b in zip(psi, P3, strict=True)], u + h * U3, w + h * W3,
+            yaw + h * vr3, vx4, vy4, vz4, vr4)
+        X += sixth * (X1 + 2.0 * X2 + 2.0 * X3 + X4)
+        Y += sixth * (Y1 + 2.0 * Y2 + 2.0 * Y3 + Y4)
+        psi = [a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+               for a, b1, b2, b3, b4 in zip(psi, P1, P2, P3, P4, strict=True)]
+        u += sixth * (U1 + 2.0 * U2 + 2.0 * U3 + U4)
+        w += sixth * (W1 + 2.0 * W2 + 2.0 * W3 + W4)
+        px += sixth * (vx + 2.0 * vx2 + 2.0 * vx3 + vx4)
+        py += sixth * (vy + 2.0 * vy2 + 2.0 * vy3 + vy4)
+        pz += sixth * (vz + 2.0 * vz2 + 2.0 * vz3 + vz4)
+        yaw += sixth * (vr + 2.0 * vr2 + 2.0 * vr3 + vr4)
+        vx += sixth * (A1 + 2.0 * A2 + 2.0 * A3 + A4)
+        vy += sixth * (B1 + 2.0 * B2 + 2.0 * B3 + B4)
+        vz += sixth * (C1 + 2.0 * C2 + 2.0 * C3 + C4)
+        vr += sixth * (D1 + 2.0 * D2 + 2.0 * D3 + D4)
+    return [X, Y, *psi, u, w, px, py, pz, yaw, vx, vy, vz, vr]
