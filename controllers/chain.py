@@ -38,8 +38,8 @@ def hitch_angles(psi: np.ndarray) -> np.ndarray:
     Returns:
         (N,) hitch angles, rad.
     """
-    return np.array([math.remainder(float(a) - float(b), 2 * math.pi)
-                     for a, b in zip(psi[:-1], psi[1:], strict=False)])
+    p = np.asarray(psi, float).tolist()  # plain floats: the judge calls this every instant
+    return np.array([math.remainder(a - b, 2 * math.pi) for a, b in zip(p, p[1:], strict=False)])
 
 
 def hitch_angles_batch(psi: np.ndarray) -> np.ndarray:
@@ -84,14 +84,15 @@ def axle_positions(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry) ->
     Returns:
         (N+1, 2) axle midpoints, m, world.
     """
-    n = geom.n_trailers
-    out = np.empty((n + 1, 2))
-    out[0] = (x0, y0)
-    for i in range(1, n + 1):
-        l_prev, l_i = geom.hitch_offsets[i - 1], geom.trailer_lengths[i - 1]
-        out[i, 0] = out[i - 1, 0] - l_prev * math.cos(psi[i - 1]) - l_i * math.cos(psi[i])
-        out[i, 1] = out[i - 1, 1] - l_prev * math.sin(psi[i - 1]) - l_i * math.sin(psi[i])
-    return out
+    x, y = float(x0), float(y0)
+    out = [(x, y)]
+    p = np.asarray(psi, float).tolist()  # plain floats: called several times each instant
+    for l_prev, l_i, a, b in zip(geom.hitch_offsets, geom.trailer_lengths, p, p[1:],
+                                 strict=False):
+        x = x - l_prev * math.cos(a) - l_i * math.cos(b)
+        y = y - l_prev * math.sin(a) - l_i * math.sin(b)
+        out.append((x, y))
+    return np.array(out)
 
 
 def hitch_positions(axles: np.ndarray, psi: np.ndarray, geom: MarvGeometry) -> np.ndarray:

@@ -84,3 +84,33 @@ def test_an_overflowing_state_raises_and_keeps_the_last_good_one():
     with pytest.raises(BackendDivergedError):
         be.advance(Commands(np.array([1e300, 1e300]), np.zeros(4)), 0.1)
     assert be.x == before and be.t == 0.0
+
+
+def test_the_contacts_are_every_hull_rectangle_reaching_an_obstacle():
+    """The per-element reach filter drops no contact: against every rectangle's distance."""
+    from marv_mujoco.backends.base import Contact
+    from marv_mujoco.backends.kinematic import Bodies
+    from marv_mujoco.controllers.params import Obstacle
+    from marv_mujoco.models import robots
+    geom = MarvGeometry()
+    rng = random.Random(11)
+    found = 0
+    for _ in range(300):
+        pose = (rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-3.0, 3.0))
+        gamma = (rng.uniform(-1.2, 1.2), rng.uniform(-1.2, 1.2))
+        obstacles = tuple(Obstacle(rng.uniform(-2.0, 2.0), rng.uniform(-2.0, 2.0),
+                                   rng.uniform(0.05, 0.4)) for _ in range(3))
+        bodies = Bodies(obstacles, robots.chain_hull(2))
+        be = KinematicBackend(geom, PioneerModel(), BebopModel(), pose, gamma, (0, 0, 5.0),
+                              0.0, bodies=bodies)
+        psi = be.x[2:5]
+        axles = chain.axle_positions(be.x[0], be.x[1], psi, geom)
+        names = ["tractor", "trailer 1", "trailer 2"]
+        want = []
+        for j, o in enumerate(obstacles):
+            d = bodies.hull_arrays.distances(axles, psi, (o.x, o.y))
+            want += [Contact(j, names[e]) for e in sorted(set(
+                bodies.hull_arrays.element[d < o.radius].tolist()))]
+        assert be.obstacle_contacts() == tuple(want)
+        found += len(want)
+    assert found > 50  # the draw does reach into the obstacles

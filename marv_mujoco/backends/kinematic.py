@@ -81,6 +81,9 @@ class KinematicBackend:
         self.dt = dt
         self.bodies = bodies
         self._reach = chain_reach(geometry, bodies)
+        hull = bodies.hull_arrays
+        self._element_reach = tuple(float(hull.reach[hull.element == e].max(initial=-math.inf))
+                                    for e in range(geometry.n_trailers + 1))
         self.t = 0.0
         n = geometry.n_trailers
         self._n = n
@@ -150,8 +153,14 @@ class KinematicBackend:
         axles = chain.axle_positions(x[0], x[1], psi, self.geom)
         names = ["tractor", *(f"trailer {i}" for i in range(1, n + 1))]
         out = []
+        centres = axles.tolist()
         for j in near:
             o = b.obstacles[j]
+            # An element's rectangles lie within its reach of its axle midpoint: an
+            # obstacle beyond every element's reach (with a margin for rounding) touches none.
+            if all(math.hypot(o.x - cx, o.y - cy) >= r + o.radius + 1e-9
+                   for (cx, cy), r in zip(centres, self._element_reach, strict=True)):
+                continue
             d = b.hull_arrays.distances(axles, psi, (o.x, o.y))
             hit = sorted({int(e) for e in b.hull_arrays.element[d < o.radius]})
             out += [Contact(j, names[i]) for i in hit]
