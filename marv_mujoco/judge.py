@@ -113,7 +113,7 @@ class Judge:
                  contacts: tuple[Contact, ...]) -> Verdict | None:
         run, t = self.run, state.t
         gamma = hitch_angles(state.marv.psi)
-        worst = int(np.argmax(np.abs(gamma)))
+        worst = int(np.abs(gamma).argmax())
         if abs(gamma[worst]) > run.jackknife_limit:
             return Verdict(RunStatus.JACKKNIFE,
                            f"jackknife: |gamma_{worst + 1}| = {math.degrees(abs(gamma[worst])):.1f}"
@@ -123,7 +123,9 @@ class Judge:
             return Verdict(RunStatus.DIVERGED,
                            f"diverged: PoI {path_error:.2f} m from the path at t = {t:.1f} s "
                            f"(limit {run.divergence_path_error:g} m)", True)
-        if not all(math.isfinite(v) for v in (*commands.tractor, *commands.uav)):
+        sent = np.asarray(commands.tractor, float).tolist() + \
+            np.asarray(commands.uav, float).tolist()  # plain floats: checked every instant
+        if not all(map(math.isfinite, sent)):
             return Verdict(RunStatus.DIVERGED, f"diverged: non-finite command at t = {t:.1f} s",
                            True)
         # Once a failure is on record, only one that ends the run still matters.

@@ -114,3 +114,32 @@ def test_the_contacts_are_every_hull_rectangle_reaching_an_obstacle():
         assert be.obstacle_contacts() == tuple(want)
         found += len(want)
     assert found > 50  # the draw does reach into the obstacles
+
+
+def _judged(gamma, tractor=(0.1, 0.0), uav=(0.0, 0.0, 0.0, 0.0)):
+    from marv_mujoco import scenario as scn
+    from marv_mujoco.judge import Judge
+    sc = scn.with_settings(scn.load("paper-circle"), {"run.backend": "kinematic"}, "the test")
+    c = sc.controller
+    state = KinematicBackend(c.geometry, c.pioneer, c.bebop, (0, 0, 0), gamma, (0, 0, 1),
+                             0.0).observe()
+    return Judge(sc, 10).check(state, sc.initial.path_s, 0.0,
+                               Commands(np.array(tractor), np.array(uav)), ())
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("where", ["tractor", "uav"])
+def test_a_non_finite_command_diverges_the_run(bad, where):
+    cmd = {"tractor": [0.1, 0.0], "uav": [0.0, 0.0, 0.0, 0.0]}
+    cmd[where][-1] = bad
+    v = _judged((0.1, -0.1), **cmd)
+    assert v is not None and v.stops and v.status.value == "diverged"
+    assert "non-finite command" in v.reason
+    assert _judged((0.1, -0.1)) is None
+
+
+def test_the_jackknife_verdict_names_the_worst_hitch():
+    v = _judged((0.3, -1.8))  # |gamma_2| = 103 deg > 95 deg
+    assert v.status.value == "jackknife" and "|gamma_2| = 103.1 deg" in v.reason, v.reason
+    v = _judged((-1.75, 0.2))
+    assert "|gamma_1| = 100.3 deg" in v.reason, v.reason

@@ -117,7 +117,7 @@ class KinematicBackend:
         except (ValueError, OverflowError):  # math.cos(inf) and the like: the state blew up
             raise BackendDivergedError(
                 f"state overflowed within t = {self.t:.2f} .. {self.t + duration:.2f} s") from None
-        if not all(math.isfinite(v) for v in x):
+        if not all(map(math.isfinite, x)):
             raise BackendDivergedError(f"non-finite state at t = {self.t + duration:.2f} s")
         self.x = x
         self.t += duration
