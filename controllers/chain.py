@@ -364,8 +364,9 @@ def inverse_transmission(u_n: float, w_n: float, gamma,
     u = [0.0] * (n + 1)
     w = [0.0] * (n + 1)
     u[n], w[n] = u_n, w_n
+    g = np.asarray(gamma, float).tolist()  # plain floats: the stacks call this every step
     for i in range(n, 0, -1):
-        c, s = math.cos(gamma[i - 1]), math.sin(gamma[i - 1])
+        c, s = math.cos(g[i - 1]), math.sin(g[i - 1])
         l_prev, l_i = geom.hitch_offsets[i - 1], geom.trailer_lengths[i - 1]
         u[i - 1] = c * u[i] + l_i * s * w[i]
         w[i - 1] = (s * u[i] - l_i * c * w[i]) / l_prev
