@@ -38,8 +38,8 @@ def hitch_angles(psi: np.ndarray) -> np.ndarray:
     Returns:
         (N,) hitch angles, rad.
     """
-    return np.array([math.remainder(float(a) - float(b), 2 * math.pi)
-                     for a, b in zip(psi[:-1], psi[1:], strict=False)])
+    p = np.asarray(psi, float).tolist()  # plain floats: the judge calls this every instant
+    return np.array([math.remainder(a - b, 2 * math.pi) for a, b in zip(p, p[1:], strict=False)])
 
 
 def hitch_angles_batch(psi: np.ndarray) -> np.ndarray:
@@ -84,14 +84,15 @@ def axle_positions(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry) ->
     Returns:
         (N+1, 2) axle midpoints, m, world.
     """
-    n = geom.n_trailers
-    out = np.empty((n + 1, 2))
-    out[0] = (x0, y0)
-    for i in range(1, n + 1):
-        l_prev, l_i = geom.hitch_offsets[i - 1], geom.trailer_lengths[i - 1]
-        out[i, 0] = out[i - 1, 0] - l_prev * math.cos(psi[i - 1]) - l_i * math.cos(psi[i])
-        out[i, 1] = out[i - 1, 1] - l_prev * math.sin(psi[i - 1]) - l_i * math.sin(psi[i])
-    return out
+    x, y = float(x0), float(y0)
+    out = [(x, y)]
+    p = np.asarray(psi, float).tolist()  # plain floats: called several times each instant
+    for l_prev, l_i, a, b in zip(geom.hitch_offsets, geom.trailer_lengths, p, p[1:],
+                                 strict=False):
+        x = x - l_prev * math.cos(a) - l_i * math.cos(b)
+        y = y - l_prev * math.sin(a) - l_i * math.sin(b)
+        out.append((x, y))
+    return np.array(out)
 
 
 def hitch_positions(axles: np.ndarray, psi: np.ndarray, geom: MarvGeometry) -> np.ndarray:
@@ -312,6 +313,38 @@ def forward_transmission(u0: float, w0: float, gamma,
     return u, w
 
 
+def heading_rates(u0: float, w0: float, psi, links) -> list[float]:
+    """Yaw rates of every element from the tractor's and the headings (corrected eq. (5)).
+
+    ``forward_transmission``'s w, operation for operation, on the headings
+    instead of the hitch angles (gamma_i = psi_{i-1} - psi_i, unwrapped): the
+    kinematic backend's RK4 evaluates it four times a step, on plain floats.
+
+    Args:
+        u0: tractor forward speed, m/s.
+        w0: tractor yaw rate, rad/s.
+        psi: (N+1,) headings, rad, tractor first (a sequence of floats).
+        links: N (L_{i-1,0}, L_i) pairs, m (``MarvGeometry`` hitch_offsets and
+            trailer_lengths, zipped).
+
+    Returns:
+        w (N+1,), rad/s, tractor first.
+    """
+    cos, sin = math.cos, math.sin
+    out = [w0]
+    up, wp = u0, w0
+    it = iter(psi)
+    prev = next(it)
+    for (lp, li), cur in zip(links, it, strict=True):
+        g = prev - cur
+        c, s = cos(g), sin(g)
+        lw = lp * wp
+        up, wp = up * c + lw * s, (up * s - lw * c) / li
+        out.append(wp)
+        prev = cur
+    return out
+
+
 def inverse_transmission(u_n: float, w_n: float, gamma,
                          geom: MarvGeometry) -> tuple[list[float], list[float]]:
     """Velocities of every element from the last trailer's (corrected eq. (5)).
@@ -331,8 +364,9 @@ def inverse_transmission(u_n: float, w_n: float, gamma,
     u = [0.0] * (n + 1)
     w = [0.0] * (n + 1)
     u[n], w[n] = u_n, w_n
+    g = np.asarray(gamma, float).tolist()  # plain floats: the stacks call this every step
     for i in range(n, 0, -1):
-        c, s = math.cos(gamma[i - 1]), math.sin(gamma[i - 1])
+        c, s = math.cos(g[i - 1]), math.sin(g[i - 1])
         l_prev, l_i = geom.hitch_offsets[i - 1], geom.trailer_lengths[i - 1]
         u[i - 1] = c * u[i] + l_i * s * w[i]
         w[i - 1] = (s * u[i] - l_i * c * w[i]) / l_prev
