@@ -56,8 +56,11 @@ from marv_mujoco.perception.spec import MAX_RESOLUTION, SOURCES, Decoy, Percepti
 from marv_mujoco.sensing import PRESETS, SensingSpec, with_preset
 from marv_mujoco.status import RunStatus
 
-BUILTIN = ("paper-circle", "tight-circle", "figure-eight", "inside-corner",
-           "paper-circle-perceived", "parking", "k-turn")
+# The built-in scenarios are the files of the scenarios folder; paper-circle,
+# the paper's experiment and the default, first.
+BUILTIN = tuple(sorted((f.name[:-5] for f in (resources.files("marv_mujoco") / "scenarios")
+                        .iterdir() if f.name.endswith(".toml")),
+                       key=lambda name: (name != "paper-circle", name)))
 # Largest magnitude of any number in a scenario (m, s, gains): far beyond any
 # real set-up, and small enough that products and squares of a few of them
 # (potentials, chain positions, compensator terms) cannot overflow.
@@ -202,7 +205,8 @@ class RunSpec:
 
     Attributes:
         name: scenario name.
-        duration: s of simulated time.
+        duration: s of simulated time (110 s: paper-circle's lap of 83.8 s at
+            0.15 m/s, its two detours of about 10 s, and a margin).
         seed: seed of every fault's random stream (``marv_mujoco.streams``).
         backend: mujoco (contact physics) or kinematic (the paper's own simulation).
         dt: s, integration step of the kinematic backend (<= 0.01).

@@ -52,7 +52,7 @@ CASES = {
     "too few waypoints": (lambda d: d.update(path={"kind": "polyline", "waypoints": [[0.0, 0.0]]}),
                           ["path.waypoints", "at least 2"]),
     "bad path kind": (lambda d: d["path"].update(kind="spiral"), ["path.kind", "circle, line"]),
-    "singular beta": (lambda d: d["shape"].update(beta_deg=90.0), ["shape.beta", "undefined"]),
+    "singular beta": (lambda d: d.setdefault("shape", {}).update(beta_deg=90.0), ["shape.beta", "undefined"]),
     "zero speed": (lambda d: d["control"].update(path_speed=0.0), ["control.path_speed", "non-zero"]),
     "odd exponent": (lambda d: d["potential"].update(n=3), ["potential.n", "even"]),
     "coarse dt": (lambda d: d["run"].update(dt=0.05), ["run.dt", "0.01"]),
