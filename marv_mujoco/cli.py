@@ -116,10 +116,11 @@ def _build_parser() -> argparse.ArgumentParser:
     r.add_argument("--duration", type=float, default=None, help="override run.duration, s")
     r.add_argument("--no-gain-adjustment", action="store_true", help="ablate eqs. (31)-(33)")
     r.add_argument("--no-avoidance", action="store_true", help="ablate eqs. (20)-(25)")
-    r.add_argument("--elements", choices=("poi", "all"), default=None,
+    r.add_argument("--elements", choices=scn.key_choices("avoidance", "elements"), default=None,
                    help="which points avoid the obstacles: the PoI (the paper's law) or "
                         "every element's hull too (default: the scenario's)")
-    r.add_argument("--obstacles", choices=("oracle", "perceived"), default=None,
+    r.add_argument("--obstacles", choices=scn.key_choices("perception", "obstacles"),
+                   default=None,
                    help="what the controller avoids: the scenario's obstacles, or only those "
                         "the UAV's camera has confirmed (turns [perception] on)")
     _controller_arg(r)

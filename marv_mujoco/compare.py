@@ -8,7 +8,6 @@ the figures and tables in degrees).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 from types import MappingProxyType
@@ -16,7 +15,7 @@ from types import MappingProxyType
 import numpy as np
 from matplotlib.patches import Circle
 
-from marv_mujoco import atomic
+from marv_mujoco import atomic, scenario
 from marv_mujoco.controllers.paths import path_polyline
 from marv_mujoco.jsonio import json_text
 from marv_mujoco.metrics import chain_obstacle_clearance
@@ -25,16 +24,12 @@ from marv_mujoco.plots import COLORS, FIGSIZE, STYLE, _legend, _save, _time_axis
 from marv_mujoco.runner import simulate
 from marv_mujoco.status import RunStatus
 
-BACKENDS = ("kinematic", "mujoco")
+# The pair compared, the ideal (kinematic) first: the scenario's backends in order.
+BACKENDS = tuple(sorted(scenario.BACKENDS))
 MEASURES = MappingProxyType({
     "kinematic": "chain centre line (axles, hitches, PoI) to obstacle surface; no body width",
     "mujoco": "signed distance, any MARV collision geom to obstacle geom (mj_geomDistance)",
 })
-
-
-def _on_backend(sc, backend: str):
-    """The scenario with its run switched to `backend`."""
-    return dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=backend))
 
 
 def _line_style(backend: str) -> dict:
@@ -219,7 +214,7 @@ def run_compare(sc, out_dir: Path) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     logs, reports = {}, {}
     for backend in BACKENDS:
-        sb = _on_backend(sc, backend)
+        sb = scenario.with_run(sc, "marv-sim compare", backend=backend)
         result = simulate(sb)
         summary = write_run(result, sb, out_dir / backend, plots=True)
         if summary["status"] == RunStatus.INTERRUPTED.value:

@@ -58,6 +58,7 @@ from marv_mujoco.status import RunStatus
 
 # The built-in scenarios are the files of the scenarios folder; paper-circle,
 # the paper's experiment and the default, first.
+BACKENDS = ("mujoco", "kinematic")  # contact physics; the paper's own simulation
 BUILTIN = tuple(sorted((f.name[:-5] for f in (resources.files("marv_mujoco") / "scenarios")
                         .iterdir() if f.name.endswith(".toml")),
                        key=lambda name: (name != "paper-circle", name)))
@@ -372,7 +373,7 @@ _LENGTHS = {("formation", "K1f"): 6, ("formation", "K2f"): 6}
 _CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline", "segments"),
             ("segments", "kind"): ("line", "arc", "polyline"),
             ("segments", "direction"): (maneuver.FORWARD, maneuver.BACKWARD),
-            ("run", "backend"): ("mujoco", "kinematic"),
+            ("run", "backend"): BACKENDS,
             ("avoidance", "elements"): ("poi", "all"),
             ("run", "stop_on"): (RunStatus.COLLISION.value, RunStatus.STALLED.value),
             ("sensing", "preset"): tuple(PRESETS),
@@ -628,7 +629,7 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
                        "unknown key; allowed keys of [control]: " + ", ".join(_CONTROL_KEYS))
         ctrl_kwargs[key] = _coerce(source, f"control.{key}", value, "float")
         _check_sign(source, "control", f"control.{key}", key, ctrl_kwargs[key])
-    if ctrl_kwargs.get("path_speed", -0.15) == 0.0:
+    if ctrl_kwargs.get("path_speed") == 0.0:
         raise _err(source, "control.path_speed", 0.0, "must be non-zero (negative reverses)")
     for table, (_cls, attr) in _TABLES.items():
         if attr and table in parts:
@@ -949,10 +950,51 @@ def with_settings(sc: Scenario, settings: dict[str, Any], origin: str) -> Scenar
     Raises:
         ScenarioError: naming the origin, the key, the value and what is allowed.
     """
+    if parse(copy.deepcopy(sc.raw), sc.source) != sc:
+        # Changed by dataclasses.replace: its document no longer says what it is,
+        # and setting keys on that document would silently undo the change.
+        raise ValueError(f"{sc.source}: the scenario differs from its document (changed "
+                         "outside with_settings/with_run); set keys with those instead")
     doc = copy.deepcopy(sc.raw)
     for key, value in settings.items():
         set_key(doc, key, value)
     return parse(doc, f"{sc.source} with {origin}")
+
+
+def with_run(sc: Scenario, origin: str, **fields: Any) -> Scenario:
+    """The scenario with fields of its [run] table changed, validated as its file would be.
+
+    The one way to switch a scenario's backend, duration or seed: a changed
+    field is checked with every rule that depends on it (``dataclasses.replace``
+    on ``sc.run`` would skip them).
+
+    Args:
+        sc: a scenario loaded from a document (``sc.raw``).
+        origin: what changed them, for messages (e.g. ``--backend``).
+        **fields: RunSpec field -> value, in the file's units (angles in rad).
+
+    Returns:
+        The re-resolved scenario.
+
+    Raises:
+        ScenarioError: naming the origin, the key, the value and what is allowed.
+    """
+    return with_settings(sc, {f"run.{name}": value for name, value in fields.items()}, origin)
+
+
+def with_seed(sc: Scenario, seed: int) -> Scenario:
+    """The scenario with another seed, for one episode of many (no re-resolution).
+
+    The seed enters no rule but its own range, so it is checked alone, and the
+    document is updated with it: the scenario still says what it is.
+
+    Raises:
+        ScenarioError: the seed is not an integer in 0..2**63 - 1.
+    """
+    seed = _coerce(sc.source, "run.seed", seed, "int")
+    raw = copy.deepcopy(sc.raw)
+    set_key(raw, "run.seed", seed)
+    return dataclasses.replace(sc, run=dataclasses.replace(sc.run, seed=seed), raw=raw)
 
 
 def dumps(sc: Scenario) -> str:

@@ -15,7 +15,6 @@ Usage: python scripts/bench_env.py [--repeats 3] [--batches 1,64,256,1024] [--no
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import statistics
 import time
@@ -105,7 +104,7 @@ def main():
           f"{'step/runner':>12} {'(step+policy)/runner':>21}")
     for backend in ("kinematic", "mujoco"):
         sc = scn.load("paper-circle")
-        sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=backend))
+        sc = scn.with_run(sc, "bench_env", backend=backend)
         runner_step(sc)  # warm-up
         env_episode(backend)
         run_s, env_s, pol_s = [], [], []

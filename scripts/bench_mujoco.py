@@ -11,7 +11,6 @@ and reports the real-time factor and the ratio (a)/(b).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import statistics
 import time
@@ -47,7 +46,7 @@ def main():
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     sc = scn.load(args.scenario)
-    sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend="mujoco"))
+    sc = scn.with_run(sc, "bench_mujoco", backend="mujoco")
     n_steps = round(sc.run.duration / sc.run.mujoco_timestep)
     log = simulate(sc).log.arrays()  # warm-up, and the commands to replay
     runs, bares = [], []

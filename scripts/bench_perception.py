@@ -14,7 +14,6 @@ The GL renderer is printed with the numbers: llvmpipe is a software one.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
 from marv_mujoco.video import gl
@@ -64,7 +63,7 @@ def main():
     for backend in ("mujoco", "kinematic"):
         def on(name, be=backend):
             sc = scn.load(name)
-            return dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=be))
+            return scn.with_run(sc, "bench_perception", backend=be)
 
         oracle, _ = best_wall(on("paper-circle"), args.repeats)
         timer.__init__()

@@ -35,8 +35,7 @@ from marv_mujoco.video.frames import frame_specs, open_renderer
 from marv_mujoco.video.options import VideoOptions
 from marv_mujoco.video.writer import write_video
 mode, seconds, out = sys.argv[1], float(sys.argv[2]), sys.argv[3]
-sc = scn.with_settings(scn.load("paper-circle"), {"run.backend": "kinematic"}, "bench")
-sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=seconds))
+sc = scn.with_run(scn.load("paper-circle"), "bench_video", backend="kinematic", duration=seconds)
 log = simulate(sc).log.arrays()
 opts = VideoOptions()
 info = {}

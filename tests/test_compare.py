@@ -1,6 +1,5 @@
 """marv-sim compare: both backends on one scenario, the figures and the comparison files."""
 
-import dataclasses
 import json
 import math
 import subprocess
@@ -23,8 +22,7 @@ POI_RMS_BOUND_M = 0.05
 @pytest.fixture(scope="module")
 def compared(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare")
-    sc = scn.load("paper-circle")
-    sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=20.0))
+    sc = scn.with_run(scn.load("paper-circle"), "test", duration=20.0)
     rc = run_compare(sc, out)
     return rc, out, json.loads((out / "comparison.json").read_text())
 
@@ -106,9 +104,8 @@ def test_poi_difference_uses_the_common_prefix():
 
 
 def test_returns_1_when_a_run_stops_early(tmp_path):
-    sc = scn.load("paper-circle")
-    sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=20.0,
-                                                         jackknife_limit=math.radians(30)))
+    sc = scn.with_run(scn.load("paper-circle"), "test", duration=20.0,
+                      jackknife_limit=math.radians(30))
     assert run_compare(sc, tmp_path) == 1
     rep = json.loads((tmp_path / "comparison.json").read_text())
     assert rep["both_completed"] is False

@@ -132,3 +132,23 @@ def test_scenario_carries_its_built_path_and_it_follows_replace():
     assert sc.path_geometry is sc.path_geometry  # built once, not per access
     moved = dataclasses.replace(sc, path=dataclasses.replace(sc.path, radius=3.0))
     assert moved.path_geometry.radius == 3.0 and sc.path_geometry.radius == 2.0
+
+
+def test_with_run_switches_and_validates():
+    sc = scn.load("paper-circle")
+    k = scn.with_run(sc, "--backend", backend="kinematic", duration=5.0)
+    assert (k.run.backend, k.run.duration) == ("kinematic", 5.0)
+    assert k.controller == sc.controller and k.obstacles == sc.obstacles
+    with pytest.raises(scn.ScenarioError, match=r"--backend.*run\.backend.*'physx'.*mujoco, kinematic"):
+        scn.with_run(sc, "--backend", backend="physx")
+    with pytest.raises(scn.ScenarioError, match=r"run\.duration"):
+        scn.with_run(sc, "--duration", duration=-1.0)
+
+
+def test_with_settings_refuses_a_scenario_changed_behind_its_document():
+    """A replaced run would be silently undone by re-resolving the document."""
+    import dataclasses
+    sc = scn.load("paper-circle")
+    edited = dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=20.0))
+    with pytest.raises(ValueError, match="differs from its document"):
+        scn.with_run(edited, "--backend", backend="kinematic")

@@ -10,7 +10,6 @@ run does.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 
@@ -22,7 +21,13 @@ from marv_mujoco.controllers import ControllerMemory, chain, step
 from marv_mujoco.controllers.state import Commands
 from marv_mujoco.models import robots
 from marv_mujoco.runner import Plant
-from marv_mujoco.scenario import Scenario, ScenarioError, check_backend_support, load
+from marv_mujoco.scenario import (
+    Scenario,
+    ScenarioError,
+    check_backend_support,
+    load,
+    with_run,
+)
 from marv_mujoco.status import RunStatus
 
 from .observation import ObservationSpec, observe
@@ -91,7 +96,7 @@ class MarvFormationEnv(gym.Env):
         if backend is not None:
             if backend not in BACKENDS:
                 raise ValueError(f"backend = {backend!r}: allowed {', '.join(BACKENDS)}")
-            sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=backend))
+            sc = with_run(sc, "the environment's backend", backend=backend)
         self.base_scenario = sc
         self.action_mode = action_mode
         self.render_mode = render_mode

@@ -7,13 +7,12 @@ cannot start is refused by the scenario's own error, naming the key.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from marv_mujoco.scenario import Scenario, ScenarioError, with_settings
+from marv_mujoco.scenario import Scenario, ScenarioError, with_seed, with_settings
 
 MAX_DRAWS = 100  # draws of one reset before a refused draw is reported
 
@@ -102,13 +101,11 @@ def episode_scenario(sc: Scenario, settings: dict, seed: int) -> Scenario:
         ScenarioError: the scenario refuses the settings (naming the key).
     """
     if not settings:
-        return dataclasses.replace(sc, run=dataclasses.replace(sc.run, seed=seed))
+        return with_seed(sc, seed)
     if not sc.raw:
         raise ScenarioError("randomisation needs a scenario loaded from a file or a name "
                             "(its settings are re-validated)")
-    drawn = with_settings(sc, {**settings, "run.seed": seed}, "the environment's randomisation")
-    # The document holds the file's backend: keep the one the environment runs.
-    return dataclasses.replace(drawn, run=dataclasses.replace(drawn.run, backend=sc.run.backend))
+    return with_settings(sc, {**settings, "run.seed": seed}, "the environment's randomisation")
 
 
 def draw_scenario(rnd: Randomisation, rng: np.random.Generator, sc: Scenario,
