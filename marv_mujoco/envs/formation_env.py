@@ -10,6 +10,7 @@ run does.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 

@@ -101,10 +101,6 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                              "drops, [limits] and their "
                              "randomisation, or vectorise MarvFormationEnv with "
                              "gymnasium.vector.SyncVectorEnv")
-        if sc.run.goal:  # the batched judge has no goal check: a missed goal would "complete"
-            raise ValueError(f"run.goal = {list(sc.run.goal)}: the batched environment does not "
-                             "judge goals; drop run.goal, or vectorise MarvFormationEnv with "
-                             "gymnasium.vector.SyncVectorEnv")
         self.num_envs = B = num_envs
         self.render_mode = None
         self.single_observation_space = self.template.observation_space
