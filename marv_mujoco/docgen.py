@@ -16,7 +16,7 @@ from types import MappingProxyType
 from marv_mujoco.envs.observation import ObservationSpec
 from marv_mujoco.envs.reward import TERMS, UAV_TERMS, RewardWeights, UavRewardWeights
 from marv_mujoco.log import schema_markdown
-from marv_mujoco.perception.spec import PerceptionSpec
+from marv_mujoco.scenario.perception import PerceptionSpec
 from marv_mujoco.status import EXIT_MEANINGS, MEANINGS
 
 

@@ -8,18 +8,27 @@ say which summary keys each consumer reads, so no other module spells them.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from marv_mujoco.controllers import chain, maneuver
 from marv_mujoco.judge import goal_met
 from marv_mujoco.models import robots
+from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
 
-if TYPE_CHECKING:  # the runner sits above this module; only its type is named here
-    from marv_mujoco.runner import RunResult
-    from marv_mujoco.scenario import Scenario
+
+class FinishedRun(Protocol):
+    """What a summary reads of a run (``runner.RunResult``, which sits above this module)."""
+
+    status: RunStatus
+    reason: str
+    wall_time: float
+
+    @property
+    def log(self) -> Any:
+        """The run's log: ``arrays()`` gives its trajectory arrays."""
 
 # What `marv-sim run` prints of the summary.
 HEADLINE_KEYS = ("status", "max_abs_gamma_deg", "min_poi_obstacle_distance_m",
@@ -417,7 +426,7 @@ def perception_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     }
 
 
-def run_summary(result: RunResult, sc: Scenario, log: dict[str, np.ndarray] | None = None
+def run_summary(result: FinishedRun, sc: Scenario, log: dict[str, np.ndarray] | None = None
                 ) -> dict[str, Any]:
     """The summary.json content of a finished run (computed, not written).
 

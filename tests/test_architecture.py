@@ -55,7 +55,7 @@ def test_installed_under_project_namespace():
     assert r.returncode != 0, "a bare top-level `controllers` package must not be installed"
 
 
-PERCEPTION_PURE = ("camera.py", "detect.py", "obstacle_map.py", "spec.py")
+PERCEPTION_PURE = ("camera.py", "detect.py", "obstacle_map.py", "../scenario/perception.py")
 
 
 def _imports(path):

@@ -13,8 +13,8 @@ from marv_mujoco.perception import BlindCameraError
 from marv_mujoco.perception.detect import colour_mask
 from marv_mujoco.perception.pipeline import CAMERA
 from marv_mujoco.perception.render import CameraRenderer
-from marv_mujoco.perception.spec import Decoy, PerceptionSpec
 from marv_mujoco.runner import simulate
+from marv_mujoco.scenario.perception import Decoy, PerceptionSpec
 from marv_mujoco.status import RunStatus
 
 from .conftest import on_backend

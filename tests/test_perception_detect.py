@@ -15,7 +15,7 @@ from marv_mujoco.perception.camera import CameraPose, Intrinsics, project
 from marv_mujoco.perception.detect import Reason, SelfMask, body_parts, colour_mask, detect
 from marv_mujoco.perception.pipeline import CAMERA
 from marv_mujoco.perception.render import CameraRenderer
-from marv_mujoco.perception.spec import Decoy, PerceptionSpec
+from marv_mujoco.scenario.perception import Decoy, PerceptionSpec
 
 OBSTACLE = Obstacle(0.0, -1.0, 0.15, 0.35)
 SMALL = Obstacle(-0.8, 0.9, 0.08, 0.35)

@@ -9,7 +9,7 @@ from marv_mujoco.models import robots
 from marv_mujoco.perception.camera import CameraPose, Intrinsics, project, to_plane
 from marv_mujoco.perception.detect import Detection
 from marv_mujoco.perception.obstacle_map import ObstacleMap
-from marv_mujoco.perception.spec import PerceptionSpec
+from marv_mujoco.scenario.perception import PerceptionSpec
 
 INTR = Intrinsics(160, 120, robots.bebop().camera_fovy)
 

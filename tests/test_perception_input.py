@@ -50,7 +50,7 @@ def test_a_low_formation_refuses_the_default_height_only_with_the_camera_on():
 
 def test_the_obstacle_height_has_one_home():
     from marv_mujoco.controllers.params import Obstacle
-    from marv_mujoco.perception.spec import PerceptionSpec
+    from marv_mujoco.scenario.perception import PerceptionSpec
 
     assert PerceptionSpec().obstacle_height == Obstacle(0.0, 0.0).height
     # A changed obstacle default reaches perception: the field's default is the obstacle's.
@@ -62,7 +62,7 @@ def test_the_perception_key_table_is_generated_from_the_dataclass():
     from pathlib import Path
 
     from marv_mujoco import docgen
-    from marv_mujoco.perception.spec import PerceptionSpec
+    from marv_mujoco.scenario.perception import PerceptionSpec
 
     page = (Path(__file__).parent.parent / "docs" / "perception.md").read_text()
     assert "<!-- generated: perception-keys -->" in page

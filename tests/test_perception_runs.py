@@ -13,6 +13,7 @@ from marv_mujoco import metrics
 from marv_mujoco import scenario as scn
 from marv_mujoco.backends.mujoco_backend import MujocoBackend
 from marv_mujoco.controllers import avoidance
+from marv_mujoco.models import robots
 from marv_mujoco.perception.pipeline import CAMERA
 from marv_mujoco.perception.render import CameraRenderer
 from marv_mujoco.runner import simulate
@@ -219,7 +220,7 @@ def test_perception_without_a_uav_camera_is_refused(monkeypatch):
     def no_camera():
         raise KeyError("no <camera name='down'> in the model")
 
-    monkeypatch.setattr(scn.robots, "bebop", no_camera)
+    monkeypatch.setattr(robots, "bebop", no_camera)
     with pytest.raises(scn.ScenarioError, match="perception.enabled.*no usable down camera"):
         scn.parse(_doc(), "bad.toml")
 

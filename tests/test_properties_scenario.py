@@ -29,6 +29,7 @@ from hypothesis import strategies as st
 from marv_mujoco import scenario as scn
 from marv_mujoco.backends import KinematicBackend
 from marv_mujoco.controllers import ControllerConfig, ControllerMemory, step
+from marv_mujoco.scenario import rules
 
 # An overflow or invalid operation anywhere (numpy warns, it does not raise) fails a test.
 pytestmark = pytest.mark.filterwarnings("error::RuntimeWarning")
@@ -43,7 +44,7 @@ PAPER = tomllib.loads(PAPER_TEXT)
 
 # Every table and key the schema knows (each number also as <key>_deg).
 SCHEMA = {t: ({f.name for f in dataclasses.fields(cls) if f.init} if cls else
-              set(scn._CONTROL_KEYS)) for t, (cls, _a) in scn._TABLES.items()}
+              set(rules._CONTROL_KEYS)) for t, (cls, _a) in rules._TABLES.items()}
 KNOWN_KEYS = sorted({k for ks in SCHEMA.values() for k in ks}
                     | {f"{k}_deg" for ks in SCHEMA.values() for k in ks})
 
@@ -165,7 +166,7 @@ def check_load(tmp_path, text: str | bytes):
 EXTREME_NUMBERS = (1e308, -1e308, 1.7976931348623157e308, 5e-324, -5e-324, 1e-300, 0.0, -0.0,
                    math.nan, math.inf, -math.inf, 2 ** 63 - 1, -2 ** 63, 10 ** 400, -1, 0, 1)
 
-keys = st.one_of(st.sampled_from(KNOWN_KEYS), st.sampled_from(sorted(scn._TABLES)),
+keys = st.one_of(st.sampled_from(KNOWN_KEYS), st.sampled_from(sorted(rules._TABLES)),
                  st.text(min_size=0, max_size=8))
 scalars = st.one_of(
     st.booleans(), st.integers(), st.floats(), st.sampled_from(EXTREME_NUMBERS),
@@ -200,7 +201,7 @@ def mutated_paper(draw, values=values):
         if op == "drop" and tables:
             del doc[draw(st.sampled_from(tables))]
         elif op == "table":
-            doc[draw(st.sampled_from(sorted(scn._TABLES)))] = draw(values)
+            doc[draw(st.sampled_from(sorted(rules._TABLES)))] = draw(values)
         elif op == "obstacle":
             doc.setdefault("obstacles", [])
             if isinstance(doc["obstacles"], list):
@@ -208,7 +209,7 @@ def mutated_paper(draw, values=values):
                     st.sampled_from(("x", "y", "radius", "radius_deg", "z")), values,
                     max_size=3)))
         else:
-            table = draw(st.sampled_from(sorted(scn._TABLES)))
+            table = draw(st.sampled_from(sorted(rules._TABLES)))
             body = doc.setdefault(table, {})
             if isinstance(body, list):  # obstacles: edit one of them
                 if not body or not isinstance(body[0], dict):
@@ -341,7 +342,7 @@ def with_(where, value, doc=PAPER):
 
 @FUZZ
 @given(mutated_paper())
-# Each bug the fuzzing found, fixed in scenario.py:
+# Each bug the fuzzing found, fixed in the scenario package:
 @example(with_(("formation", "K1f"), []))  # any length passed; step() broadcast (0,) with (6,)
 @example(with_(("marv", "hitch_offsets"), [3e299, 2.8e299]))  # parsed; NaN/inf commands
 @example(with_(("potential", "K_obs"), 10 ** 400))  # OverflowError in math.isfinite(int)

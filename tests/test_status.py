@@ -32,8 +32,9 @@ def test_every_status_but_completed_and_interrupted_is_a_failure():
     assert {s for s in RunStatus if s.succeeded} == {RunStatus.COMPLETED}
     assert {s for s in RunStatus if not s.failed} == {RunStatus.COMPLETED,
                                                       RunStatus.INTERRUPTED}
-    for s in RunStatus:  # exit 1 is a failure of the vehicles, and every one of them fails
-        assert s.failed == (exit_code(s) in (ExitCode.RUN_FAILED, ExitCode.BAD_INPUT))
+    for s in RunStatus:  # exit 1: the vehicles failed; 2: the input; 3: the run itself
+        assert s.failed == (exit_code(s) in (ExitCode.RUN_FAILED, ExitCode.BAD_INPUT,
+                                             ExitCode.RUN_ERROR))
 
 
 def test_the_tally_counts_jackknifes_and_collisions_as_failures():

@@ -234,7 +234,7 @@ def test_bad_base_lists_are_refused(tmp_path, bases, what):
 
 
 def test_a_key_missing_from_one_base_is_refused(tmp_path):
-    open_circle = Path(scn.__file__).parent / "studies" / "bases" / "open-circle.toml"
+    open_circle = Path(scn.__file__).parents[1] / "studies" / "bases" / "open-circle.toml"
     p = write(tmp_path, f"""
         [sweep]
         base = ["paper-circle", "{open_circle}"]

@@ -29,9 +29,9 @@ from scipy import ndimage
 
 from marv_mujoco.controllers import chain
 from marv_mujoco.models import robots
+from marv_mujoco.scenario.perception import PerceptionSpec
 
 from .camera import CameraPose, Intrinsics, footprint, to_plane
-from .spec import PerceptionSpec
 
 _EIGHT = np.ones((3, 3), bool)
 _FOUR = ndimage.generate_binary_structure(2, 1)

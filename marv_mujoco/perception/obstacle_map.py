@@ -22,9 +22,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from marv_mujoco.controllers.params import Obstacle
+from marv_mujoco.scenario.perception import PerceptionSpec
 
 from .detect import Detection
-from .spec import PerceptionSpec
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The ``[perception]`` table and the ``[[decoys]]`` of a scenario: what the UAV's camera does.
 
-The one module of ``perception/`` that ``scenario.py`` reads: definitions only,
-no imports from the rest of the package (it sits below the scenario loader).
+The table's definition, beside the scenario's others: the detector and the map
+in ``perception/`` read it from here, and the scenario needs nothing of theirs.
 The attributes' docstrings are the key table of docs/perception.md (``docgen``).
 """
 

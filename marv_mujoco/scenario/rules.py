@@ -1,0 +1,142 @@
+"""Per-field rules of the scenario tables: their dataclasses, signs, ranges and choices."""
+
+from __future__ import annotations
+
+from marv_mujoco.actuation import ActuatorLimits
+from marv_mujoco.controllers import maneuver
+from marv_mujoco.controllers.params import (
+    LQ_CURVATURES,
+    Ablation,
+    AvoidanceDesign,
+    BebopModel,
+    CuspDesign,
+    FormationGains,
+    FormationShape,
+    ForwardLaw,
+    GainAdjustment,
+    LqDesign,
+    MarvGeometry,
+    Obstacle,
+    PioneerCompensatorGains,
+    PioneerModel,
+    PotentialParams,
+    UavGains,
+)
+from marv_mujoco.disturbances import FrictionPatch, GroundSpec, WindSpec
+from marv_mujoco.sensing import PRESETS, SensingSpec
+from marv_mujoco.status import RunStatus
+
+from .perception import SOURCES, Decoy, PerceptionSpec
+from .tables import (
+    BACKENDS,
+    ControllerSpec,
+    InitialSpec,
+    PathSpec,
+    RunSpec,
+)
+
+_RESERVED_NAMES = frozenset({"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)),
+                             *(f"LPT{i}" for i in range(1, 10))})
+_RESERVED_CHARS = frozenset('<>:"/\\|?*')
+# Ranges of integer fields other than +-MAX_MAGNITUDE: the seed is what numpy's
+# generators accept; the LQ schedule's size is odd and bounded (params.LQ_CURVATURES).
+_INT_RANGES = {"run.seed": range(2 ** 63), "lq.curvatures": LQ_CURVATURES}
+
+
+# table name -> (dataclass, attribute of ControllerParams or None)
+_TABLES: dict[str, tuple[type, str | None]] = {
+    "run": (RunSpec, None),
+    "path": (PathSpec, None),
+    "initial": (InitialSpec, None),
+    "marv": (MarvGeometry, "geometry"),
+    "pioneer": (PioneerModel, "pioneer"),
+    "bebop": (BebopModel, "bebop"),
+    "formation": (FormationGains, "formation"),
+    "shape": (FormationShape, "shape"),
+    "pioneer_gains": (PioneerCompensatorGains, "pioneer_gains"),
+    "gain_adjustment": (GainAdjustment, "gain_adjustment"),
+    "potential": (PotentialParams, "potential"),
+    "avoidance": (AvoidanceDesign, "avoidance"),
+    "uav": (UavGains, "uav"),
+    "ablation": (Ablation, "ablation"),
+    "forward": (ForwardLaw, "forward"),
+    "cusp": (CuspDesign, "cusp"),
+    "lq": (LqDesign, "lq"),
+    "controller": (ControllerSpec, None),
+    "control": (None, None),
+    "obstacles": (Obstacle, None),
+    "sensing": (SensingSpec, None),
+    "limits": (ActuatorLimits, None),
+    "wind": (WindSpec, None),
+    "ground": (GroundSpec, None),
+    "friction_patches": (FrictionPatch, None),
+    "perception": (PerceptionSpec, None),
+    "decoys": (Decoy, None),
+}
+# Tables of the run set-up beside the controller's (resolved into Scenario fields).
+_SETUP_TABLES = ("sensing", "limits", "wind", "ground", "perception")
+_ARRAYS = ("obstacles", "friction_patches", "decoys")
+_CONTROL_KEYS = {"path_speed": float, "sample_time": float}
+
+# Fields that must be > 0, by table. Everything else only has to be finite.
+_POSITIVE = {
+    "run": {"duration", "dt", "mujoco_timestep", "jackknife_limit", "divergence_path_error",
+            "stall_time", "goal_tolerance", "goal_heading_tolerance"},
+    "path": {"radius", "half_width"},
+    "marv": {"hitch_offsets", "trailer_lengths", "poi_offset"},
+    "pioneer": set(),
+    "bebop": {"K"},
+    "formation": {"K1f", "K2f"},
+    "shape": {"rho"},
+    "pioneer_gains": {"ku", "kw"},
+    "gain_adjustment": {"w0_threshold", "psi_rate_threshold", "last_psi_rate_threshold"},
+    "potential": {"n", "a_obs", "b_obs", "K_obs", "U_d"},
+    "avoidance": {"onset_ratio", "max_speed_ratio", "steady_gamma_limit", "release_ratio",
+                  "element_clearance", "hitch_hold", "hitch_band"},
+    "uav": {"Kd", "yaw_gain"},
+    "forward": {"lookahead", "gain"},
+    "cusp": {"acceleration", "switch_distance"},
+    "lq": {"q_lateral", "q_heading", "q_gamma", "r_curvature", "curvatures"},
+    "segments": {"radius"},
+    "control": {"sample_time"},
+    "obstacles": {"radius", "height"},
+    "limits": {"tractor_wheel_speed", "tractor_track", "tractor_rotation_speed", "uav_command"},
+    "wind": {"gust_time_constant"},
+    "ground": {"friction"},
+    "friction_patches": {"size", "friction"},
+    "perception": {"rate_hz", "resolution", "hue_tolerance", "min_radius", "max_radius",
+                   "roundness", "obstacle_height", "confirm_after", "gate", "smoothing",
+                   "max_tracks", "max_detections"},
+    "decoys": {"size"},
+}
+_NON_NEGATIVE = {"run": {"stall_fraction"},
+                 "gain_adjustment": {"lambda_K1f", "lambda_ku", "lambda_kw"},
+                 "avoidance": {"min_tangential_speed"},
+                 "sensing": {"position_std", "heading_std", "velocity_std", "rate_std",
+                             "delay_steps", "drop_rate", "command_drop_rate",
+                             "obstacle_position_std"},
+                 "limits": {"tractor_acceleration", "tractor_rotation_acceleration"},
+                 "wind": {"gust_std"},
+                 "perception": {"min_saturation", "min_value", "border", "self_mask_margin",
+                                "confirm_ratio",
+                                "forget_after", "pixel_noise", "drop_rate"},
+                 "decoys": {"rgb"}}
+_WHY_BELOW_ONE = {"drop_rate": "a probability per control period",
+                  "command_drop_rate": "a probability per control period",
+                  "U_d": "the potential of eq. (20) never exceeds 1, so U > U_d could never "
+                         "hold and its level set has no radius",
+                  "stall_fraction": "of the distance V_e covers; 1 or more stalls every run"}
+_BELOW_ONE = {"sensing": {"drop_rate", "command_drop_rate"}, "run": {"stall_fraction"},
+              "potential": {"U_d"}}
+# Entries of the tuple fields whose length the annotation does not fix.
+_LENGTHS = {("formation", "K1f"): 6, ("formation", "K2f"): 6}
+_CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline", "segments"),
+            ("segments", "kind"): ("line", "arc", "polyline"),
+            ("segments", "direction"): (maneuver.FORWARD, maneuver.BACKWARD),
+            ("run", "backend"): BACKENDS,
+            ("avoidance", "elements"): ("poi", "all"),
+            ("run", "stop_on"): (RunStatus.COLLISION.value, RunStatus.STALLED.value),
+            ("sensing", "preset"): tuple(PRESETS),
+            ("perception", "obstacles"): SOURCES}
+
+

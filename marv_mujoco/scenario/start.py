@@ -1,0 +1,47 @@
+"""The initial conditions of a scenario: the chain's and the UAV's start."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from marv_mujoco.controllers import chain, formation, maneuver
+from marv_mujoco.controllers.params import (
+    ControllerParams,
+)
+
+from .tables import (
+    InitialSpec,
+    Scenario,
+)
+
+
+def _initial_chain(path, init: InitialSpec, ctrl: ControllerParams):
+    """Tractor pose, gammas and UAV start for the scenario's initial conditions."""
+    geom = ctrl.geometry
+    pt = path.at(init.path_s)
+    nx, ny = -math.sin(pt.phi), math.cos(pt.phi)
+    ref = np.array([pt.x + init.lateral_offset * nx, pt.y + init.lateral_offset * ny])
+    # The chain faces increasing s: V_e < 0 reverses it along the path, V_e > 0
+    # drives it forward. The reference element starts on the path: the PoI
+    # reversing, the tractor's axle forward.
+    heading = math.remainder(pt.phi + init.heading_offset, 2 * math.pi)
+    gamma = np.asarray(init.gamma if init.gamma else (0.0,) * geom.n_trailers, float)
+    travel = maneuver.direction(path, init.path_s, ctrl.path_speed)
+    if travel > 0:
+        psi = chain.headings(heading, gamma)
+        p, yaw = ref, float(psi[0])
+    else:
+        p, psi = chain.place_by_poi(ref, heading, gamma, geom)
+        yaw = heading
+    q = formation.desired_formation(ref[0], ref[1], pt.phi, travel, ctrl.shape)
+    uav_pos = formation.inverse_transform(q)[3:]  # the UAV on its formation point
+    return np.array([p[0], p[1], psi[0]]), gamma, uav_pos, yaw
+
+
+def initial_conditions(sc: Scenario):
+    """(tractor_pose (3,), gamma (N,), uav_pos (3,), uav_yaw) of a scenario."""
+    return _initial_chain(sc.path_geometry, sc.initial, sc.controller)
+
+

@@ -1,0 +1,242 @@
+"""The scenario's tables: frozen dataclasses of a resolved scenario, and its limits."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any
+
+from marv_mujoco.actuation import ActuatorLimits
+from marv_mujoco.controllers import maneuver
+from marv_mujoco.controllers.params import (
+    DEG,
+    ControllerParams,
+    Obstacle,
+)
+from marv_mujoco.controllers.paths import CirclePath, LinePath, figure_eight_path, polyline_path
+from marv_mujoco.disturbances import FrictionPatch, GroundSpec, WindSpec
+from marv_mujoco.sensing import SensingSpec
+from marv_mujoco.status import RunStatus
+
+from .perception import Decoy, PerceptionSpec
+
+# The built-in scenarios are the files of the scenarios folder; paper-circle,
+# the paper's experiment and the default, first.
+BACKENDS = ("mujoco", "kinematic")  # contact physics; the paper's own simulation
+BUILTIN = tuple(sorted((f.name[:-5] for f in (resources.files("marv_mujoco") / "scenarios")
+                        .iterdir() if f.name.endswith(".toml")),
+                       key=lambda name: (name != "paper-circle", name)))
+# Largest magnitude of any number in a scenario (m, s, gains): far beyond any
+# real set-up, and small enough that products and squares of a few of them
+# (potentials, chain positions, compensator terms) cannot overflow.
+MAX_MAGNITUDE = 1e6
+MIN_POSITIVE = 1e-6  # smallest value of a field that must be > 0, the mirror of MAX_MAGNITUDE
+MAX_STEPS = 1_000_000  # control periods of one run
+# Integration steps of one run (RK4 steps, or MuJoCo physics steps): about half an
+# hour on one core of the development machine.
+MAX_PHYSICS_STEPS = 100_000_000
+# Bytes of the log, allocated up front; writing the outputs holds about twice that.
+MAX_LOG_BYTES = 2 ** 31
+# A run name is one path component on every platform: Windows' reserved device
+# names and characters, and at most this many bytes of UTF-8.
+MAX_NAME_BYTES = 100
+class ScenarioError(ValueError):
+    """A scenario that cannot be run; the message names file, key, value and what is allowed."""
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    """One segment of a ``kind = "segments"`` path, ``[[path.segments]]``.
+
+    Attributes:
+        kind: line, arc or polyline.
+        direction: forward (the tractor leads; reference element its axle) or
+            backward (reversing; reference element the PoI).
+        start: (x, y), m, line: where it begins.
+        end: (x, y), m, line: where it ends.
+        center: (x, y), m, arc.
+        radius: m, arc.
+        start_angle: rad, arc: polar angle of its first point about the centre.
+        sweep: rad, arc, signed: positive turns counter-clockwise about the centre.
+        waypoints: ((x, y), ...), m, polyline, in travel order.
+    """
+
+    kind: str = "line"
+    direction: str = "forward"
+    start: tuple[float, float] = (0.0, 0.0)
+    end: tuple[float, float] = (1.0, 0.0)
+    center: tuple[float, float] = (0.0, 0.0)
+    radius: float = 1.0
+    start_angle: float = 0.0
+    sweep: float = 0.0
+    waypoints: tuple[tuple[float, float], ...] = ()
+
+    def build(self) -> maneuver.Segment:
+        """The ``controllers.maneuver.Segment``."""
+        if self.kind == "line":
+            return maneuver.line_segment(self.start, self.end, self.direction)
+        if self.kind == "arc":
+            return maneuver.arc_segment(self.center, self.radius, self.start_angle, self.sweep,
+                                        self.direction)
+        return maneuver.polyline_segment(self.waypoints, self.direction)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """Which controller drives, ``[controller]`` (``controllers.interface``).
+
+    Attributes:
+        kind: "paper", "lq", or an import path "package.module:Class" of a class
+            that satisfies the controller protocol (docs/control-interface.md).
+    """
+
+    kind: str = "paper"
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """The path as written in the scenario.
+
+    Attributes:
+        kind: circle, line, figure-eight, polyline or segments (a manoeuvre with
+            cusps, ``controllers.maneuver``).
+        center: (x, y), m, circle and figure-eight.
+        radius: m, circle.
+        half_width: m, figure-eight lobe size.
+        start: (x, y), m, line.
+        heading: rad, line.
+        waypoints: ((x, y), ...), m, polyline.
+        closed: polyline closed into a loop.
+        segments: the segments of a manoeuvre, in order.
+    """
+
+    kind: str = "circle"
+    center: tuple[float, float] = (0.0, 0.0)
+    radius: float = 2.0
+    half_width: float = 3.0
+    start: tuple[float, float] = (0.0, 0.0)
+    heading: float = 0.0
+    waypoints: tuple[tuple[float, float], ...] = ()
+    closed: bool = False
+    segments: tuple[SegmentSpec, ...] = ()
+
+    def build(self):
+        """The path object of ``controllers.paths``."""
+        if self.kind == "circle":
+            return CirclePath(self.center[0], self.center[1], self.radius)
+        if self.kind == "line":
+            return LinePath(self.start[0], self.start[1], self.heading)
+        if self.kind == "figure-eight":
+            return figure_eight_path(self.center[0], self.center[1], self.half_width)
+        if self.kind == "segments":
+            return maneuver.Maneuver(tuple(seg.build() for seg in self.segments))
+        return polyline_path(self.waypoints, self.closed)
+
+
+@dataclass(frozen=True)
+class InitialSpec:
+    """Initial poses.
+
+    The reference element (the PoI reversing, the tractor's axle midpoint
+    driving forward) starts on the path at arc length `path_s`, the chain
+    aligned with the path so that it travels in the direction of V_e, bent by
+    `gamma`; the UAV starts hovering at its formation point.
+
+    Attributes:
+        path_s: m, arc length (manoeuvre progress on a segments path) of the
+            reference element's start.
+        lateral_offset: m, the reference element's start offset to the left of the path.
+        heading_offset: rad, added to the chain's heading.
+        gamma: (N,) initial hitch angles, rad (empty: straight).
+    """
+
+    path_s: float = 0.0
+    lateral_offset: float = 0.0
+    heading_offset: float = 0.0
+    gamma: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Run set-up.
+
+    Attributes:
+        name: scenario name.
+        duration: s of simulated time (110 s: paper-circle's lap of 83.8 s at
+            0.15 m/s, its two detours of about 10 s, and a margin).
+        seed: seed of every fault's random stream (``marv_mujoco.streams``).
+        backend: mujoco (contact physics) or kinematic (the paper's own simulation).
+        dt: s, integration step of the kinematic backend (<= 0.01).
+        mujoco_timestep: s, MuJoCo's physics step (<= 0.005).
+        jackknife_limit: rad, |gamma| beyond which the run stops (95 deg).
+        divergence_path_error: m, PoI-to-path distance beyond which the run stops.
+        stop_on: which of the failures "collision" and "stalled" end the run where
+            they happen (both fail it either way).
+        stall_time: s; the run has stalled when the PoI advanced less than
+            stall_fraction |V_e| stall_time along the path in the last stall_time s.
+        stall_fraction: of the distance V_e would have covered (dimensionless).
+        goal: (x, y), m, world: where the PoI must end the path (empty: no goal).
+        goal_heading: rad, world: the last trailer's heading at the goal (None: the
+            heading is not judged, only the position).
+        goal_tolerance: m: the PoI's final distance from the goal that reaches it.
+        goal_heading_tolerance: rad: the final heading error that reaches it.
+    """
+
+    name: str = "scenario"
+    duration: float = 110.0
+    seed: int = 0
+    backend: str = "mujoco"
+    dt: float = 0.01
+    mujoco_timestep: float = 0.001
+    jackknife_limit: float = 95.0 * DEG
+    divergence_path_error: float = 5.0
+    stop_on: tuple[str, ...] = (RunStatus.COLLISION.value, RunStatus.STALLED.value)
+    stall_time: float = 20.0
+    stall_fraction: float = 0.1
+    goal: tuple[float, ...] = ()
+    goal_heading: float | None = None
+    goal_tolerance: float = 0.15
+    goal_heading_tolerance: float = 0.1
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A resolved scenario: everything a run needs.
+
+    Attributes:
+        run, controller, path, initial: the tables above.
+        path_geometry: the path object of ``controllers.paths`` built from
+            `path` (closest point, tangent, length).
+        obstacles: the true obstacles (what the simulator places).
+        sensing: measurement faults and the obstacles' position error.
+        limits: actuator limits of the robots.
+        wind: wind on the UAV (MuJoCo backend).
+        ground: floor friction (MuJoCo backend).
+        friction_patches: low- (or high-) friction ground patches (MuJoCo backend).
+        perception: the UAV camera's detector and map (``marv_mujoco.perception``).
+        decoys: flat coloured patches on the floor that only the camera sees.
+        controller_spec: which controller drives (``[controller]``).
+    """
+
+    run: RunSpec
+    controller: ControllerParams
+    path: PathSpec
+    initial: InitialSpec
+    obstacles: tuple[Obstacle, ...]
+    source: str = "<memory>"
+    raw: dict = field(default_factory=dict, repr=False, compare=False)
+    sensing: SensingSpec = field(default_factory=SensingSpec)
+    limits: ActuatorLimits = field(default_factory=ActuatorLimits)
+    wind: WindSpec = field(default_factory=WindSpec)
+    ground: GroundSpec = field(default_factory=GroundSpec)
+    friction_patches: tuple[FrictionPatch, ...] = ()
+    perception: PerceptionSpec = field(default_factory=PerceptionSpec)
+    decoys: tuple[Decoy, ...] = ()
+    controller_spec: ControllerSpec = field(default_factory=ControllerSpec)
+    path_geometry: Any = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        # Built once here, and again by dataclasses.replace: it always follows `path`.
+        object.__setattr__(self, "path_geometry", self.path.build())
+
+
