@@ -481,8 +481,7 @@ def test_every_env_class_and_pettingzoos_factories_are_exported():
 
 def test_render_fps_is_the_scenarios_control_rate():
     sc = load("paper-circle")
-    fast = dataclasses.replace(sc, controller=dataclasses.replace(sc.controller,
-                                                                  sample_time=0.05))
+    fast = with_settings(sc, {"control.sample_time": 0.05}, "test")
     for scenario, fps in ((sc, 1.0 / sc.controller.sample_time), (fast, 20.0)):
         assert MarvFormationEnv(scenario, backend="kinematic").metadata["render_fps"] == fps
         assert envs.parallel_env(scenario=scenario, backend="kinematic").metadata[
