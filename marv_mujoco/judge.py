@@ -79,6 +79,13 @@ class Judge:
         before = self.progress[self.k - 1] if self.k else 0.0
         self.progress[self.k] = before + ds * math.copysign(1.0, self.speed)
 
+    def last_progress(self) -> float:
+        """Path progress up to the last instant judged, m, in the direction of V_e.
+
+        Counted from the start; 0 before the first instant.
+        """
+        return self.progress[self.k - 1] if self.k else 0.0
+
     def check(self, state: SystemState, path_s: float, path_error: float,
               commands: Commands, contacts: tuple[Contact, ...]) -> Verdict | None:
         """Judge one control instant; returns the verdict that ends the run, if any.

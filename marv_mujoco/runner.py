@@ -10,12 +10,14 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import partial
 
 from marv_mujoco import controller_kinds
-from marv_mujoco.actuation import CommandChannel
+from marv_mujoco.actuation import Actuation, CommandChannel
 from marv_mujoco.backends import BackendDivergedError, KinematicBackend
 from marv_mujoco.backends.kinematic import Bodies
 from marv_mujoco.controllers import ControllerConfig, interface, maneuver
+from marv_mujoco.controllers.state import Commands, SystemState
 from marv_mujoco.guard import ControllerError, Guard
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
@@ -89,8 +91,13 @@ class Plant:
     """One run's plant as a control loop sees it: the backend behind sensing and links.
 
     Everything here is built from the scenario alone: the runner and the
-    environments (``marv_mujoco.envs``) drive the same plant, so they sense,
-    transmit and judge alike.
+    environments (``marv_mujoco.envs``) drive the same plant through the same
+    methods, so they sense, transmit, advance and judge alike, in one order.
+    One control period is :meth:`step` (transmit, what the loop records,
+    advance T_s, sense); :meth:`check` judges the instant last sensed. The
+    runner checks an instant once its controller has spoken (the verdict takes
+    that instant's commands and, from the paper's controller, its path
+    progress); an environment checks the instant it returns, after ``step``.
 
     Args:
         sc: the scenario.
@@ -110,6 +117,9 @@ class Plant:
         truth: the true PoI's path progress.
         judge: the run's checks.
         sensing_faults: the measured state may differ from the true one.
+        true_state, measured, fresh: the last :meth:`sense` (None before it).
+        path_s, path_error, contacts: what the last :meth:`check` judged on
+            (m, m, the backend's contacts).
     """
 
     def __init__(self, sc: Scenario, backend=None, controller=None):
@@ -130,6 +140,73 @@ class Plant:
                             sc.controller.path_speed)
         self.judge = Judge(sc, self.n_steps)
         self.sensing_faults = sc.sensing.active
+        self.true_state = self.measured = self.fresh = None
+        self.path_s = self.path_error = math.nan
+        self.contacts = ()
+
+    def sense(self) -> tuple[SystemState, SystemState, bool]:
+        """Observe the backend and measure it: (true state, measured state, fresh)."""
+        self.true_state = self.backend.observe()
+        self.measured, self.fresh = self.sensor.measure(self.true_state)
+        return self.true_state, self.measured, self.fresh
+
+    def step(self, commands: Commands, record=None, advance: bool = True) -> Actuation:
+        """One control period: transmit `commands`, record, advance T_s, sense.
+
+        Args:
+            commands: what the controller or the agent asked for.
+            record: called with the period's ``Actuation`` before the backend
+                advances (the runner logs the instant there).
+            advance: False at the last instant of a run: transmit and record only.
+
+        Returns:
+            What the robots executed.
+        """
+        act = self.channel.transmit(commands)
+        if record is not None:
+            record(act)
+        if advance:
+            self.backend.advance(act.commands, self.sample_time)
+            self.sense()
+        return act
+
+    def check(self, commands: Commands, path: tuple[float, float] | None = None):
+        """Judge the instant last sensed, on the true plant (``judge.Judge.check``).
+
+        Args:
+            commands: the commands of the instant (their finiteness is judged).
+            path: (path_s, path_error), m, of the reference element, where the
+                controller's own are the truth; None computes them from the truth.
+
+        Returns:
+            The verdict that ends the run, or None.
+        """
+        self.path_s, self.path_error = self.truth(self.true_state) if path is None else path
+        self.contacts = self.backend.obstacle_contacts()
+        return self.judge.check(self.true_state, self.path_s, self.path_error, commands,
+                                self.contacts)
+
+    def final(self) -> tuple[RunStatus, str]:
+        """Status and reason of a run or episode that lasted its whole duration."""
+        return self.judge.final(f"ran the full {self.n_steps * self.sample_time:g} s")
+
+
+def _record(log: TrajectoryLog, plant: Plant, perceived: bool, reports_s: bool, out, prow,
+            act: Actuation) -> None:
+    """Log the instant the plant last sensed, as ``Plant.step`` records it (before advancing).
+
+    Args:
+        log: the run's log.
+        plant: the plant, at the instant.
+        perceived: the controller avoids the perceived map.
+        reports_s: the controller reports its path progress (``path_s``).
+        out: the controller's output of the instant.
+        prow: the instant's ``perception.PerceptionRow``, or None.
+        act: what the robots executed.
+    """
+    log.record(plant.true_state, out, plant.backend.extra_log(),
+               LoopSignals(plant.measured, plant.fresh, act, plant.path_error, prow, perceived,
+                           out.path_s if reports_s else plant.path_s))
 
 
 def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunResult:
@@ -149,8 +226,7 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
     if controller is not None:
         interface.check(controller)
     plant = Plant(sc, backend, controller)
-    backend, cfg, n_steps, Ts = plant.backend, plant.config, plant.n_steps, plant.sample_time
-    sensor, channel, truth, judge = plant.sensor, plant.channel, plant.truth, plant.judge
+    backend, cfg, n_steps = plant.backend, plant.config, plant.n_steps
     controller = plant.controller
     log = TrajectoryLog(n_steps + 1, sc.controller.geometry, sc.obstacles,
                         sc.controller.avoidance.elements == "all", sc.perception,
@@ -169,34 +245,30 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
     # what it saw, or it reports none.
     own_truth = plant.sensing_faults or not {"path_s", "path_error"} <= controller.signals
     reports_s = "path_s" in controller.signals
-    verdict = None
+    record = partial(_record, log, plant, perceived, reports_s)
     t0 = time.perf_counter()
     try:
         mem = guard.reset(cfg)
+        plant.sense()
         for k in range(n_steps + 1):
-            true_state = backend.observe()
-            state, fresh = sensor.measure(true_state)
+            state = plant.measured
             if perception is not None:
-                prow = perception.step(k, true_state, state)
+                prow = perception.step(k, plant.true_state, state)
                 if perceived and perception.obstacles() is not cfg.obstacles:
                     cfg = cfg.with_obstacles(perception.obstacles())
             out = guard.step(state, mem, cfg)
             mem = out.memory
-            act = channel.transmit(out.commands)
-            path_s, path_error = truth(true_state) if own_truth else (out.path_s, out.path_error)
-            log.record(true_state, out, backend.extra_log(),
-                       LoopSignals(state, fresh, act, path_error, prow, perceived,
-                                   out.path_s if reports_s else path_s))
             # The run is judged on the plant, not on the measurement.
-            verdict = judge.check(true_state, path_s, path_error, out.commands,
-                                  backend.obstacle_contacts())
-            if verdict is not None or k == n_steps:
+            verdict = plant.check(out.commands,
+                                  None if own_truth else (out.path_s, out.path_error))
+            last = verdict is not None or k == n_steps
+            plant.step(out.commands, partial(record, out, prow), advance=not last)
+            if last:
                 break
-            backend.advance(act.commands, Ts)
             if progress is not None and k % 10 == 0:
                 progress((k + 1) / n_steps)
         status, reason = (verdict.status, verdict.reason) if verdict is not None else \
-            judge.final(f"ran the full {n_steps * Ts:g} s")
+            plant.final()
     except BackendDivergedError as exc:
         status, reason = RunStatus.DIVERGED, f"diverged: {exc}"
     except ControllerError as exc:

@@ -108,7 +108,7 @@ def episode(policy) -> dict:
         gam = max(gam, env.outcome.max_gamma)
         if term or trunc:
             break
-    laps = env.plant.judge.progress[env.plant.judge.k - 1] / env.plant.config.path.length
+    laps = env.plant.judge.last_progress() / env.plant.config.path.length
     return {"status": info["status"], "reason": info["reason"], "steps": n,
             "return": total, "laps": float(laps), "path_error_rms_m": float(np.sqrt(np.mean(
                 np.square(errs)))), "max_abs_gamma_deg": math.degrees(gam)}

@@ -159,6 +159,7 @@ class MarvFormationEnv(gym.Env):
         self._mem = ControllerMemory(path_s=self.scenario.initial.path_s)
         self.elapsed_steps = 0
         self._ended = None
+        self.plant.sense()
         self._sense()
         verdict = self._judge(Commands(np.zeros(2), np.zeros(4)))
         if verdict is not None:  # the scenario starts in a failed state
@@ -167,17 +168,16 @@ class MarvFormationEnv(gym.Env):
         return self._obs.copy(), self._info(verdict, {}, drawn)
 
     def _sense(self) -> None:
-        self.true_state = self.plant.backend.observe()
-        self.measured_state, _ = self.plant.sensor.measure(self.true_state)
+        """The observation of what the plant sensed last."""
+        self.true_state, self.measured_state = self.plant.true_state, self.plant.measured
         self._obs, self._hint = observe(self.measured_state, self.plant.config, self.obs_spec,
                                         self._hint)
 
     def _judge(self, commands: Commands):
         p = self.plant
-        self._path_s, self._path_error = p.truth(self.true_state)
-        self._contacts = p.backend.obstacle_contacts()
-        return p.judge.check(self.true_state, self._path_s, self._path_error, commands,
-                             self._contacts)
+        verdict = p.check(commands)
+        self._path_s, self._path_error, self._contacts = p.path_s, p.path_error, p.contacts
+        return verdict
 
     def step(self, action):
         """Hold one action for T_s.
@@ -198,10 +198,9 @@ class MarvFormationEnv(gym.Env):
         a = self._check_action(action)
         commands = self._to_commands(a)
         p = self.plant
-        act = p.channel.transmit(commands)
-        before = p.judge.progress[p.judge.k - 1]
+        before = p.judge.last_progress()
         try:
-            p.backend.advance(act.commands, p.sample_time)
+            act = p.step(commands)
             self.elapsed_steps += 1
             self._sense()
             if not np.all(np.isfinite(self._obs)):
@@ -215,7 +214,7 @@ class MarvFormationEnv(gym.Env):
         verdict = self._judge(commands)
         err = self._obs[self.obs_spec.slices["uav_position_error"]]
         self.outcome = StepOutcome(
-            progress=float(p.judge.progress[p.judge.k - 1] - before),
+            progress=float(p.judge.last_progress() - before),
             path_error=self._path_error,
             max_gamma=max(abs(g) for g in chain.hitch_angles(self.true_state.marv.psi)),
             tractor_effort=_effort(act.commands.tractor, self._tractor_range),
@@ -232,7 +231,7 @@ class MarvFormationEnv(gym.Env):
             self._ended = verdict.reason
         info = self._info(verdict, terms, {}, act.commands)
         if truncated:
-            status, self._ended = p.judge.final(f"ran the full {p.n_steps * p.sample_time:g} s")
+            status, self._ended = p.final()
             info.update(status=status.value, reason=self._ended)
         return self._obs.copy(), float(sum(terms.values())), terminated, truncated, info
 
