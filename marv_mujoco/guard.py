@@ -2,10 +2,11 @@
 
 Every controller, the paper's included, is called through :class:`Guard`:
 
-- its inputs are read-only: the state's arrays are flagged unwritable before
-  each call and the configuration's once, at reset, so a controller that
-  writes into them raises, and neither the plant, the judge nor the log can
-  be rewritten through what it was given;
+- its inputs are read-only: the state's arrays are flagged unwritable where
+  the plant senses them (``runner.Plant.sense``, with :func:`read_only`) and
+  the configuration's once, at reset, so a controller that writes into them
+  raises, and neither the plant, the judge nor the log can be rewritten
+  through what it was given;
 - its output is checked against the interface (``controllers.interface``):
   ``commands`` with a numeric (2,) ``tractor`` and (4,) ``uav``, a ``memory``,
   and every declared signal, numeric and of the log's shape;
@@ -141,12 +142,16 @@ class Guard:
             raise self._fail("reset", exc) from None
 
     def step(self, state, memory, config):
-        """One checked period of the controller on a read-only `state`.
+        """One checked period of the controller.
+
+        Args:
+            state: the measured state, read-only (``runner.Plant.sense``).
+            memory: the last output's memory.
+            config: the configuration (frozen at reset).
 
         Raises:
             ControllerError: step raised, or its output breaks the interface.
         """
-        read_only(state)
         try:
             out = self.controller.step(state, memory, config)
         except (Exception, SystemExit) as exc:  # noqa: BLE001 - any controller's fault

@@ -18,7 +18,7 @@ from marv_mujoco.backends import BackendDivergedError, KinematicBackend
 from marv_mujoco.backends.kinematic import Bodies
 from marv_mujoco.controllers import ControllerConfig, interface, maneuver
 from marv_mujoco.controllers.state import Commands, SystemState
-from marv_mujoco.guard import ControllerError, Guard
+from marv_mujoco.guard import ControllerError, Guard, read_only
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
@@ -145,9 +145,14 @@ class Plant:
         self.contacts = ()
 
     def sense(self) -> tuple[SystemState, SystemState, bool]:
-        """Observe the backend and measure it: (true state, measured state, fresh)."""
-        self.true_state = self.backend.observe()
-        self.measured, self.fresh = self.sensor.measure(self.true_state)
+        """Observe the backend and measure it: (true state, measured state, fresh).
+
+        Both states are read-only (``guard.read_only``): whoever is handed one, a
+        controller or an agent's code, cannot rewrite the plant, the judge or the log.
+        """
+        self.true_state = read_only(self.backend.observe())
+        measured, self.fresh = self.sensor.measure(self.true_state)
+        self.measured = measured if measured is self.true_state else read_only(measured)
         return self.true_state, self.measured, self.fresh
 
     def step(self, commands: Commands, record=None, advance: bool = True) -> Actuation:

@@ -2,8 +2,8 @@
 
 Usage: python scripts/bench_guard.py [--repeats 7] [--duration 110]
 
-The guard flags the state's arrays read-only before each controller call and
-checks the output against the interface. Its cost is measured two ways, on
+The plant flags each sensed state's arrays read-only (``Plant.sense``) and the
+guard checks each controller output against the interface. Its cost is measured two ways, on
 one core:
 
 1. its two parts alone, best of the repeats (``timeit``): flagging a state
@@ -11,8 +11,9 @@ one core:
    period of the whole loop (the guarded run's best wall time over its
    periods) is its share of a period;
 2. whole runs, in alternating pairs (ABBA): ``simulate`` as it is, and with
-   ``runner.Guard`` replaced by a pass-through; the median of the pairs'
-   ratios (noisier: the difference is below the machine's jitter).
+   ``runner.Guard`` replaced by a pass-through (no output check; the
+   read-only flags, set in ``runner.Plant.sense``, stay); the median of the
+   pairs' ratios (noisier: the difference is below the machine's jitter).
 
 Both runs give the same trajectory (checked bit for bit). Times are the
 process's CPU time (``time.process_time``), which a machine shared with other

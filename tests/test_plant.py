@@ -51,3 +51,14 @@ def test_the_environment_and_the_runner_end_a_full_run_with_one_reason():
         assert not terminated
     res = simulate(sc)
     assert info["reason"] == res.reason == "ran the full 1 s"
+
+
+def test_the_states_the_plant_hands_out_are_read_only():
+    sc = scn.with_settings(short(), {"sensing.position_std": 0.01}, "test")  # measured != true
+    plant = Plant(sc)
+    true_state, measured, _fresh = plant.sense()
+    assert measured is not true_state
+    for s in (true_state, measured):
+        for a in (s.marv.psi, s.marv.psi_rate, s.uav.pos, s.uav.vel):
+            with pytest.raises(ValueError, match="read-only"):
+                a[0] = 0.0
