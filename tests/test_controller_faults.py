@@ -214,7 +214,7 @@ class Vandal(PaperController):
         return out
 
 
-@pytest.mark.parametrize("name", ["paper-circle", "parking"])
+@pytest.mark.parametrize("name", ["paper-circle", "parking", "figure-eight"])
 def test_a_controller_cannot_rewrite_the_truth(name):
     sc = scn.with_settings(scn.load(name), {"run.backend": "kinematic", "run.duration": 8.0},
                            "test")
