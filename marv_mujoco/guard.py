@@ -10,10 +10,11 @@ Every controller, the paper's included, is called through :class:`Guard`:
 - its output is checked against the interface (``controllers.interface``):
   ``commands`` with a numeric (2,) ``tractor`` and (4,) ``uav``, a ``memory``,
   and every declared signal, numeric and of the log's shape;
-- any exception of ``reset`` or ``step`` (``SystemExit`` included; Ctrl-C is
-  not caught) and any such output become :class:`ControllerError`, one line
-  naming the controller, the call, the time and the fault. The runner ends
-  the run there with status ``error`` and keeps what was computed.
+- any exception of ``reset`` or ``step`` (``SystemExit`` included; Ctrl-C and
+  SIGTERM are the run's interrupt, not caught) and any such output become
+  :class:`ControllerError`, one line naming the controller, the call, the
+  time and the fault. The runner ends the run there with status ``error``
+  and keeps what was computed.
 
 Non-finite commands are not refused here: they are a run's outcome (the
 judge's ``diverged``), not a breach of the interface.
@@ -138,7 +139,9 @@ class Guard:
         freeze(config)
         try:
             return self.controller.reset(config)
-        except (Exception, SystemExit) as exc:  # noqa: BLE001 - any controller's fault
+        except KeyboardInterrupt:  # Ctrl-C and SIGTERM: the run's interrupt, not a fault
+            raise
+        except BaseException as exc:  # noqa: BLE001 - any controller's fault, SystemExit too
             raise self._fail("reset", exc) from None
 
     def step(self, state, memory, config):
@@ -154,9 +157,11 @@ class Guard:
         """
         try:
             out = self.controller.step(state, memory, config)
-        except (Exception, SystemExit) as exc:  # noqa: BLE001 - any controller's fault
+            problem = self._problem(out)  # an output's own properties may raise too
+        except KeyboardInterrupt:  # Ctrl-C and SIGTERM: the run's interrupt, not a fault
+            raise
+        except BaseException as exc:  # noqa: BLE001 - any controller's fault, SystemExit too
             raise self._fail(f"step at t = {state.t:.1f} s", exc) from None
-        problem = self._problem(out)
         if problem is not None:
             raise ControllerError(f"controller {self.label} step at t = {state.t:.1f} s "
                                   f"returned {problem}")

@@ -119,6 +119,27 @@ class WritesItsHeading(Creep):
         return self.good(memory)
 
 
+class Stop(BaseException):
+    """Neither an Exception nor an interrupt."""
+
+
+class RaisesBase(Creep):
+    def fault(self, state, memory):
+        raise Stop("custom base exception")
+
+
+class RaisingProperty(Creep):
+    def fault(self, state, memory):
+        class Lazy:
+            memory = None
+
+            @property
+            def commands(self):
+                raise ZeroDivisionError("not computed")
+
+        return Lazy()
+
+
 class ResetRaises(Creep):
     def reset(self, config):
         raise ValueError("no gains for this path")
@@ -139,6 +160,9 @@ FAULTS = {
     "SignalNone": ("returned signal q = None is not numeric", ROWS_BEFORE),
     "WritesItsState": ("raised ValueError: assignment destination is read-only", ROWS_BEFORE),
     "WritesItsHeading": ("raised ValueError: assignment destination is read-only", ROWS_BEFORE),
+    "RaisesBase": ("step at t = 1.1 s raised Stop: custom base exception", ROWS_BEFORE),
+    "RaisingProperty": ("step at t = 1.1 s raised ZeroDivisionError: not computed",
+                        ROWS_BEFORE),
     "ResetRaises": ("reset raised ValueError: no gains for this path", 0),
 }
 PLOTTED = {"Raises", "ExitsZero", "ResetRaises"}  # the figures as a normal run draws them
