@@ -200,6 +200,21 @@ def start_step(state: SystemState, memory: ControllerMemory, cfg: ControllerConf
                      chain.hitch_angles(psi), poi, path.closest(x, y, memory.path_s))
 
 
+def capped(v, cap: float) -> np.ndarray:
+    """A copy of the (2,) velocity `v`, scaled down to length `cap` where it is longer.
+
+    Args:
+        v: (2,) m/s, world.
+        cap: m/s, > 0 (``avoidance.max_speed_ratio`` |V_e|; the loader rejects
+            V_e = 0 and ratios <= 0).
+    """
+    v = np.array(v, float)
+    n = math.hypot(v[0], v[1])
+    if n > cap:
+        v *= cap / n
+    return v
+
+
 def tractor_command(u0r: float, w0r: float, memory, m, ku: float, kw: float,
                     P: ControllerParams) -> np.ndarray:
     """Step 7: the Pioneer's command from its kinematic reference, eqs. (26)-(30).

@@ -37,6 +37,7 @@ from .common import (
     ControllerConfig,
     ControllerMemory,
     ControllerOutput,
+    capped,
     start_step,
     tractor_command,
     uav_command,
@@ -123,10 +124,7 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig, pa
     p_d = np.array([cp.x + d * ct, cp.y + d * st])
     p = np.array([m.x0 + d * math.cos(psi[0]), m.y0 + d * math.sin(psi[0])])
     v_ref = V * np.array([ct - d * cp.kappa * st, st + d * cp.kappa * ct]) + law.gain * (p_d - p)
-    v_cap = P.avoidance.max_speed_ratio * abs(V)
-    nv = math.hypot(v_ref[0], v_ref[1])
-    if nv > v_cap:
-        v_ref *= v_cap / nv
+    v_ref = capped(v_ref, P.avoidance.max_speed_ratio * abs(V))
     u0r, w0r = (float(v) for v in point_map_inverse(psi[0], d) @ v_ref)
     tractor_cmd = tractor_command(u0r, w0r, memory, m, P.pioneer_gains.ku, P.pioneer_gains.kw, P)
 

@@ -26,6 +26,7 @@ from .common import (
     ControllerConfig,
     ControllerMemory,
     ControllerOutput,
+    capped,
     start_step,
     tractor_command,
     uav_command,
@@ -36,6 +37,26 @@ from .state import Commands, SystemState
 def _soft_limit(x: float, limit: float) -> float:
     """Smooth saturation limit * tanh(x / limit) (identity for |x| << limit)."""
     return limit * math.tanh(x / limit) if limit > 0.0 else 0.0
+
+
+def _formation_gains(P, memory: ControllerMemory, psi_rate) -> tuple:
+    """Step 3, eqs. (31)-(33): the gains in use, K_1f with its adjusted position rows, K_2f.
+
+    Args:
+        P: parameters.
+        memory: the last period's (its tractor reference and w_Nref).
+        psi_rate: (N+1,) measured heading rates, rad/s.
+
+    Returns:
+        (``gain_adjust`` result, K_1f in use (6,), K_2f (6,)).
+    """
+    K1f = np.asarray(P.formation.K1f, float)
+    triggered = P.ablation.gain_adjustment and memory.started and \
+        gain_adjust.adjustment_triggered(memory.kin_ref[1], psi_rate, P.gain_adjustment)
+    g = gain_adjust.adjust_gains(K1f[:3], P.pioneer_gains.ku, P.pioneer_gains.kw,
+                                 memory.w_last_ref, memory.kin_ref[1], triggered,
+                                 P.gain_adjustment)
+    return g, np.concatenate([g.K1f_position, K1f[3:]]), np.asarray(P.formation.K2f, float)
 
 
 def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
@@ -60,27 +81,16 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
 
     # 1-2. Chain, PoI and path point, eqs. (1)-(3); q_d and q, eq. (10) and q = f(x).
     start = start_step(state, memory, cfg, path, speed)
-    Ve, m, psi, cp = start.speed, start.marv, start.psi, start.closest
-    px, py = start.poi
+    (px, py), Ve, m, psi, cp = start.poi, start.speed, start.marv, start.psi, start.closest
     q_d, qd_dot, q, q_t = formation.errors(cp, Ve, px, py, state.uav.pos, P.shape)
 
     # 3. Gain adjustment, eqs. (31)-(33).
-    K1f = np.asarray(P.formation.K1f, float)
-    K2f = np.asarray(P.formation.K2f, float)
-    ku, kw = P.pioneer_gains.ku, P.pioneer_gains.kw
-    triggered = P.ablation.gain_adjustment and memory.started and \
-        gain_adjust.adjustment_triggered(memory.kin_ref[1], m.psi_rate, P.gain_adjustment)
-    g = gain_adjust.adjust_gains(K1f[:3], ku, kw, memory.w_last_ref, memory.kin_ref[1],
-                                 triggered, P.gain_adjustment)
-    K1f_used = np.concatenate([g.K1f_position, K1f[3:]])
+    g, K1f_used, K2f = _formation_gains(P, memory, m.psi_rate)
 
     # 4. Formation law, eq. (9); PoI rows of eq. (13) are the identity.
     q_ref_dot = formation.formation_law(q_t, qd_dot, K1f_used, K2f)
     v_cap = P.avoidance.max_speed_ratio * abs(Ve)
-    v_sec = q_ref_dot[:2].copy()
-    nv = math.hypot(v_sec[0], v_sec[1])
-    if nv > v_cap:  # v_cap > 0: the loader rejects V_e = 0 and ratios <= 0
-        v_sec *= v_cap / nv
+    v_sec = capped(q_ref_dot[:2], v_cap)
 
     # 5. NSB avoidance, eqs. (20)-(25).
     avoid = poi_velocity is None and P.ablation.avoidance and cfg.obstacles
@@ -121,11 +131,10 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
     new_mem = ControllerMemory(cp.s, (u0r, w0r), float(wN), tuple(float(v) for v in uk),
                                side, dom, True, chain_floor, chain_dom)
     return ControllerOutput(
-        commands=Commands(tractor_cmd, uav_cmd),
-        q=q, q_desired=q_d, q_tilde=q_t, desired_point=np.array([cp.x, cp.y]), path_s=cp.s,
-        path_error=math.hypot(cp.x - px, cp.y - py), U=U, avoidance_weight=sigma,
-        avoidance_active=sigma > 0.0, gain_adjust_active=g.active,
-        gains=np.array([*g.K1f_position, g.ku, g.kw]), poi_velocity_ref=np.asarray(V, float),
-        trailer_ref=np.array([uN, wN]), tractor_kinematic_ref=np.array([u0r, w0r]),
-        uav_velocity_ref=uav_world, memory=new_mem, chain_weight=chain_sigma,
-        chain_clearance=chain_gap)
+        commands=Commands(tractor_cmd, uav_cmd), q=q, q_desired=q_d, q_tilde=q_t,
+        desired_point=np.array([cp.x, cp.y]), path_s=cp.s, U=U, avoidance_weight=sigma,
+        path_error=math.hypot(cp.x - px, cp.y - py), avoidance_active=sigma > 0.0,
+        gain_adjust_active=g.active, gains=np.array([*g.K1f_position, g.ku, g.kw]),
+        poi_velocity_ref=np.asarray(V, float), trailer_ref=np.array([uN, wN]),
+        tractor_kinematic_ref=np.array([u0r, w0r]), uav_velocity_ref=uav_world,
+        memory=new_mem, chain_weight=chain_sigma, chain_clearance=chain_gap)

@@ -144,8 +144,11 @@ SPECIFIC = (
     # stack.py
     (r"x_step__[\s\S]*\+.*np\.array\(poi_velocity, (None)?\)",
      "the PoI velocity arrives as floats, so the array is float64 without the dtype too"),
-    (r"x_step__[\s\S]*\+.*if nv >= v_cap",
-     "at |v| = v_cap the scale factor v_cap / |v| is 1.0 exactly"),
+    # common.py
+    (r"x_capped__[\s\S]*\+.*np\.array\(v, (None)?\)",
+     "the velocities arrive as float arrays, so the copy is float64 without the dtype too"),
+    (r"x_capped__[\s\S]*\+.*if n >= cap",
+     "at |v| = cap the scale factor cap / |v| is 1.0 exactly"),
     # sensing.py
     (r"x_believed_obstacles__[\s\S]*\+\s+offsets = np\.asarray\(spec\.obstacle_offsets",
      "offsets starts as zeros: adding to it and assigning to it are the same"),
