@@ -145,10 +145,21 @@ def test_with_run_switches_and_validates():
         scn.with_run(sc, "--duration", duration=-1.0)
 
 
-def test_with_settings_refuses_a_scenario_changed_behind_its_document():
-    """A replaced run would be silently undone by re-resolving the document."""
+def test_with_settings_keeps_a_change_made_behind_the_document():
+    """A replaced run is re-resolved from what it is, not silently undone by its file."""
     import dataclasses
     sc = scn.load("paper-circle")
-    edited = dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=20.0))
-    with pytest.raises(ValueError, match="differs from its document"):
-        scn.with_run(edited, "--backend", backend="kinematic")
+    edited = dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=20.0),
+                                 obstacles=())
+    k = scn.with_run(edited, "--backend", backend="kinematic")
+    assert (k.run.duration, k.obstacles, k.run.backend) == (20.0, (), "kinematic")
+    assert k.controller == sc.controller and k.path == sc.path
+    with pytest.raises(scn.ScenarioError, match=r"run\.duration"):  # and still validated
+        scn.with_run(dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=0.01)),
+                     "--backend", backend="kinematic")
+
+
+def test_every_builtin_parses_back_from_its_resolved_document():
+    for name in scn.BUILTIN:
+        sc = scn.load(name)
+        assert scn.parse(tomllib.loads(scn.dumps(sc)), sc.source) == sc, name

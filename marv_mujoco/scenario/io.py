@@ -144,8 +144,14 @@ def set_key(doc: dict, key: str, value: Any) -> None:
 def with_settings(sc: Scenario, settings: dict[str, Any], origin: str) -> Scenario:
     """The scenario with dotted keys set, validated exactly as its file would be.
 
+    The keys are set on the scenario's document (``sc.raw``), so that what the
+    file left to defaults and presets stays so. A scenario that its document no
+    longer describes (built in memory, or changed by ``dataclasses.replace``)
+    starts from its resolved form instead: a change made that way is kept and
+    validated, never silently undone.
+
     Args:
-        sc: a scenario loaded from a document (``sc.raw``).
+        sc: the scenario.
         settings: dotted key -> value, e.g. ``{"run.duration": 5.0}``.
         origin: what set them, for messages (e.g. ``--duration``).
 
@@ -155,12 +161,13 @@ def with_settings(sc: Scenario, settings: dict[str, Any], origin: str) -> Scenar
     Raises:
         ScenarioError: naming the origin, the key, the value and what is allowed.
     """
-    if parse(copy.deepcopy(sc.raw), sc.source) != sc:
-        # Changed by dataclasses.replace: its document no longer says what it is,
-        # and setting keys on that document would silently undo the change.
-        raise ValueError(f"{sc.source}: the scenario differs from its document (changed "
-                         "outside with_settings/with_run); set keys with those instead")
     doc = copy.deepcopy(sc.raw)
+    try:
+        described = parse(copy.deepcopy(doc), sc.source) == sc
+    except ScenarioError:
+        described = False
+    if not described:
+        doc = _document(sc)
     for key, value in settings.items():
         set_key(doc, key, value)
     return parse(doc, f"{sc.source} with {origin}")
@@ -202,16 +209,21 @@ def with_seed(sc: Scenario, seed: int) -> Scenario:
     return dataclasses.replace(sc, run=dataclasses.replace(sc.run, seed=seed), raw=raw)
 
 
-def dumps(sc: Scenario) -> str:
-    """The resolved scenario as TOML text, loadable again (angles in rad)."""
+def _document(sc: Scenario) -> dict:
+    """The resolved scenario as a document that parses back to it (no None values)."""
     def drop_none(v):
         if isinstance(v, dict):
             return {k: drop_none(c) for k, c in v.items() if c is not None}
         if isinstance(v, list):
             return [drop_none(c) for c in v]
         return v
+    return drop_none(to_dict(sc))
+
+
+def dumps(sc: Scenario) -> str:
+    """The resolved scenario as TOML text, loadable again (angles in rad)."""
     return (f"# Resolved scenario (from {sc.source!r}); angles in rad.\n"
-            + tomli_w.dumps(drop_none(to_dict(sc))))
+            + tomli_w.dumps(_document(sc)))
 
 
 def to_dict(sc: Scenario) -> dict:
