@@ -191,23 +191,13 @@ def _add_ground(arena: mjcf.RootElement, sc: Scenario) -> tuple[str, ...]:
     return tuple(names)
 
 
-def compose(sc: Scenario) -> tuple[mjcf.RootElement, SceneNames]:
-    """Build the scenario's scene.
-
-    Args:
-        sc: a resolved scenario.
+def _attach_pioneer(arena: mjcf.RootElement, sc: Scenario):
+    """Attach the configured Pioneer on its own free joint.
 
     Returns:
-        The composed MJCF root and the names of its key elements.
-
-    Raises:
-        ScenarioError: lengths that cannot be built.
+        The Pioneer's MJCF root and its free joint (named ``tractor_root``).
     """
-    _check_lengths(sc)
-    d = model_dir()
-    arena = mjcf.from_path(str(d / "arena.xml"))
-    arena.model = "marv"
-    pio = mjcf.from_path(str(d / "pioneer3dx" / "pioneer3dx.xml"))
+    pio = mjcf.from_path(str(model_dir() / "pioneer3dx" / "pioneer3dx.xml"))
     _configure_pioneer(pio, sc)
     pio.find("joint", "p3dx_root").remove()
     # The free joint moves to the attachment frame: put the body on the frame,
@@ -215,13 +205,21 @@ def compose(sc: Scenario) -> tuple[mjcf.RootElement, SceneNames]:
     pio.find("body", "tractor").pos = [0.0, 0.0, 0.0]
     pio.keyframe.remove()
     frame = arena.worldbody.attach(pio)
-    tractor_joint = frame.add("freejoint", name="tractor_root")
+    return pio, frame.add("freejoint", name="tractor_root")
+
+
+def _attach_trailers(pio: mjcf.RootElement, sc: Scenario):
+    """Attach the N trailers hitch to hitch behind the Pioneer.
+
+    Returns:
+        The trailers' MJCF roots and their hitch yaw joints, first trailer first.
+    """
     geom = sc.controller.geometry
     parent = pio
     n = geom.n_trailers
     trailers, yaw_joints = [], []
     for i in range(n):
-        t = mjcf.from_path(str(d / "trailer" / "trailer.xml"))
+        t = mjcf.from_path(str(model_dir() / "trailer" / "trailer.xml"))
         t.model = f"trailer{i + 1}"
         last = i == n - 1
         rear = geom.poi_offset if last else geom.hitch_offsets[i + 1]
@@ -232,18 +230,28 @@ def compose(sc: Scenario) -> tuple[mjcf.RootElement, SceneNames]:
         yaw_joints.append(t.find("joint", "hitch_yaw"))
         trailers.append(t)
         parent = t
+    return trailers, yaw_joints
+
+
+def _attach_bebop(arena: mjcf.RootElement, sc: Scenario):
+    """Add the world reference site and attach the quadrotor on its own free joint.
+
+    Returns:
+        The quadrotor's MJCF root and its free joint (named ``uav_root``).
+    """
     world_ref = arena.worldbody.add("site", name="world_ref", pos=[0, 0, 0], size=[0.001],
                                     group=5)
-    beb = mjcf.from_path(str(d / "bebop" / "bebop.xml"))
+    beb = mjcf.from_path(str(model_dir() / "bebop" / "bebop.xml"))
     _configure_bebop(beb, sc, world_ref)
     beb.find("joint", "bebop_root").remove()
     beb.find("body", "bebop").pos = [0.0, 0.0, 0.0]
     beb.keyframe.remove()
     bf = arena.worldbody.attach(beb)
-    uav_joint = bf.add("freejoint", name="uav_root")
-    _add_markers(arena, sc)
-    patches = _add_ground(arena, sc)
-    _add_decoys(arena, sc)
+    return beb, bf.add("freejoint", name="uav_root")
+
+
+def _fit_camera(arena: mjcf.RootElement, sc: Scenario) -> None:
+    """Place the overview camera over the path's first 20 m and the obstacles."""
     path = sc.path_geometry
     path_pts = np.array([(p.x, p.y) for p in (
         path.at(float(s)) for s in np.linspace(0.0, min(path.length, 20.0), 50))])
@@ -253,9 +261,24 @@ def compose(sc: Scenario) -> tuple[mjcf.RootElement, SceneNames]:
     cam = arena.find("camera", "overview")
     # Fit the span in the 45 deg vertical field of view, with 5 % margin.
     cam.pos = [c[0], c[1], 1.05 * (span / 2) / math.tan(math.radians(22.5))]
-    arena.option.timestep = sc.run.mujoco_timestep
+
+
+def _scene_names(sc: Scenario, joints: tuple, pio: mjcf.RootElement, trailers: list,
+                 yaw_joints: list, beb: mjcf.RootElement, patches: tuple[str, ...]) -> SceneNames:
+    """Full names of the composed scene's key elements.
+
+    Args:
+        sc: the scenario.
+        joints: the (tractor, quadrotor) free joints.
+        pio: the Pioneer's MJCF root.
+        trailers: the trailers' MJCF roots, first trailer first.
+        yaw_joints: their hitch yaw joints.
+        beb: the quadrotor's MJCF root.
+        patches: names of the friction patch geoms.
+    """
+    tractor_joint, uav_joint = joints
     elems = [pio, *trailers]
-    names = SceneNames(
+    return SceneNames(
         tractor_joint=tractor_joint.full_identifier,
         uav_joint=uav_joint.full_identifier,
         hitch_yaw_joints=tuple(j.full_identifier for j in yaw_joints),
@@ -277,7 +300,34 @@ def compose(sc: Scenario) -> tuple[mjcf.RootElement, SceneNames]:
         uav_body=beb.find("body", "bebop").full_identifier,
         patch_geoms=patches,
     )
-    return arena, names
+
+
+def compose(sc: Scenario) -> tuple[mjcf.RootElement, SceneNames]:
+    """Build the scenario's scene.
+
+    Args:
+        sc: a resolved scenario.
+
+    Returns:
+        The composed MJCF root and the names of its key elements.
+
+    Raises:
+        ScenarioError: lengths that cannot be built.
+    """
+    _check_lengths(sc)
+    arena = mjcf.from_path(str(model_dir() / "arena.xml"))
+    arena.model = "marv"
+    # The order of additions below fixes the compiled model's element order.
+    pio, tractor_joint = _attach_pioneer(arena, sc)
+    trailers, yaw_joints = _attach_trailers(pio, sc)
+    beb, uav_joint = _attach_bebop(arena, sc)
+    _add_markers(arena, sc)
+    patches = _add_ground(arena, sc)
+    _add_decoys(arena, sc)
+    _fit_camera(arena, sc)
+    arena.option.timestep = sc.run.mujoco_timestep
+    return arena, _scene_names(sc, (tractor_joint, uav_joint), pio, trailers, yaw_joints,
+                               beb, patches)
 
 
 def to_xml(root: mjcf.RootElement) -> tuple[str, dict]:
