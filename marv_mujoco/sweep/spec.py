@@ -213,20 +213,8 @@ def _int(src: str, key: str, value: Any, minimum: int) -> int:
     return value
 
 
-def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
-    """Validate a parsed sweep file.
-
-    Args:
-        doc: the TOML document.
-        source: file name for messages.
-        base_dir: folder that relative base paths are resolved against.
-
-    Returns:
-        The sweep.
-
-    Raises:
-        SweepError: naming the key, the value and what is allowed.
-    """
+def _head(doc: dict, source: str) -> dict:
+    """The [sweep] table, after refusing unknown tables and unknown keys in it."""
     allowed_tables = ("sweep", "set", "grid", "random")
     for k, v in doc.items():
         if k not in allowed_tables:
@@ -236,6 +224,16 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
     for k, v in head.items():
         if k not in known:
             raise _err(source, f"sweep.{k}", v, "unknown key; allowed: " + ", ".join(sorted(known)))
+    return head
+
+
+def _bases(head: dict, source: str, base_dir: Path) -> tuple[dict, bool]:
+    """Read and validate ``sweep.base``: one scenario or a list of them.
+
+    Returns:
+        (path, parsed TOML) of every base by its name in the file, in file
+        order, and whether ``base`` was a list (then swept as ``sweep.base``).
+    """
     names = head.get("base", "paper-circle")
     listed = isinstance(names, list)
     if listed and (not names or len(set(map(str, names))) != len(names)):
@@ -256,16 +254,16 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
             raise _err(source, "sweep.base", base_name, str(exc)) from None
         scn.parse(base_doc, str(base))  # the base itself must be valid
         bases[base_name] = (base, base_doc)
-    base, base_doc = next(iter(bases.values()))
-    reps = _int(source, "sweep.repetitions", head.get("repetitions", 1), 1)
-    seed = _int(source, "sweep.seed", head.get("seed", 0), 0)
-    samples = _int(source, "sweep.samples", head.get("samples", 0), 0)
-    keep = head.get("keep_outputs", False)
-    if not isinstance(keep, bool):
-        raise _err(source, "sweep.keep_outputs", keep, "expected true or false")
-    name = head.get("name", Path(source).stem)
-    if not isinstance(name, str) or not re.fullmatch(r"[\w.-]+", name):
-        raise _err(source, "sweep.name", name, "expected letters, digits, '.', '_' or '-'")
+    return bases, listed
+
+
+def _axes(doc: dict, source: str, bases: dict, listed: bool) -> tuple[list, list, list]:
+    """Validate [set], [grid] and [random] against every base.
+
+    Returns:
+        (key, value) of [set], (key, values) of the grid (``sweep.base``
+        first when the bases are a list) and (key, distribution) of [random].
+    """
 
     def typed(where: str, k: str) -> str:  # a key must exist in every base
         types = [key_type(source, where, k, d) for _b, d in bases.values()]
@@ -285,8 +283,11 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
     rand = []
     for k, raw in _table(source, doc, "random").items():
         rand.append((k, _distribution(source, k, raw, typed("random", k))))
-    # Two spellings of one key (an alias, or rad and _deg) are one key.
-    spelled = [k for k, _ in fixed] + [k for k, _ in grid] + [k for k, _ in rand]
+    return fixed, grid, rand
+
+
+def _check_once(source: str, spelled: list[str]) -> None:
+    """Refuse a key given twice; two spellings (an alias, or rad and _deg) are one key."""
     seen: dict[str, str] = {}
     for k in spelled:
         if identity(k) in seen:
@@ -295,6 +296,36 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
             raise _err(source, k, None, f"set more than once{also}: give each key once, in one "
                        "of [set], [grid], [random]")
         seen[identity(k)] = k
+
+
+def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
+    """Validate a parsed sweep file.
+
+    Args:
+        doc: the TOML document.
+        source: file name for messages.
+        base_dir: folder that relative base paths are resolved against.
+
+    Returns:
+        The sweep.
+
+    Raises:
+        SweepError: naming the key, the value and what is allowed.
+    """
+    head = _head(doc, source)
+    bases, listed = _bases(head, source, base_dir)
+    base, base_doc = next(iter(bases.values()))
+    reps = _int(source, "sweep.repetitions", head.get("repetitions", 1), 1)
+    seed = _int(source, "sweep.seed", head.get("seed", 0), 0)
+    samples = _int(source, "sweep.samples", head.get("samples", 0), 0)
+    keep = head.get("keep_outputs", False)
+    if not isinstance(keep, bool):
+        raise _err(source, "sweep.keep_outputs", keep, "expected true or false")
+    name = head.get("name", Path(source).stem)
+    if not isinstance(name, str) or not re.fullmatch(r"[\w.-]+", name):
+        raise _err(source, "sweep.name", name, "expected letters, digits, '.', '_' or '-'")
+    fixed, grid, rand = _axes(doc, source, bases, listed)
+    _check_once(source, [k for k, _ in fixed] + [k for k, _ in grid] + [k for k, _ in rand])
     if "grid" in doc and len(grid) == listed:
         raise _err(source, "grid", {}, "empty grid: name at least one key")
     if rand and samples < 1:
