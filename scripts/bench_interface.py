@@ -15,7 +15,6 @@ free of the plant's timing noise. Pins itself to one core.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import statistics
 import time
@@ -54,7 +53,7 @@ def per_call(repeats: int) -> tuple[float, float, int]:
     from marv_mujoco.runner import Plant
 
     sc = scn.load("paper-circle")
-    sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend="kinematic"))
+    sc = scn.with_run(sc, "bench_interface", backend="kinematic")
     plant = Plant(sc)
     mem = ControllerMemory(path_s=sc.initial.path_s)
     pairs = []
@@ -85,8 +84,7 @@ def main() -> None:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     for backend in ("kinematic", "mujoco"):
         sc = scn.load("paper-circle")
-        sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend=backend,
-                                                             duration=args.duration))
+        sc = scn.with_run(sc, "bench_interface", backend=backend, duration=args.duration)
         best = {True: float("inf"), False: float("inf")}
         poses, ratios = {}, []
         for r in range(args.repeats):

@@ -106,7 +106,7 @@ def main():
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
     sc = scn.load(args.scenario)
-    sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, backend="kinematic"))
+    sc = scn.with_run(sc, "bench_kinematic", backend="kinematic")
     simulate(sc)  # warm-up
     walls = [simulate(sc).wall_time for _ in range(args.repeats)]
     wall = statistics.median(walls)

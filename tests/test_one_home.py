@@ -1,0 +1,49 @@
+"""Facts and steps with one home: a scenario's run is switched only by scenario.with_run."""
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SOURCE_DIRS = ("marv_mujoco", "controllers", "models", "scripts")
+# The home of run switching, and the one place that may not use it.
+RUN_REPLACERS = frozenset({
+    "marv_mujoco/scenario/io.py",  # with_run and with_seed themselves
+    "scripts/bench_against.py",  # its worker imports another checkout, maybe without with_run
+})
+
+
+def run_replacements(tree: ast.AST) -> list[int]:
+    """Lines that call ``dataclasses.replace`` on a run, or with ``run=``."""
+    found = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.Call):
+            continue
+        f = node.func
+        name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
+        if name != "replace":
+            continue
+        first = node.args[0] if node.args else None
+        on_run = isinstance(first, ast.Attribute) and first.attr == "run"
+        if on_run or any(k.arg == "run" for k in node.keywords):
+            found.append(node.lineno)
+    return sorted(set(found))
+
+
+def test_runs_are_switched_by_with_run():
+    bad = []
+    for d in SOURCE_DIRS:
+        for path in sorted((ROOT / d).rglob("*.py")):
+            rel = path.relative_to(ROOT).as_posix()
+            if rel not in RUN_REPLACERS:
+                tree = ast.parse(path.read_text(encoding="utf-8"))
+                bad += [f"{rel}:{n}" for n in run_replacements(tree)]
+    assert not bad, ("dataclasses.replace skips the rules that depend on a run's fields; "
+                     "use scenario.with_run: " + ", ".join(bad))
+
+
+def test_finder_sees_both_spellings():
+    src = ("sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, seed=1))\n"
+           "r = replace(sc.run, backend='kinematic')\n"
+           "c = dataclasses.replace(sc.controller, path_speed=1.0)\n"
+           "s = text.replace('a', 'b')\n")
+    assert run_replacements(ast.parse(src)) == [1, 2]
