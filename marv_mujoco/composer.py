@@ -21,7 +21,7 @@ from dm_control import mjcf  # noqa: E402
 
 from marv_mujoco.controllers import avoidance, paths
 from marv_mujoco.models import model_dir, robots
-from marv_mujoco.scenario import Scenario, ScenarioError
+from marv_mujoco.scenario import OBSTACLE_RGB, Scenario, ScenarioError
 
 PATCH_THICKNESS = 0.002      # m, friction patches are sheets this thick on the floor
 MARKER_LIFT = 0.003          # m, markers float this high: above the patches, no z-fighting
@@ -155,7 +155,7 @@ def _add_markers(arena: mjcf.RootElement, sc: Scenario) -> None:
     for i, o in enumerate(sc.obstacles):
         body = wb.add("body", name=f"obstacle{i}", pos=[o.x, o.y, o.height / 2])
         body.add("geom", name=f"obstacle{i}", type="cylinder", size=[o.radius, o.height / 2],
-                 rgba=[0.85, 0.25, 0.2, 1], friction=[0.8, 0.005, 0.0001])
+                 rgba=[*OBSTACLE_RGB, 1], friction=[0.8, 0.005, 0.0001])
         # A thin disc held clear of the floor: a face on z = 0 z-fights with it.
         wb.add("geom", name=f"influence{i}", type="cylinder", pos=[o.x, o.y, MARKER_LIFT + 0.0005],
                size=[r_inf, 0.0005], contype=0, conaffinity=0, group=1,

@@ -47,3 +47,20 @@ def test_finder_sees_both_spellings():
            "c = dataclasses.replace(sc.controller, path_speed=1.0)\n"
            "s = text.replace('a', 'b')\n")
     assert run_replacements(ast.parse(src)) == [1, 2]
+
+
+def test_obstacle_colour_has_one_home():
+    import colorsys
+    import math
+
+    from marv_mujoco import composer
+    from marv_mujoco import scenario as scn
+
+    sc = scn.load("paper-circle")
+    root, _names = composer.compose(sc)
+    geom = root.find("geom", "obstacle0")
+    assert tuple(geom.rgba[:3]) == scn.OBSTACLE_RGB
+    assert scn.Decoy(center=(0.0, 0.0)).rgb == scn.OBSTACLE_RGB
+    # The detector looks for that colour: its hue is the spec's, to the 0.01 rad.
+    hue = 2 * math.pi * colorsys.rgb_to_hsv(*scn.OBSTACLE_RGB)[0]
+    assert abs(hue - scn.PerceptionSpec().hue) < 0.01

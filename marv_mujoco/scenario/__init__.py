@@ -35,7 +35,7 @@ from .io import (
     with_settings,
 )
 from .parse import check_backend_support, parse
-from .perception import MAX_RESOLUTION, SOURCES, Decoy, PerceptionSpec
+from .perception import MAX_RESOLUTION, OBSTACLE_RGB, SOURCES, Decoy, PerceptionSpec
 from .start import initial_conditions
 from .tables import (
     BACKENDS,
@@ -58,7 +58,7 @@ from .tables import (
 __all__ = [
     "ARRAY_KEY", "BACKENDS", "BUILTIN", "MAX_FILE_BYTES", "MAX_LOG_BYTES", "MAX_MAGNITUDE",
     "MAX_NAME_BYTES", "MAX_PHYSICS_STEPS", "MAX_RESOLUTION", "MAX_STEPS", "MIN_POSITIVE",
-    "SOURCES", "ControllerSpec", "Decoy", "InitialSpec", "Obstacle", "PathSpec",
+    "OBSTACLE_RGB", "SOURCES", "ControllerSpec", "Decoy", "InitialSpec", "Obstacle", "PathSpec",
     "PerceptionSpec", "RunSpec", "Scenario", "ScenarioError", "SegmentSpec",
     "check_backend_support", "coerce_value", "dumps", "initial_conditions", "key_choices",
     "key_type", "load", "parse", "read_toml", "scenario_path", "set_key", "to_dict",

@@ -13,6 +13,8 @@ from marv_mujoco.controllers.params import Obstacle
 
 SOURCES = ("oracle", "perceived")
 MAX_RESOLUTION = 4096  # px, either side
+# The obstacles' colour in the scene (0..1 each); PerceptionSpec.hue is its hue.
+OBSTACLE_RGB = (0.85, 0.25, 0.2)
 
 
 @dataclass(frozen=True)
@@ -102,4 +104,4 @@ class Decoy:
     center: tuple[float, float]
     size: tuple[float, float] = (0.3, 0.3)
     yaw: float = 0.0
-    rgb: tuple[float, float, float] = (0.85, 0.25, 0.2)
+    rgb: tuple[float, float, float] = OBSTACLE_RGB
