@@ -26,6 +26,7 @@ from marv_mujoco.backends import BACKENDS
 from marv_mujoco.log import LogError
 from marv_mujoco.perception import PerceptionSetupError
 from marv_mujoco.status import ExitCode, RunStatus, Terminated, exit_code, tally
+from marv_mujoco.sweep.engines import ENGINES
 from marv_mujoco.video.gl import RenderSetupError
 from marv_mujoco.video.options import CAMERAS, MAX_FRAMES, QUALITIES, VideoOptions
 
@@ -166,7 +167,7 @@ def _build_parser() -> argparse.ArgumentParser:
             w.add_argument("study", choices=_studies())
             w.add_argument("--samples", type=_COUNT, default=None,
                            help="override the study's number of random samples")
-        w.add_argument("--engine", choices=("local", "ray"), default="local")
+        w.add_argument("--engine", choices=ENGINES, default="local")
         w.add_argument("--address", default=None, help="Ray cluster to join (--engine ray)")
         w.add_argument("--workers", type=_WORKERS, default=None,
                        help="parallel runs (default: all cores)")

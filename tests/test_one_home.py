@@ -64,3 +64,15 @@ def test_obstacle_colour_has_one_home():
     # The detector looks for that colour: its hue is the spec's, to the 0.01 rad.
     hue = 2 * math.pi * colorsys.rgb_to_hsv(*scn.OBSTACLE_RGB)[0]
     assert abs(hue - scn.PerceptionSpec().hue) < 0.01
+
+
+def test_cli_choices_are_the_libraries():
+    from marv_mujoco import cli
+    from marv_mujoco import scenario as scn
+    from marv_mujoco.sweep.engines import ENGINES
+
+    sub = next(a for a in cli._build_parser()._actions if a.dest == "command").choices
+    choices = {(name, a.dest): a.choices for name, p in sub.items() for a in p._actions}
+    assert choices["sweep", "engine"] is ENGINES
+    assert choices["study", "engine"] is ENGINES
+    assert choices["run", "backend"] is scn.BACKENDS
