@@ -10,9 +10,7 @@ MAX_FUNCTION_LINES = 80  # from the ``def`` line to the last line, decorators ex
 
 # Known offenders, as "path:qualified.name" (functions) or "path" (files).
 # Each entry must still be over its limit, so the list cannot go stale.
-ALLOWED = frozenset({
-    "controllers/stack.py:step",  # being split; remove when done
-})
+ALLOWED: frozenset[str] = frozenset()  # known offenders, each to be split
 
 
 def _sources() -> list[Path]:
