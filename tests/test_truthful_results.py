@@ -83,14 +83,6 @@ def test_goal_reached_in_the_summary_agrees_with_the_status_on_a_reversing_path(
     assert s["goal_reached"] is True and s["goal_position_error_m"] < 0.15
 
 
-def test_the_batched_environment_refuses_a_goal_it_cannot_judge():
-    pytest.importorskip("gymnasium")
-    from marv_mujoco.envs.vector import MarvFormationVectorEnv
-    sc = scn.parse(reversing_polyline(goal=[0.0, 0.0]))
-    with pytest.raises(ValueError, match=r"run.goal = \[0.0, 0.0\]: the batched environment"):
-        MarvFormationVectorEnv(2, sc)
-
-
 # --- 2. the end of a path is where the element drove to, not where it projects ---------
 
 def short_cusp(back_to):

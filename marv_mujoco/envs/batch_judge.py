@@ -120,9 +120,11 @@ class BatchJudge:
             return np.full(len(psi), COMPLETED)
         run = self.run
         pos = np.hypot(poi[:, 0] - run.goal[0], poi[:, 1] - run.goal[1])
-        heading = np.array([math.remainder(float(h) - run.goal_heading, 2 * math.pi)
-                            for h in psi[:, -1]])  # ``judge.goal_error``'s wrap, row by row
-        ok = (pos <= run.goal_tolerance) & (np.abs(heading) <= run.goal_heading_tolerance)
+        ok = pos <= run.goal_tolerance
+        if run.goal_heading is not None:  # without it, the position alone (judge.goal_met)
+            heading = np.array([math.remainder(float(h) - run.goal_heading, 2 * math.pi)
+                                for h in psi[:, -1]])  # ``judge.goal_error``'s wrap, row by row
+            ok &= np.abs(heading) <= run.goal_heading_tolerance
         return np.where(ok, COMPLETED, MISSED_GOAL)
 
     def _at_end(self, s: np.ndarray) -> np.ndarray:
