@@ -11,6 +11,8 @@ from marv_mujoco.controllers import maneuver
 from marv_mujoco.controllers.params import CuspDesign
 from marv_mujoco.runner import simulate
 
+from .conftest import slow_fixture
+
 
 def on(name, backend, **settings):
     return scn.with_settings(scn.load(name), {"run.backend": backend, **settings}, "test")
@@ -72,6 +74,7 @@ def test_the_speed_profile_never_steps_more_than_the_ramp():
 
 
 @pytest.fixture(scope="module", params=["kinematic", "mujoco"])
+@slow_fixture
 def parking(request):
     sc = on("parking", request.param)
     res = simulate(sc)

@@ -18,7 +18,7 @@ from marv_mujoco.perception.render import CameraRenderer
 from marv_mujoco.runner import simulate
 from marv_mujoco.status import RunStatus
 
-from .conftest import on_backend
+from .conftest import on_backend, slow_fixture
 
 BACKENDS = ("kinematic", "mujoco")
 
@@ -32,6 +32,7 @@ def _short(sc, duration):
 
 
 @pytest.fixture(scope="module")
+@slow_fixture
 def perceived():
     runs = {}
     for be in BACKENDS:

@@ -1,0 +1,404 @@
+"""The judge's verdicts one instant at a time: each status, its boundary, its order and its reason.
+
+The judge decides a run's status; these tests feed it hand-made instants (no
+simulation), so each check is seen on its own, at its limit and beside the
+others. The batched judge of the vector environment is held to the same
+verdicts on the same instants.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from marv_mujoco import scenario as scn
+from marv_mujoco.backends.base import Contact
+from marv_mujoco.controllers import chain
+from marv_mujoco.controllers.state import Commands, MarvState, SystemState, UavState
+from marv_mujoco.envs.batch_judge import CODES, NONE, BatchJudge
+from marv_mujoco.judge import Judge, goal_error
+from marv_mujoco.status import RunStatus
+
+STILL = Commands(np.zeros(2), np.zeros(4))
+LIMIT = math.radians(95.0)
+TOUCH = (Contact(1, "trailer 2"),)
+
+
+def state(t=1.0, psi=(0.0, 0.0, 0.0), x0=0.0, y0=0.0):
+    z = np.zeros(3)
+    psi = np.array(psi, float)
+    return SystemState(t, MarvState(x0, y0, psi, 0.0, 0.0, np.zeros(len(psi))),
+                       UavState(z, z, 0.0, 0.0))
+
+
+def circle(**settings):
+    """The paper's circle (closed, V_e = -0.15 m/s, T_s = 0.1 s), with run settings."""
+    return scn.with_settings(scn.load("paper-circle"),
+                             {f"run.{k}": v for k, v in settings.items()}, "test")
+
+
+def line(speed=-0.15, **settings):
+    """An open 4 m line along +x; reversing from s = 4 m to 0, or forward from 0 to 4 m."""
+    return scn.with_settings(scn.load("paper-circle"), {
+        "path.kind": "polyline", "path.waypoints": [[0.0, 0.0], [4.0, 0.0]],
+        "control.path_speed": speed, "initial.path_s": 4.0 if speed < 0 else 0.0,
+        **{f"run.{k}": v for k, v in settings.items()}}, "test")
+
+
+def moving(judge, n, s0, ds, t0=0.0, **kw):
+    """n instants advancing ds each from s0; the verdicts, None while it goes on."""
+    return [judge.check(state(t0 + 0.1 * (i + 1)), s0 + ds * (i + 1), 0.0, STILL,
+                        kw.get("contacts", ())) for i in range(n)]
+
+
+# --- jackknife, divergence, non-finite commands: they stop at once ---------------------
+
+
+@pytest.mark.parametrize("worst", [0, 1])
+def test_a_hitch_angle_past_the_limit_is_a_jackknife_naming_the_worst_hitch(worst):
+    psi = [0.0, 0.0, 0.0]
+    gammas = [0.5, 0.5]
+    gammas[worst] = LIMIT + 0.01
+    psi[1] = psi[0] - gammas[0]
+    psi[2] = psi[1] - gammas[1]
+    v = Judge(circle(), 100).check(state(2.5, psi), 0.0, 0.0, STILL, ())
+    assert v.status is RunStatus.JACKKNIFE and v.stops
+    assert f"|gamma_{worst + 1}| = {math.degrees(LIMIT + 0.01):.1f} deg > 95 deg" in v.reason
+    assert "t = 2.5 s" in v.reason
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_hitch_angle_at_the_limit_is_no_jackknife_and_just_past_it_is(sign):
+    sc = circle(jackknife_limit_deg=90.0)
+    at = Judge(sc, 100).check(state(psi=(0.0, -sign * math.pi / 2, -sign * math.pi / 2)),
+                              0.0, 0.0, STILL, ())
+    assert at is None
+    past = Judge(sc, 100).check(state(psi=(0.0, -sign * 1.5708, -sign * 1.5708)),
+                                0.0, 0.0, STILL, ())
+    assert past.status is RunStatus.JACKKNIFE
+
+
+def test_the_path_error_past_its_limit_diverges_and_at_it_does_not():
+    sc = circle(divergence_path_error=0.5)
+    assert Judge(sc, 100).check(state(), 0.0, 0.5, STILL, ()) is None
+    v = Judge(sc, 100).check(state(3.0), 0.0, 0.51, STILL, ())
+    assert v.status is RunStatus.DIVERGED and v.stops
+    assert v.reason == "diverged: PoI 0.51 m from the path at t = 3.0 s (limit 0.5 m)"
+
+
+@pytest.mark.parametrize("bad", [("tractor", 0, math.nan), ("tractor", 1, math.inf),
+                                 ("uav", 0, -math.inf), ("uav", 3, math.nan)])
+def test_a_non_finite_command_of_either_robot_diverges(bad):
+    who, i, value = bad
+    cmd = {"tractor": np.zeros(2), "uav": np.zeros(4)}
+    cmd[who][i] = value
+    v = Judge(circle(), 100).check(state(4.0), 0.0, 0.0, Commands(**cmd), ())
+    assert v.status is RunStatus.DIVERGED and v.stops
+    assert v.reason == "diverged: non-finite command at t = 4.0 s"
+
+
+def test_a_jackknife_comes_before_a_divergence_and_a_divergence_before_a_collision():
+    sc = circle(divergence_path_error=0.5)
+    bent = state(psi=(0.0, -1.7, -1.7))
+    nan = Commands(np.array([math.nan, 0.0]), np.zeros(4))
+    assert Judge(sc, 9).check(bent, 0.0, 1.0, nan, TOUCH).status is RunStatus.JACKKNIFE
+    v = Judge(sc, 9).check(state(), 0.0, 1.0, nan, TOUCH)
+    assert v.status is RunStatus.DIVERGED and "PoI 1.00 m" in v.reason
+    v = Judge(sc, 9).check(state(), 0.0, 0.0, nan, TOUCH)
+    assert v.status is RunStatus.DIVERGED and "non-finite" in v.reason
+
+
+# --- collisions ---------------------------------------------------------------------------
+
+
+def test_a_contact_is_a_collision_that_stops_the_run_by_default():
+    v = Judge(circle(), 100).check(state(5.0), 0.0, 0.0, STILL, TOUCH)
+    assert v.status is RunStatus.COLLISION and v.stops
+    assert v.reason == "collision: trailer 2 touched obstacle 1 at t = 5.0 s"
+
+
+def test_a_collision_counts_the_other_contacts_of_its_instant():
+    contacts = (Contact(0, "tractor"), Contact(2, "uav", "uav"), Contact(1, "trailer 1"))
+    v = Judge(circle(), 100).check(state(5.0), 0.0, 0.0, STILL, contacts)
+    assert v.reason == "collision: tractor touched obstacle 0 at t = 5.0 s (and 2 more)"
+    v = Judge(circle(), 100).check(state(5.0), 0.0, 0.0, STILL, contacts[:2])
+    assert v.reason.endswith("(and 1 more)")
+
+
+def test_a_collision_not_in_stop_on_lets_the_run_go_on_and_is_its_status():
+    judge = Judge(circle(stop_on=["stalled"]), 1100)
+    assert judge.check(state(1.0), -0.015, 0.0, STILL, TOUCH) is None
+    assert moving(judge, 5, -0.015, -0.015, 1.0) == [None] * 5
+    assert judge.check(state(2.0), -0.1, 0.0, STILL, TOUCH) is None  # a second contact
+    status, reason = judge.final("ran the full 110 s")
+    assert status is RunStatus.COLLISION
+    assert reason == ("collision: trailer 2 touched obstacle 1 at t = 1.0 s; the run went on "
+                      "(run.stop_on = ['stalled']) and ran the full 110 s")
+
+
+def test_after_a_first_failure_a_stopping_one_gives_the_status_and_both_reasons():
+    judge = Judge(circle(stop_on=[], divergence_path_error=0.5), 100)
+    assert judge.check(state(1.0), -0.015, 0.0, STILL, TOUCH) is None
+    v = judge.check(state(2.0), -0.03, 0.6, STILL, ())
+    assert v.status is RunStatus.DIVERGED and v.stops
+    assert v.reason == ("diverged: PoI 0.60 m from the path at t = 2.0 s (limit 0.5 m); "
+                        "earlier, collision: trailer 2 touched obstacle 1 at t = 1.0 s")
+
+
+def test_with_collisions_in_stop_on_a_later_contact_still_stops_after_a_stall_on_record():
+    sc = circle(stop_on=["collision"], stall_time=1.0)
+    judge = Judge(sc, 100)
+    verdicts = moving(judge, 11, 0.0, 0.0)  # standing still: a stall, not stopping
+    assert verdicts == [None] * 11 and judge.first.status is RunStatus.STALLED
+    v = judge.check(state(1.2), 0.0, 0.0, STILL, TOUCH)
+    assert v.status is RunStatus.COLLISION and v.stops and "earlier, stalled" in v.reason
+
+
+# --- stalls -------------------------------------------------------------------------------
+
+
+def test_the_stall_window_is_the_stall_time_in_control_periods():
+    assert Judge(circle(stall_time=2.0), 100).window == 20
+    assert Judge(circle(stall_time=0.04), 100).window == 1
+    assert Judge(circle(stall_time=0.26), 100).window == 3
+
+
+def test_a_chain_that_stands_still_stalls_once_the_window_is_full():
+    judge = Judge(circle(stall_time=1.0), 100)  # 10 periods; needs 0.1 * 0.15 * 1 m
+    verdicts = moving(judge, 11, 0.0, 0.0)
+    assert verdicts[:10] == [None] * 10  # the window spans 10 periods: 11 instants
+    v = verdicts[10]
+    assert v.status is RunStatus.STALLED and v.stops
+    assert v.reason == ("stalled: the PoI advanced 0.00 m along the path in the 1 s to "
+                        "t = 1.1 s (less than 0.01 m)")
+
+
+def test_progress_of_exactly_the_stall_fraction_is_no_stall():
+    # 0.1 of |V_e| over 10 periods: 0.0015 m per period, in the direction of V_e (s falls).
+    judge = Judge(circle(stall_time=1.0), 100)
+    assert moving(judge, 30, 0.0, -0.0015) == [None] * 30
+    judge = Judge(circle(stall_time=1.0), 100)
+    assert moving(judge, 11, 0.0, -0.00149)[-1].status is RunStatus.STALLED
+
+
+def test_moving_against_v_e_is_no_progress():
+    judge = Judge(circle(stall_time=1.0), 100)
+    assert moving(judge, 11, 0.0, +0.015)[-1].status is RunStatus.STALLED
+    assert judge.progress[10] == pytest.approx(-0.165)
+
+
+def test_progress_wraps_across_the_start_of_a_closed_path():
+    sc = circle(stall_time=1.0)
+    length = sc.path_geometry.length
+    judge = Judge(sc, 100)
+    s = [(-0.015 * (i + 1)) % length for i in range(30)]  # s jumps from 0 to ~12.5 m
+    assert [judge.check(state(), v, 0.0, STILL, ()) for v in s] == [None] * 30
+    assert judge.progress[29] == pytest.approx(0.45)
+    assert np.diff(judge.progress[:30]) == pytest.approx(np.full(29, 0.015))
+
+
+def test_a_stall_not_in_stop_on_is_the_status_of_a_run_that_goes_on():
+    judge = Judge(circle(stall_time=1.0, stop_on=["collision"]), 100)
+    assert moving(judge, 12, 0.0, 0.0) == [None] * 12
+    status, reason = judge.final("ran the full 1.2 s")
+    assert status is RunStatus.STALLED
+    assert reason.startswith("stalled: the PoI advanced 0.00 m along the path in the 1 s to "
+                             "t = 1.1 s") and reason.endswith("and ran the full 1.2 s")
+
+
+def test_a_stall_after_a_collision_on_record_is_not_checked_unless_it_stops():
+    judge = Judge(circle(stall_time=1.0, stop_on=[]), 100)
+    assert judge.check(state(0.1), 0.0, 0.0, STILL, TOUCH) is None
+    assert moving(judge, 20, 0.0, 0.0, 0.1) == [None] * 20
+    assert judge.first.status is RunStatus.COLLISION
+    judge = Judge(circle(stall_time=1.0, stop_on=["stalled"]), 100)
+    assert judge.check(state(0.1), 0.0, 0.0, STILL, TOUCH) is None
+    v = moving(judge, 10, 0.0, 0.0, 0.1)
+    assert v[:9] == [None] * 9
+    assert v[9].status is RunStatus.STALLED and "earlier, collision" in v[9].reason
+
+
+# --- the end of an open path, and the goal --------------------------------------------
+
+
+def test_a_closed_path_never_ends_and_its_run_completes_at_its_duration():
+    judge = Judge(circle(), 10)
+    assert judge.check(state(), 0.0, 0.0, STILL, ()) is None
+    assert judge.final("ran the full 1 s") == (RunStatus.COMPLETED, "ran the full 1 s")
+
+
+@pytest.mark.parametrize("speed, end, element", [(-0.15, 0.0, "PoI"),
+                                                 (0.15, 4.0, "tractor's axle")])
+def test_an_open_path_completes_where_its_element_reaches_the_end(speed, end, element):
+    sc = line(speed)
+    back = -math.copysign(1e-3, speed)
+    assert Judge(sc, 10).check(state(), end + back, 0.0, STILL, ()) is None
+    v = Judge(sc, 10).check(state(7.0), end + back * 1e-4, 0.0, STILL, ())
+    assert v.status is RunStatus.COMPLETED and v.stops
+    assert v.reason == f"the {element} reached the end of the path at t = 7.0 s"
+    # The far end is not the end it travels to.
+    assert Judge(sc, 10).check(state(), 4.0 - end, 0.0, STILL, ()) is None
+
+
+def test_an_open_path_that_completes_after_a_collision_ends_collided():
+    judge = Judge(line(stop_on=[]), 10)
+    assert judge.check(state(1.0), 3.0, 0.0, STILL, TOUCH) is None
+    v = judge.check(state(2.0), 0.0, 0.0, STILL, ())
+    assert v.status is RunStatus.COLLISION and v.stops
+    assert v.reason.startswith("the PoI reached the end of the path at t = 2.0 s; earlier, "
+                               "collision: trailer 2")
+
+
+def test_an_open_path_that_is_not_finished_at_the_end_of_the_run_completes_without_a_goal():
+    assert Judge(line(), 10).final("ran 1 s")[0] is RunStatus.COMPLETED
+
+
+def goal_line(psi=(0.0, 0.0, 0.0), dx=0.0, dheading=0.0, **settings):
+    """A line with its goal at the PoI of a chain at the origin, moved by dx and dheading."""
+    sc = line()
+    px, py = chain.poi_of(0.0, 0.0, np.array(psi), sc.controller.geometry)
+    return line(goal=[px + dx, py], goal_heading_deg=math.degrees(psi[-1] + dheading),
+                **settings)
+
+
+def test_goal_error_is_the_distance_of_the_poi_and_the_wrapped_heading_of_the_last_trailer():
+    psi = (0.3, 0.2, 0.1)
+    sc = goal_line(psi, dx=0.3, dheading=0.05)
+    pos, heading = goal_error(state(psi=psi), sc.controller.geometry, sc.run)
+    assert pos == pytest.approx(0.3) and heading == pytest.approx(-0.05)
+    sc = goal_line(psi, dheading=-0.05)
+    around = state(psi=(0.3, 0.2, 0.1 + 2 * math.pi))
+    assert goal_error(around, sc.controller.geometry, sc.run)[1] == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize("dx, dheading, reached", [
+    (0.0, 0.0, True), (0.149, 0.0, True), (0.0, 0.099, True), (0.0, -0.099, True),
+    (0.151, 0.0, False), (0.0, 0.101, False), (0.0, -0.101, False)])
+def test_the_end_of_a_path_with_a_goal_reaches_or_misses_it_by_both_tolerances(
+        dx, dheading, reached):
+    sc = goal_line(dx=dx, dheading=dheading)
+    v = Judge(sc, 10).check(state(9.0), 0.0, 0.0, STILL, ())
+    assert v.stops
+    assert v.status is (RunStatus.COMPLETED if reached else RunStatus.MISSED_GOAL)
+    what = "reached its goal" if reached else "missed its goal"
+    assert v.reason == (f"the PoI {what} at t = 9.0 s: {abs(dx):.3f} m and "
+                        f"{abs(dheading):.3f} rad off (tolerances 0.15 m, 0.1 rad)")
+
+
+def test_the_goal_tolerances_are_inclusive():
+    sc = goal_line(dx=0.2, dheading=0.2)
+    pos, heading = goal_error(state(), sc.controller.geometry, sc.run)
+    at = line(goal=list(sc.run.goal), goal_heading_deg=math.degrees(sc.run.goal_heading),
+              goal_tolerance=pos, goal_heading_tolerance=abs(heading))
+    assert Judge(at, 10).check(state(), 0.0, 0.0, STILL, ()).status is RunStatus.COMPLETED
+
+
+def test_a_run_that_ends_before_the_end_of_its_goal_path_missed_the_goal():
+    status, reason = Judge(goal_line(), 10).final("ran the full 1 s")
+    assert status is RunStatus.MISSED_GOAL
+    assert reason == "ran the full 1 s before the PoI reached the end of its path and its goal"
+
+
+def test_a_goal_reached_after_a_collision_ends_collided():
+    judge = Judge(goal_line(stop_on=[]), 10)
+    assert judge.check(state(1.0), 3.0, 0.0, STILL, TOUCH) is None
+    v = judge.check(state(2.0), 0.0, 0.0, STILL, ())
+    assert v.status is RunStatus.COLLISION and "reached its goal" in v.reason
+
+
+def test_a_goal_missed_after_a_collision_ends_missed():
+    judge = Judge(goal_line(dx=1.0, stop_on=[]), 10)
+    assert judge.check(state(1.0), 3.0, 0.0, STILL, TOUCH) is None
+    v = judge.check(state(2.0), 0.0, 0.0, STILL, ())
+    assert v.status is RunStatus.MISSED_GOAL and "earlier, collision" in v.reason
+
+
+# --- the batched judge gives the same verdicts ---------------------------------------------
+
+
+def both(sc, instants, rows=1):
+    """Feed instants (psi, s, path_error, contact) to Judge and BatchJudge; their statuses."""
+    judge, batch = Judge(sc, len(instants)), BatchJudge(sc, len(instants), rows)
+    r = np.arange(rows)
+    batch.reset_rows(r, np.full(rows, sc.initial.path_s))
+    single, batched = None, None
+    for i, (psi, s, err, contact) in enumerate(instants):
+        v = judge.check(state(0.1 * (i + 1), psi), s, err, STILL, TOUCH if contact else ())
+        code, status = batch.check(r, np.tile(psi, (rows, 1)), np.full(rows, s),
+                                   np.full(rows, err), np.full(rows, contact))
+        assert (code == code[0]).all() and (status == status[0]).all()
+        if v is not None:
+            single = v.status
+        if code[0] != NONE:
+            batched = CODES[status[0]]
+        if v is not None or code[0] != NONE:
+            break
+    else:
+        single, batched = judge.final("ran")[0], CODES[batch.final(r)[0]]
+    np.testing.assert_allclose(batch.progress[0, :judge.k], judge.progress[:judge.k])
+    return single, batched
+
+
+STRAIGHT = (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("case, instants, settings, expected", [
+    ("moves", [(STRAIGHT, -0.015 * (i + 1), 0.0, False) for i in range(30)], {},
+     RunStatus.COMPLETED),
+    ("jackknife", [(STRAIGHT, -0.015, 0.0, False), ((0.0, -1.7, -1.7), -0.03, 0.0, False)],
+     {}, RunStatus.JACKKNIFE),
+    ("diverged", [(STRAIGHT, -0.015, 0.0, False), (STRAIGHT, -0.03, 5.01, False)], {},
+     RunStatus.DIVERGED),
+    ("at the divergence limit", [(STRAIGHT, -0.015 * (i + 1), 5.0, False) for i in range(3)],
+     {}, RunStatus.COMPLETED),
+    ("collision", [(STRAIGHT, -0.015, 0.0, True)], {}, RunStatus.COLLISION),
+    ("collision goes on", [(STRAIGHT, -0.015 * (i + 1), 0.0, i == 2) for i in range(30)],
+     {"stop_on": ["stalled"]}, RunStatus.COLLISION),
+    ("stall", [(STRAIGHT, 0.0, 0.0, False)] * 30, {"stall_time": 1.0}, RunStatus.STALLED),
+    ("stall goes on", [(STRAIGHT, 0.0, 0.0, False)] * 30,
+     {"stall_time": 1.0, "stop_on": ["collision"]}, RunStatus.STALLED),
+    ("stall then collision", [(STRAIGHT, 0.0, 0.0, i == 20) for i in range(30)],
+     {"stall_time": 1.0, "stop_on": ["collision"]}, RunStatus.COLLISION),
+    ("collision then stall", [(STRAIGHT, 0.0, 0.0, i == 0) for i in range(30)],
+     {"stall_time": 1.0, "stop_on": ["stalled"]}, RunStatus.STALLED),
+    ("collision then jackknife", [(STRAIGHT, 0.0, 0.0, True), ((0.0, -1.7, -1.7), 0, 0, False)],
+     {"stop_on": []}, RunStatus.JACKKNIFE),
+    ("just enough progress", [(STRAIGHT, -0.0015 * (i + 1), 0.0, False) for i in range(30)],
+     {"stall_time": 1.0}, RunStatus.COMPLETED),
+    ("wraps", [(STRAIGHT, (-0.015 * (i + 1)) % (4 * math.pi), 0.0, False) for i in range(30)],
+     {"stall_time": 1.0}, RunStatus.COMPLETED),
+    ("backwards", [(STRAIGHT, 0.015 * (i + 1), 0.0, False) for i in range(30)],
+     {"stall_time": 1.0}, RunStatus.STALLED),
+], ids=lambda v: v if isinstance(v, str) else "")
+def test_the_batched_judge_agrees_with_the_judge_on_a_closed_path(case, instants, settings,
+                                                                   expected):
+    assert both(circle(**settings), instants, rows=3) == (expected, expected)
+
+
+@pytest.mark.parametrize("speed", [-0.15, 0.15])
+def test_the_batched_judge_completes_an_open_path_at_its_end_as_the_judge_does(speed):
+    sc = line(speed)
+    step = math.copysign(0.5, speed)
+    s0 = sc.initial.path_s
+    instants = [(STRAIGHT, s0 + step * (i + 1), 0.0, False) for i in range(8)]
+    assert both(sc, instants) == (RunStatus.COMPLETED, RunStatus.COMPLETED)
+    assert both(line(speed, stop_on=[]), [(*instants[0][:3], True), *instants[1:]]) == \
+        (RunStatus.COLLISION, RunStatus.COLLISION)
+
+
+def test_the_batched_judge_checks_only_the_rows_asked_and_resets_them():
+    sc = circle(stall_time=1.0)
+    batch = BatchJudge(sc, 40, 2)
+    batch.reset_rows(np.arange(2), np.zeros(2))
+    psi = np.zeros((1, 3))
+    for i in range(10):
+        code, _ = batch.check(np.array([0]), psi, np.array([-0.015 * (i + 1)]), np.zeros(1),
+                              np.zeros(1, bool))
+        assert code[0] == NONE
+    assert batch.k.tolist() == [10, 0]
+    assert batch.last_progress(np.arange(2)) == pytest.approx([0.15, 0.0])
+    code, status = batch.check(np.array([1]), psi, np.zeros(1), np.zeros(1), np.ones(1, bool))
+    assert CODES[code[0]] is RunStatus.COLLISION
+    batch.reset_rows(np.array([0]), np.array([1.0]))
+    assert batch.k.tolist() == [0, 1] and batch.last_progress(np.array([0]))[0] == 0.0
+    assert batch.s_last[0] == 1.0 and batch.first[0] == NONE
