@@ -1,6 +1,7 @@
 """Mutation testing of the numerical core with mutmut, over the fast tests.
 
-Usage: python scripts/mutation.py [--workers N] [--fresh] [--report] [--out DIR] [MUTANT ...]
+Usage: python scripts/mutation.py [--workers N] [--fresh] [--report] [--out DIR]
+                                  [--only MODULE ...] [MUTANT ...]
 
 mutmut makes one small change at a time (an operator, a constant, a
 comparison, a dropped argument) in the modules of TARGETS and runs the tests
@@ -15,8 +16,15 @@ mutmut imports the mutated copy of the package from its own work folder, so
 the package must import as one tree there. Here controllers/ and models/ are
 installed under ``marv_mujoco`` by a package-dir mapping, which mutmut cannot
 follow, so the script first lays the sources out as the installed package
-(DIR/marv_mujoco/{controllers,models}) and runs mutmut in that copy. The
-repository itself is never modified. Needs ``pip install -e '.[mutation]'``.
+(DIR/marv_mujoco/{controllers,models}), beside a copy of the rest of the
+repository (the tests read its docs and files), and runs mutmut in that copy.
+The repository itself is never modified. Needs ``pip install -e '.[mutation]'``.
+
+The tests are the fast tier, ``-m "not slow"`` over tests/ (the everyday
+command of docs/development.md), so a new test file takes part without a list
+to update. ``--only`` mutates the named modules alone, e.g. ``--only
+marv_mujoco/judge.py``, and scores them (the stats run still runs the whole
+fast tier once, to find which tests cover which function).
 """
 
 from __future__ import annotations
@@ -30,8 +38,8 @@ import re
 import shutil
 import subprocess
 import sys
-import tomllib
 from collections import Counter
+from fnmatch import fnmatch
 from pathlib import Path
 
 from mutation_equivalents import GENERIC, SPECIFIC
@@ -46,20 +54,24 @@ TARGETS = (
     "marv_mujoco/sensing.py",
     "marv_mujoco/sweep/results.py",
     "marv_mujoco/sweep/stats.py",
+    "marv_mujoco/judge.py",
+    "marv_mujoco/perception/detect.py",
+    "marv_mujoco/perception/obstacle_map.py",
+    "marv_mujoco/envs/reward.py",
+    "marv_mujoco/envs/batch_judge.py",
 )
-# The fast tests (each file under ~7 s) that exercise those modules in process.
-TESTS = (
-    "tests/test_chain.py", "tests/test_compensation.py", "tests/test_avoidance.py",
-    "tests/test_formation.py", "tests/test_gain_adjust.py", "tests/test_paths.py",
-    "tests/test_path_following_grid.py", "tests/test_properties_controllers.py",
-    "tests/test_limits.py", "tests/test_metrics.py", "tests/test_run_safety.py",
-    "tests/test_sensing.py", "tests/test_sweep_report.py", "tests/test_sweep_spec.py",
-    "tests/test_status.py", "tests/test_stack.py", "tests/test_sweep_stats.py",
-    "tests/test_sweep_results.py", "tests/test_chain_avoidance.py",
-)
-# Modules whose score must reach THRESHOLD.
-GATED = ("marv_mujoco/controllers/", "marv_mujoco/metrics.py")
+# The tests: the fast tier, chosen by its marker (tests/conftest.py marks every
+# full-scenario run slow).
+TESTS = ("-m", "not slow", "tests")
+# Modules whose score must reach THRESHOLD: those that decide a run's status or
+# a number that a user reads.
+GATED = ("marv_mujoco/controllers/", "marv_mujoco/metrics.py", "marv_mujoco/judge.py",
+         "marv_mujoco/perception/detect.py", "marv_mujoco/perception/obstacle_map.py",
+         "marv_mujoco/envs/reward.py", "marv_mujoco/envs/batch_judge.py")
 THRESHOLD = 0.90
+# Copied beside the package for the tests that read the repository's files.
+_LAYOUT = {"marv_mujoco": "marv_mujoco", "controllers": "marv_mujoco/controllers",
+           "models": "marv_mujoco/models"}
 
 # mutmut's exit codes per mutant (mutmut/stats.py). A timeout is a detection:
 # the mutant made the tests hang.
@@ -74,24 +86,43 @@ def _copy_tree(src: Path, dst: Path) -> None:
     shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
 
 
-def build_workspace(out: Path) -> None:
-    """Lay the sources out as the installed package, with the tests and a mutmut config."""
+def _tracked_top_level() -> list[str]:
+    """The repository's top-level files and folders that git tracks."""
+    names = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                           check=True).stdout.split()
+    # The package first: the layout then puts controllers/ and models/ inside it.
+    return sorted({n.split("/", 1)[0] for n in names}, key=lambda n: (n != "marv_mujoco", n))
+
+
+def build_workspace(out: Path, only: tuple[str, ...] = TARGETS) -> None:
+    """Lay the sources out as the installed package, with the repository and a mutmut config.
+
+    Args:
+        out: the work folder.
+        only: the globs of the modules to mutate (paths of the installed package).
+    """
     out.mkdir(parents=True, exist_ok=True)
-    pkg = out / "marv_mujoco"
-    _copy_tree(ROOT / "marv_mujoco", pkg)
-    _copy_tree(ROOT / "controllers", pkg / "controllers")
-    _copy_tree(ROOT / "models", pkg / "models")
-    _copy_tree(ROOT / "tests", out / "tests")
-    pytest_ini = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"]
-    lines = ["[tool.pytest.ini_options]"]
-    for key, value in pytest_ini["ini_options"].items():
-        lines.append(f"{key} = {json.dumps(value)}")
-    lines += ["", "[tool.mutmut]", 'source_paths = ["marv_mujoco"]',
-              f"only_mutate = {json.dumps(list(TARGETS))}",
+    extra = []
+    for name in _tracked_top_level():
+        src = ROOT / name
+        if name == "pyproject.toml" or not src.exists():
+            continue
+        if name in _LAYOUT:
+            _copy_tree(src, out / _LAYOUT[name])
+        if name != "marv_mujoco":
+            extra.append(name)
+            if src.is_dir():
+                _copy_tree(src, out / name)
+            else:
+                shutil.copy2(src, out / name)
+    config = ["", "[tool.mutmut]", 'source_paths = ["marv_mujoco"]',
+              f"only_mutate = {json.dumps(list(only))}",
+              f"also_copy = {json.dumps(extra)}",
               f"pytest_add_cli_args_test_selection = {json.dumps(list(TESTS))}",
               'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q"]',
               "use_git_change_detection = false", ""]
-    (out / "pyproject.toml").write_text("\n".join(lines))
+    text = (ROOT / "pyproject.toml").read_text()
+    (out / "pyproject.toml").write_text(text.rstrip("\n") + "\n" + "\n".join(config))
 
 
 def _mutmut(out: Path, *args: str, **kw) -> subprocess.CompletedProcess:
@@ -191,19 +222,24 @@ def main() -> int:
     ap.add_argument("--fresh", action="store_true", help="forget earlier results")
     ap.add_argument("--report", action="store_true",
                     help="only report the results already in the work folder")
+    ap.add_argument("--only", nargs="+", metavar="MODULE", default=None,
+                    help="mutate and score only these modules (paths or globs of the installed "
+                         "package, e.g. marv_mujoco/judge.py)")
     ap.add_argument("mutants", nargs="*",
                     help="only these mutants (globs such as 'marv_mujoco.metrics*')")
     args = ap.parse_args()
+    only = tuple(args.only or TARGETS)
     if args.fresh and args.out.exists():
         shutil.rmtree(args.out)
     if not args.report:
-        build_workspace(args.out)
+        build_workspace(args.out, only)
         run = _mutmut(args.out, "run", "--max-children", str(args.workers), *args.mutants)
         if run.returncode != 0:
             print(f"mutmut run failed (exit {run.returncode})", file=sys.stderr)
             return 2
-    per = results(args.out)
-    raw = survivors(args.out)
+    per = {m: c for m, c in results(args.out).items() if any(fnmatch(m, g) for g in only)}
+    raw = [(n, d) for n, d in survivors(args.out)
+           if any(fnmatch(n.rsplit(".", 1)[0].replace(".", "/") + ".py", g) for g in only)]
     found = classify(raw)
     for name, _diff, why in found:
         if why is not None:
@@ -226,11 +262,11 @@ def main() -> int:
     gated = sum((c for m, c in per.items() if m.startswith(GATED)), Counter())
     low = [m for m, c in per.items() if m.startswith(GATED) and score(c) < THRESHOLD]
     ok = score(gated) >= THRESHOLD and not low
-    print(f"controllers/ and metrics.py: {100 * score(gated):.1f}% "
+    print(f"gated modules: {100 * score(gated):.1f}% "
           f"({'meets' if ok else 'below'} {100 * THRESHOLD:.0f}% in every module)"
           + (f"; below in {', '.join(low)}" if low else ""))
     print(f"open survivors: {len(open_)}")
-    if not args.mutants:
+    if not args.mutants and args.only is None:
         for p in unused_rules(raw):
             print(f"rule matching no survivor (delete it if the run was complete): {p}")
     return 0 if ok and not open_ else 1
