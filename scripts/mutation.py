@@ -1,7 +1,7 @@
 """Mutation testing of the numerical core with mutmut, over the fast tests.
 
 Usage: python scripts/mutation.py [--workers N] [--fresh] [--report] [--out DIR]
-                                  [--only MODULE ...] [MUTANT ...]
+                                  [--only MODULE ...] [--tests PATH ...] [MUTANT ...]
 
 mutmut makes one small change at a time (an operator, a constant, a
 comparison, a dropped argument) in the modules of TARGETS and runs the tests
@@ -24,7 +24,9 @@ The tests are the fast tier, ``-m "not slow"`` over tests/ (the everyday
 command of docs/development.md), so a new test file takes part without a list
 to update. ``--only`` mutates the named modules alone, e.g. ``--only
 marv_mujoco/judge.py``, and scores them (the stats run still runs the whole
-fast tier once, to find which tests cover which function).
+fast tier once, to find which tests cover which function). ``--tests`` runs
+only the named test files instead, for a quick look while writing tests: any
+mutant they kill the fast tier kills too, so the score is a lower bound.
 """
 
 from __future__ import annotations
@@ -94,12 +96,14 @@ def _tracked_top_level() -> list[str]:
     return sorted({n.split("/", 1)[0] for n in names}, key=lambda n: (n != "marv_mujoco", n))
 
 
-def build_workspace(out: Path, only: tuple[str, ...] = TARGETS) -> None:
+def build_workspace(out: Path, only: tuple[str, ...] = TARGETS,
+                    tests: tuple[str, ...] = TESTS) -> None:
     """Lay the sources out as the installed package, with the repository and a mutmut config.
 
     Args:
         out: the work folder.
         only: the globs of the modules to mutate (paths of the installed package).
+        tests: pytest's arguments that select the tests.
     """
     out.mkdir(parents=True, exist_ok=True)
     extra = []
@@ -118,7 +122,7 @@ def build_workspace(out: Path, only: tuple[str, ...] = TARGETS) -> None:
     config = ["", "[tool.mutmut]", 'source_paths = ["marv_mujoco"]',
               f"only_mutate = {json.dumps(list(only))}",
               f"also_copy = {json.dumps(extra)}",
-              f"pytest_add_cli_args_test_selection = {json.dumps(list(TESTS))}",
+              f"pytest_add_cli_args_test_selection = {json.dumps(list(tests))}",
               'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q"]',
               "use_git_change_detection = false", ""]
     text = (ROOT / "pyproject.toml").read_text()
@@ -225,6 +229,9 @@ def main() -> int:
     ap.add_argument("--only", nargs="+", metavar="MODULE", default=None,
                     help="mutate and score only these modules (paths or globs of the installed "
                          "package, e.g. marv_mujoco/judge.py)")
+    ap.add_argument("--tests", nargs="+", metavar="PATH", default=None,
+                    help="run only these test files (default: the fast tier); the score is "
+                         "then a lower bound")
     ap.add_argument("mutants", nargs="*",
                     help="only these mutants (globs such as 'marv_mujoco.metrics*')")
     args = ap.parse_args()
@@ -232,7 +239,7 @@ def main() -> int:
     if args.fresh and args.out.exists():
         shutil.rmtree(args.out)
     if not args.report:
-        build_workspace(args.out, only)
+        build_workspace(args.out, only, ("-m", "not slow", *args.tests) if args.tests else TESTS)
         run = _mutmut(args.out, "run", "--max-children", str(args.workers), *args.mutants)
         if run.returncode != 0:
             print(f"mutmut run failed (exit {run.returncode})", file=sys.stderr)
