@@ -159,4 +159,26 @@ SPECIFIC = (
     # sweep/results.py
     (r"x__metric_order__[\s\S]*\+.*else \([2-9]\d*, p\)",
      "words rank after numbers with any rank above 0"),
+    # judge.py and envs/batch_judge.py
+    (r"(xǁJudgeǁ_advance|xǁBatchJudgeǁcheck)__[\s\S]*\n-.*\+ 0\.5 \* length\) % length.*\n"
+     r"\+.*(- 0\.5|\+ 1\.5) \* length\)",
+     "wrapping to [-L/2, L/2): adding -L/2 or 3L/2 instead of L/2 is the same modulo L"),
+    (r"(xǁJudgeǁ_advance|xǁBatchJudgeǁcheck)__[\s\S]*\n-.*\* math\.copysign.*\n"
+     r"\+.*/ math\.copysign",
+     "multiplying or dividing by +-1 is the same"),
+    (r"(xǁJudgeǁ|xǁBatchJudgeǁ)__init____[\s\S]*\+.*self\.progress = np\.zeros\("
+     r"(\(rows, )?steps \+ 2",
+     "one more entry than the steps + 1 checks of a run: it is never written or read"),
+    (r"xǁBatchJudgeǁreset_rows__[\s\S]*\+\s+self\.progress\[rows\] = (None|1\.0)$",
+     "a reset row's k is 0, so each entry of its progress is written before it is read "
+     "(last_progress reads none at k = 0)"),
+    (r"xǁBatchJudgeǁlast_progress__[\s\S]*\+.*np\.where\(k >= 0,",
+     "at k = 0 the entry read, progress[row, 0], is 0 (a fresh or reset row), as is the "
+     "default"),
+    (r"xǁJudgeǁ_advance__[\s\S]*\+.*if \(self\.k\) or True else",
+     "at k = 0 progress[-1], the last entry, is still 0: the run's last check writes it"),
+    (r"(xǁJudgeǁ_at_end|xǁBatchJudgeǁ_at_end)__[\s\S]*\+.*if self\.speed >= 0 else",
+     "control.path_speed is never 0: the scenario refuses it"),
+    (r"xǁJudgeǁ_element__[\s\S]*\+.*if end >= 0 else",
+     "maneuver.direction returns +1 or -1, never 0"),
 )

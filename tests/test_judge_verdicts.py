@@ -327,15 +327,19 @@ def both(sc, instants, rows=1):
         code, status = batch.check(r, np.tile(psi, (rows, 1)), np.full(rows, s),
                                    np.full(rows, err), np.full(rows, contact))
         assert (code == code[0]).all() and (status == status[0]).all()
+        first = judge.first.status if judge.first is not None else None
+        assert [CODES[c] if c != NONE else None for c in batch.first] == [first] * rows
         if v is not None:
             single = v.status
         if code[0] != NONE:
+            assert status[0] != NONE
             batched = CODES[status[0]]
         if v is not None or code[0] != NONE:
             break
     else:
         single, batched = judge.final("ran")[0], CODES[batch.final(r)[0]]
     np.testing.assert_allclose(batch.progress[0, :judge.k], judge.progress[:judge.k])
+    assert batch.window == judge.window
     return single, batched
 
 
@@ -402,3 +406,89 @@ def test_the_batched_judge_checks_only_the_rows_asked_and_resets_them():
     batch.reset_rows(np.array([0]), np.array([1.0]))
     assert batch.k.tolist() == [0, 1] and batch.last_progress(np.array([0]))[0] == 0.0
     assert batch.s_last[0] == 1.0 and batch.first[0] == NONE
+
+
+def jump(n, at, by):
+    """n instants standing at s = 0, but for one step of `by` (in the direction of V_e) at `at`."""
+    return [(STRAIGHT, -by if i >= at else 0.0, 0.0, False) for i in range(n)]
+
+
+EXACT = {"stall_time": 2.0, "stall_fraction": 0.5}  # with V_e = -0.125 m/s: need 0.125 m
+
+
+def exact_circle(**settings):
+    sc = circle(**EXACT, **settings)
+    return scn.with_settings(sc, {"control.path_speed": -0.125}, "test")
+
+
+def test_the_stall_distance_is_the_fraction_of_v_e_over_the_stall_time():
+    # 20 periods; need 0.5 * 0.125 m/s * 2 s = 0.125 m, exactly.
+    judge = Judge(exact_circle(), 100)
+    assert judge.window == 20
+    verdicts = [judge.check(state(), s, 0.0, STILL, ()) for _p, s, _e, _c in jump(22, 1, 0.125)]
+    assert verdicts[:21] == [None] * 21  # 0.125 m in the window that holds the step
+    assert verdicts[21].status is RunStatus.STALLED and "less than 0.12 m" in verdicts[21].reason
+    # Half the distance is a stall as soon as the window is full.
+    judge = Judge(exact_circle(), 100)
+    verdicts = [judge.check(state(), s, 0.0, STILL, ()) for _p, s, _e, _c in jump(22, 1, 0.0625)]
+    assert verdicts[:20] == [None] * 20 and verdicts[20].status is RunStatus.STALLED
+
+
+@pytest.mark.parametrize("by, stalls_at", [(0.125, 21), (0.0625, 20)])
+def test_the_batched_judge_has_the_same_stall_distance(by, stalls_at):
+    sc = exact_circle()
+    assert both(sc, jump(30, 1, by), rows=2) == (RunStatus.STALLED, RunStatus.STALLED)
+    batch = BatchJudge(sc, 30, 1)
+    batch.reset_rows(np.arange(1), np.zeros(1))
+    codes = [batch.check(np.arange(1), np.zeros((1, 3)), np.array([s]), np.zeros(1),
+                         np.zeros(1, bool))[0][0] for _p, s, _e, _c in jump(stalls_at + 1, 1, by)]
+    assert codes[:stalls_at] == [NONE] * stalls_at and CODES[codes[-1]] is RunStatus.STALLED
+
+
+def test_the_goal_distance_counts_both_coordinates():
+    sc = line()
+    px, py = chain.poi_of(0.0, 0.0, np.zeros(3), sc.controller.geometry)
+    sc = line(goal=[px, py + 0.2], goal_heading_deg=0.0)
+    pos, _ = goal_error(state(), sc.controller.geometry, sc.run)
+    assert pos == pytest.approx(0.2)
+    assert Judge(sc, 10).check(state(), 0.0, 0.0, STILL, ()).status is RunStatus.MISSED_GOAL
+
+
+def test_the_end_of_a_path_is_within_the_end_tolerance_inclusive():
+    from marv_mujoco.controllers.paths import END_TOLERANCE
+
+    sc = line()  # reversing: the end is s = 0
+    v = Judge(sc, 10).check(state(), END_TOLERANCE, 0.0, STILL, ())
+    assert v is not None and v.status is RunStatus.COMPLETED
+    assert Judge(sc, 10).check(state(), 2 * END_TOLERANCE, 0.0, STILL, ()) is None
+    batch = BatchJudge(sc, 10, 2)
+    batch.reset_rows(np.arange(2), np.full(2, 4.0))
+    code, status = batch.check(np.arange(2), np.zeros((2, 3)),
+                               np.array([END_TOLERANCE, 2 * END_TOLERANCE]), np.zeros(2),
+                               np.zeros(2, bool))
+    assert code.tolist() == [CODES.index(RunStatus.COMPLETED), NONE]
+    assert status.tolist() == code.tolist()
+
+
+def test_the_element_that_ends_a_manoeuvre_is_its_last_legs():
+    # parking: V_e > 0 (its first leg drives forward) but the last leg reverses.
+    sc = scn.with_settings(scn.load("parking"), {"run.goal": [], "run.backend": "kinematic"},
+                           "test")
+    assert sc.controller.path_speed > 0
+    v = Judge(sc, 10).check(state(3.0), sc.path_geometry.length, 0.0, STILL, ())
+    assert v.status is RunStatus.COMPLETED
+    assert v.reason == "the PoI reached the end of the path at t = 3.0 s"
+
+
+def test_the_batched_judge_judges_each_row_on_its_own():
+    sc = circle(jackknife_limit_deg=90.0, stop_on=[])
+    batch = BatchJudge(sc, 10, 3)  # fresh, without reset_rows: every row at s = 0
+    psi = np.array([[0.0, -1.6, -1.6], [0.0, -math.pi / 2, -math.pi / 2], [0.0, 0.3, 0.3]])
+    code, status = batch.check(np.arange(3), psi, np.full(3, -0.015), np.zeros(3),
+                               np.array([False, False, True]))
+    assert [CODES[c] if c != NONE else None for c in code] == [RunStatus.JACKKNIFE, None, None]
+    assert status.tolist() == code.tolist()
+    assert [CODES[c] if c != NONE else None for c in batch.first] == \
+        [None, None, RunStatus.COLLISION]
+    assert [CODES[c] for c in batch.final(np.arange(1, 3))] == \
+        [RunStatus.COMPLETED, RunStatus.COLLISION]
