@@ -11,6 +11,8 @@ import tomli_w
 
 from marv_mujoco import scenario as scn
 
+from .conftest import slow_fixture
+
 SCHEMA = {
     "t": ("T",), "tractor_pose": ("T", 3), "trailer_poses": ("T", "N", 3), "poi": ("T", 3),
     "gamma": ("T", "N"), "uav_pos": ("T", 3), "uav_yaw": ("T",), "q": ("T", 6),
@@ -30,6 +32,7 @@ def run_cli(*args, cwd=None, backend="kinematic"):
 
 
 @pytest.fixture(scope="module")
+@slow_fixture
 def paper_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
     r = run_cli("--out", str(out))
@@ -76,6 +79,7 @@ def test_avoidance_ablation_collides_and_says_so(tmp_path):
     assert 5.0 < z["t"][-1] < 30.0  # it stopped at the first contact (run.stop_on)
 
 
+@pytest.mark.slow
 def test_a_collision_that_does_not_stop_the_run_still_fails_it(tmp_path):
     doc = tomllib.loads(scn.scenario_path("paper-circle").read_text())
     doc["run"]["stop_on"] = []
@@ -90,6 +94,7 @@ def test_a_collision_that_does_not_stop_the_run_still_fails_it(tmp_path):
     assert np.load(tmp_path / "o" / "trajectory.npz")["t"][-1] == pytest.approx(110.0)
 
 
+@pytest.mark.slow
 def test_gain_adjustment_ablation_keeps_nominal_gains(tmp_path):
     r = run_cli("--no-gain-adjustment", "--no-plots", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr
@@ -154,6 +159,7 @@ def test_duration_goes_through_the_scenario_validation(value, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_elements_flag_switches_the_chain_task(tmp_path):
     """inside-corner: --elements poi is the paper's law, which lets a trailer hit the pillar."""
     args = ("inside-corner", "--backend", "kinematic", "--no-plots", "--quiet")
