@@ -145,3 +145,23 @@ def test_the_fused_variance_and_gain_are_the_kalman_filters():
     assert f.var == pytest.approx(4e-4 * 1e-4 / 5e-4)
     assert (f.hits, f.looks, f.misses) == (2, 2, 0)
     assert math.isclose(f.sigma, math.sqrt(f.var))
+
+
+def test_a_new_map_has_no_obstacles():
+    assert ObstacleMap(PerceptionSpec()).obstacles() == ()
+
+
+def test_a_pair_skipped_for_a_taken_track_does_not_end_the_association():
+    m = ObstacleMap(PerceptionSpec(gate=0.5, confirm_after=10))
+    m.update((det(0.0, 0.0), det(-0.3, 0.0)), 0.0, always)
+    # (0, 0) takes the first track; (-0.1, 0) is nearer to it than to the second
+    # (-0.3, 0), which it then takes.
+    m.update((det(0.0, 0.0), det(-0.1, 0.0)), 0.2, always)
+    assert [t.hits for t in m.tracks] == [2, 2]
+
+
+def test_in_view_is_asked_about_the_tracks_own_position():
+    m = ObstacleMap(PerceptionSpec(confirm_after=10, forget_after=5))
+    m.update((det(3.0, 1.0), det(3.0, -1.0)), 0.0, always)
+    m.update((), 0.2, lambda x, y: x == 3.0 and y > 0)
+    assert [(t.y, t.misses) for t in m.tracks] == [(1.0, 1), (-1.0, 0)]
