@@ -367,6 +367,8 @@ STRAIGHT = (0.0, 0.0, 0.0)
      {"stall_time": 1.0, "stop_on": ["stalled"]}, RunStatus.STALLED),
     ("collision then jackknife", [(STRAIGHT, 0.0, 0.0, True), ((0.0, -1.7, -1.7), 0, 0, False)],
      {"stop_on": []}, RunStatus.JACKKNIFE),
+    ("a one-period window", [(STRAIGHT, 0.0, 0.0, False)] * 3, {"stall_time": 0.04},
+     RunStatus.STALLED),
     ("just enough progress", [(STRAIGHT, -0.0015 * (i + 1), 0.0, False) for i in range(30)],
      {"stall_time": 1.0}, RunStatus.COMPLETED),
     ("wraps", [(STRAIGHT, (-0.015 * (i + 1)) % (4 * math.pi), 0.0, False) for i in range(30)],
