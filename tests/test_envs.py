@@ -49,6 +49,7 @@ def _episode(env, policy, seed=0):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("mode", envs.ACTION_MODES)
+@pytest.mark.slow
 def test_gymnasium_env_checker_passes(backend, mode):
     with warnings.catch_warnings():
         # Its advice on unbounded observations and unnormalised actions is not a failure.

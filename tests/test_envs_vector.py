@@ -84,6 +84,7 @@ VARIANTS = {
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
+@pytest.mark.slow
 def test_every_row_equals_a_single_env_with_its_seed_across_autoresets(variant):
     settings, randomised, scripted, must = VARIANTS[variant]
     sc = with_settings(load("paper-circle"), settings, "test") if settings else load("paper-circle")

@@ -33,6 +33,7 @@ def _assert_same_log(a: dict, b: dict) -> None:
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "mujoco"])
+@pytest.mark.slow
 def test_mocap_noise_and_one_period_delay_degrade_gracefully(backend, request):
     clean_sc, clean = request.getfixturevalue(
         "paper_run" if backend == "kinematic" else "paper_run_mujoco")
@@ -52,6 +53,7 @@ def test_mocap_noise_and_one_period_delay_degrade_gracefully(backend, request):
     assert clearance.min() > 0.3
 
 
+@pytest.mark.slow
 def test_faults_on_with_a_fixed_seed_are_bit_identical_kinematic():
     sc = _scenario("kinematic", seed=3, **EVERYTHING)
     a, b = simulate(sc).log.arrays(), simulate(sc).log.arrays()
@@ -61,6 +63,7 @@ def test_faults_on_with_a_fixed_seed_are_bit_identical_kinematic():
     assert not np.array_equal(a["obstacles_believed"], other["obstacles_believed"])
 
 
+@pytest.mark.slow
 def test_faults_on_with_a_fixed_seed_are_bit_identical_mujoco():
     # Every fault at once, the whole 110 s: on the 0.1-friction patch the wheels spin and
     # the MARV stalls (it advances 0.06 m in 20 s), which the run reports and goes past.

@@ -10,13 +10,17 @@ import pytest
 from marv_mujoco.controllers.params import BebopModel, PioneerModel
 from marv_mujoco.identify import IdentResult, identify_bebop, identify_pioneer, main_identify
 
+from .conftest import slow_fixture
+
 
 @pytest.fixture(scope="module", params=[0, 1], ids=lambda s: f"seed{s}")
+@slow_fixture
 def pioneer(request):
     return identify_pioneer(request.param)
 
 
 @pytest.fixture(scope="module", params=[0, 1], ids=lambda s: f"seed{s}")
+@slow_fixture
 def bebop(request):
     return identify_bebop(request.param)
 

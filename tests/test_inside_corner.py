@@ -16,6 +16,8 @@ from marv_mujoco.controllers import chain
 from marv_mujoco.models import robots
 from marv_mujoco.status import RunStatus
 
+from .conftest import slow_fixture
+
 
 def run(backend, elements):
     sc = scn.with_settings(scn.load("inside-corner"),
@@ -31,6 +33,7 @@ def run_once(backend, elements):
 
 
 @pytest.fixture(scope="module", params=["kinematic", "mujoco"])
+@slow_fixture
 def runs(request):
     return {e: run_once(request.param, e) for e in ("poi", "all")}
 

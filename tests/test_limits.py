@@ -95,6 +95,7 @@ def test_limits_are_off_by_default_and_leave_the_paper_run_alone(paper_run):
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "mujoco"])
+@pytest.mark.slow
 def test_limits_in_closed_loop_are_logged_and_summarised(backend):
     # A tight Bebop cap so that both robots saturate somewhere in the lap.
     limits = {"enabled": True, "uav_command": [0.2, 0.2, 1.0, 1.0]}

@@ -135,6 +135,7 @@ def fail_replacing(monkeypatch, name: str) -> None:
 @pytest.mark.parametrize("where", ["write", "replace"])
 @pytest.mark.parametrize("name", ["summary.json", "scenario.toml", "trajectory.npz",
                                   "model.xml", "fig3a_xy.png"])
+@pytest.mark.slow
 def test_a_run_output_that_cannot_be_written_keeps_the_earlier_one(tmp_path, monkeypatch,
                                                                     capsys, name, where):
     out = tmp_path / "o"
@@ -165,6 +166,7 @@ def test_a_run_output_that_cannot_be_written_keeps_the_earlier_one(tmp_path, mon
 
 
 @pytest.mark.parametrize("name", ["comparison.json", "comparison.md", "compare_xy.png"])
+@pytest.mark.slow
 def test_comparison_files_that_cannot_be_written_keep_the_earlier_ones(tmp_path, monkeypatch,
                                                                        capsys, name):
     out = tmp_path / "c"
@@ -239,6 +241,7 @@ def test_a_video_onto_a_folder_or_another_format_is_refused(tmp_path, video):
 
 # --- export-model: no overwrite without --force, regular files only --------------------
 
+@pytest.mark.slow
 def test_export_model_refuses_an_existing_file_without_force(tmp_path):
     target = tmp_path / "scene.xml"
     target.write_text("mine")
@@ -249,6 +252,7 @@ def test_export_model_refuses_an_existing_file_without_force(tmp_path):
 
 
 @pytest.mark.parametrize("target", ["/dev/full", "/dev/null", "folder"])
+@pytest.mark.slow
 def test_export_model_never_writes_onto_a_non_regular_file(tmp_path, target):
     path = tmp_path if target == "folder" else Path(target)
     if not path.exists():
@@ -261,6 +265,7 @@ def test_export_model_never_writes_onto_a_non_regular_file(tmp_path, target):
 
 # --- one writer per folder ----------------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_second_run_into_a_busy_folder_exits_2_at_once(tmp_path):
     out = tmp_path / "o"
     first = subprocess.Popen([PY, "-m", "marv_mujoco.cli", "run", "--backend", "mujoco",
@@ -328,6 +333,7 @@ def _wait_for_progress(proc, percent: int, timeout=120.0) -> bytes:
     return seen
 
 
+@pytest.mark.slow
 def test_sigterm_keeps_the_log_and_exits_143(tmp_path):
     out = tmp_path / "o"
     p = subprocess.Popen([PY, "-m", "marv_mujoco.cli", "run", "--backend", "mujoco",
@@ -359,6 +365,7 @@ def _children_of(pid: int) -> list[int]:
 
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find the workers")
+@pytest.mark.slow
 def test_sigterm_stops_a_pool_sweep_and_its_workers(tmp_path):
     sweep = _sweep(tmp_path, "term", [1.3, 1.4, 1.5, 1.6, 1.7, 1.8])
     sweep.write_text(sweep.read_text().replace('"run.duration" = 1.0', '"run.duration" = 60.0'))

@@ -7,10 +7,13 @@ from pathlib import Path
 
 import pytest
 
+from .conftest import slow_fixture
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
+@slow_fixture
 def installed(tmp_path_factory) -> Path:
     """A non-editable install of a clean copy of the tree (build leftovers would hide gaps)."""
     tmp = tmp_path_factory.mktemp("pkg")

@@ -157,6 +157,7 @@ def test_a_camera_that_is_off_gives_no_obstacles_either():
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.slow
 def test_perception_runs_with_faults_are_bit_identical(backend):
     sc = _short(on_backend(scn.load("paper-circle-perceived"), backend), 20.0)
     sc = _with(sc, pixel_noise=12.0, drop_rate=0.3)
@@ -169,6 +170,7 @@ def test_perception_runs_with_faults_are_bit_identical(backend):
     assert a["frame_dropped"].any() and a["detections"][~np.isnan(a["detections"])].size
 
 
+@pytest.mark.slow
 def test_a_camera_pose_error_moves_the_map_by_as_much():
     # A measured UAV 4 cm off in x and y places everything 4 cm off in x and y (the
     # shared 4 cm in z changes the scale by 4 / 91, a few mm at the obstacles).
@@ -243,6 +245,7 @@ def _without_gl_choice():
     return {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
 
 
+@pytest.mark.slow
 def test_the_cli_switches_to_perceived_obstacles(tmp_path):
     # No MUJOCO_GL in the environment: the CLI chooses the off-screen backend itself.
     out = tmp_path / "o"
@@ -306,6 +309,7 @@ def test_the_environments_refuse_perceived_obstacles_rather_than_use_the_oracle(
         MarvFormationEnv("paper-circle-perceived")
 
 
+@pytest.mark.slow
 def test_compare_runs_a_perceived_scenario_on_both_backends(tmp_path):
     out = tmp_path / "c"
     r = subprocess.run([sys.executable, "-m", "marv_mujoco.cli", "compare",
@@ -317,6 +321,7 @@ def test_compare_runs_a_perceived_scenario_on_both_backends(tmp_path):
         assert s["perception"]["frames"] == 51
 
 
+@pytest.mark.slow
 def test_the_box_filter_keeps_the_detector_working_through_pixel_noise():
     sc = _short(on_backend(scn.load("paper-circle-perceived"), "kinematic"), 40.0)
     # Noise of 32 levels (std, each channel): filtered, the obstacle is found and passed.

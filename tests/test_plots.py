@@ -95,6 +95,7 @@ TWO_OBSTACLES = np.array([[0.0, -2.0, 0.15], [-2.0, 0.0, 0.1]])
 
 @pytest.mark.parametrize(("n", "obstacles"), [
     (1, np.zeros((0, 3))), (2, TWO_OBSTACLES), (3, np.zeros((0, 3))), (5, TWO_OBSTACLES)])
+@pytest.mark.slow
 def test_write_figures(tmp_path, n, obstacles):
     log = synthetic_log(n, obstacles)
     paths = write_figures(log, tmp_path, path_xy=circle(), geometry=geometry(n),
@@ -103,6 +104,7 @@ def test_write_figures(tmp_path, n, obstacles):
 
 
 @pytest.mark.parametrize("rows", [1, 2, 15])
+@pytest.mark.slow
 def test_truncated_log(tmp_path, rows):
     full = synthetic_log(2, TWO_OBSTACLES)
     log = {k: (v if k == "obstacles" else v[:rows]) for k, v in full.items()}
@@ -121,6 +123,7 @@ def test_avoidance_shading_to_end(tmp_path):
     check_pngs(paths, tmp_path)
 
 
+@pytest.mark.slow
 def test_with_marv_geometry(tmp_path):
     params = pytest.importorskip("marv_mujoco.controllers.params")
     geom = params.MarvGeometry()

@@ -129,6 +129,7 @@ def all_finite(*values):
 
 @PROPERTY
 @given(setups())
+@pytest.mark.slow
 def test_step_outputs_are_finite_and_every_saturation_holds(setup):
     state, memory, cfg = setup
     P = cfg.params

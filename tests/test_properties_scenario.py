@@ -350,6 +350,7 @@ def with_(where, value, doc=PAPER):
 @example(with_(("run", "duration"), 110000.0))  # 1.1e6 rows preallocated (660 MB)
 @example(with_(("potential", "a_obs"), 3e-301))  # parsed; eq. (20) overflowed in step()
 @example(with_(("run", "name"), "a\nb"))  # resolved copy was not valid TOML
+@pytest.mark.slow
 def test_parse_of_a_mutated_paper_document(doc):
     check_parse(doc)
 
@@ -381,6 +382,7 @@ def test_parse_of_a_random_document(doc):
 @FUZZ
 @given(st.one_of(mutated_paper(flat_values).map(toml_text),
                  st.dictionaries(keys, flat_values, max_size=5).map(toml_text)))
+@pytest.mark.slow
 def test_load_of_generated_toml(tmp_path_factory, text):
     check_load(tmp_path_factory.mktemp("fuzz"), text)
 
@@ -389,6 +391,7 @@ def test_load_of_generated_toml(tmp_path_factory, text):
 @given(st.one_of(mutated_text(), st.text(max_size=200), st.binary(max_size=100)))
 @example("[run]\nx = " + "[" * 3000 + "]" * 3000)  # RecursionError out of tomllib
 @example(PAPER_TEXT.replace("radius = 2.0", "radius = " + "9" * 400))  # OverflowError
+@pytest.mark.slow
 def test_load_of_mutated_and_random_text(tmp_path_factory, text):
     check_load(tmp_path_factory.mktemp("fuzz"), text)
 

@@ -51,6 +51,7 @@ def test_the_kinematic_contact_is_the_hull_reaching_the_obstacle():
     assert gap(-1) < 0.0 < gap(-2)  # the last row is the first one touching
 
 
+@pytest.mark.slow
 def test_a_run_stuck_against_an_obstacle_stalls():
     """Contacts that do not stop the run (stop_on) leave the MARV pushing: it stalls.
 
@@ -65,6 +66,7 @@ def test_a_run_stuck_against_an_obstacle_stalls():
     assert s["collisions"] >= 1 and res.log.arrays()["t"][-1] < sc.run.duration
 
 
+@pytest.mark.slow
 def test_stall_detection_counts_progress_over_the_window():
     """The paper run advances >= 1.4 m in every 20 s; demanding more than that stalls it."""
     assert simulate(paper(**{"run.backend": "kinematic"})).status is RunStatus.COMPLETED

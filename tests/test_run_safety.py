@@ -97,6 +97,7 @@ def test_write_run_crash_in_trajectory_keeps_old_run_and_no_summary(short_run, t
     assert leftovers(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_interrupt_while_plotting_writes_an_interrupted_summary(short_run, tmp_path,
                                                                monkeypatch):
     sc, result = short_run
@@ -117,6 +118,7 @@ def test_interrupt_while_plotting_writes_an_interrupted_summary(short_run, tmp_p
     assert leftovers(tmp_path) == []
 
 
+@pytest.mark.slow
 def test_every_output_of_a_run_is_complete(short_run, tmp_path):
     sc, result = short_run
     outputs.write_run(result, sc, tmp_path, plots=True)
@@ -155,6 +157,7 @@ def test_log_arrays_drop_a_backend_row_logged_ahead_of_an_interrupt(short_run):
 
 # --- no silent overwrite -------------------------------------------------------------
 
+@pytest.mark.slow
 def test_run_refuses_a_non_empty_folder_without_force(tmp_path):
     out = tmp_path / "o"
     args = ("run", "--backend", "kinematic", "--duration", "1", "--no-plots", "--quiet",
@@ -187,6 +190,7 @@ def test_force_replaces_a_mujoco_runs_model_with_a_kinematic_run(tmp_path):
     assert not (tmp_path / "model.xml").exists()  # not this run's
 
 
+@pytest.mark.slow
 def test_compare_refuses_a_non_empty_folder_without_force(tmp_path):
     (tmp_path / "comparison.json").write_text("{}")
     r = cli("compare", "--duration", "1", "--out", str(tmp_path))
@@ -216,6 +220,7 @@ def test_run_refuses_an_explicit_existing_video_without_force(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_compare_interrupted_keeps_that_run_and_writes_no_comparison(tmp_path, monkeypatch,
                                                                    capsys):
     from marv_mujoco import cli, compare
@@ -237,6 +242,7 @@ def test_compare_interrupted_keeps_that_run_and_writes_no_comparison(tmp_path, m
 
 # --- Ctrl-C --------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_sigint_keeps_the_log_and_exits_130(tmp_path):
     """A real Ctrl-C (SIGINT) in the middle of a MuJoCo run."""
     out = tmp_path / "run"

@@ -13,6 +13,8 @@ import pytest
 from marv_mujoco.metrics import TIMING_KEYS
 from marv_mujoco.sweep import load, run_sweep
 
+from .conftest import slow_fixture
+
 
 def read_csv(path):
     with open(path, newline="") as f:
@@ -63,6 +65,7 @@ def tiny_spec(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
+@slow_fixture
 def serial_csv(tiny_spec, tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
     res = run_sweep(tiny_spec, out, engine="local", workers=1, report=False)
@@ -90,11 +93,13 @@ def test_process_pool_gives_the_same_results_csv(tiny_spec, serial_csv, tmp_path
     assert csv_without_timing(tmp_path / "results.csv") == serial_csv
 
 
+@pytest.mark.slow
 def test_same_sweep_twice_gives_the_same_results_csv(tiny_spec, serial_csv, tmp_path):
     run_sweep(tiny_spec, tmp_path, engine="local", workers=1, report=False)
     assert csv_without_timing(tmp_path / "results.csv") == serial_csv
 
 
+@pytest.mark.slow
 def test_ray_engine_on_a_local_cluster_gives_the_same_results_csv(tiny_spec, serial_csv, tmp_path):
     pytest.importorskip("ray", reason="the [ray] extra is part of [test]")
     res = run_sweep(tiny_spec, tmp_path, engine="ray", workers=2, report=False)
@@ -102,6 +107,7 @@ def test_ray_engine_on_a_local_cluster_gives_the_same_results_csv(tiny_spec, ser
     assert csv_without_timing(tmp_path / "results.csv") == serial_csv
 
 
+@pytest.mark.slow
 def test_ray_engine_joins_an_existing_cluster(tiny_spec, serial_csv, tmp_path):
     pytest.importorskip("ray", reason="the [ray] extra is part of [test]")
     import socket
@@ -136,6 +142,7 @@ def test_ray_engine_joins_an_existing_cluster(tiny_spec, serial_csv, tmp_path):
     assert csv_without_timing(tmp_path / "own" / "results.csv") == serial_csv
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_and_runs_only_the_missing_runs(tmp_path):
     sweep = tmp_path / "resume.toml"
     sweep.write_text(textwrap.dedent("""
@@ -224,6 +231,7 @@ def test_invalid_combination_is_recorded_not_run(tmp_path):
 
 
 @pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.slow
 def test_ctrl_c_keeps_finished_runs_and_exits_130(tmp_path, workers):
     sweep = tmp_path / "int.toml"
     sweep.write_text(textwrap.dedent("""
@@ -251,6 +259,7 @@ def test_ctrl_c_keeps_finished_runs_and_exits_130(tmp_path, workers):
     assert res.skipped == finished and res.executed == 12 - finished
 
 
+@pytest.mark.slow
 def test_keep_outputs_writes_each_run_and_matches_its_row(tmp_path):
     import json as _json
 

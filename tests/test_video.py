@@ -24,6 +24,8 @@ from marv_mujoco.video.poses import frame_times, interpolate
 from marv_mujoco.video.renderer import FrameRenderer, View
 from marv_mujoco.video.writer import iter_frames, scene_for, write_video
 
+from .conftest import slow_fixture
+
 
 def short(duration, backend="mujoco"):
     sc = scn.load("paper-circle")
@@ -32,6 +34,7 @@ def short(duration, backend="mujoco"):
 
 
 @pytest.fixture(scope="module")
+@slow_fixture
 def clip(tmp_path_factory):
     sc = short(3.0)
     log = simulate(sc).log.arrays()
@@ -70,6 +73,7 @@ def test_speed_shortens_the_video():
     assert len(frame_times(10.0, 30, 2.0)) == 151 and len(frame_times(10.0, 30, 1.0)) == 301
 
 
+@pytest.mark.slow
 def test_render_from_saved_log_reproduces_the_frames(tmp_path):
     from marv_mujoco.outputs import write_run
     sc = short(1.0)
@@ -94,6 +98,7 @@ def test_kinematic_runs_render_in_the_same_scene():
     assert np.abs(frames[-1].astype(int) - frames[0].astype(int)).mean() > 0.5
 
 
+@pytest.mark.slow
 def test_marv_pixel_centroid_follows_the_logged_trajectory():
     """Top-down view: the MARV's pixels move the way its logged pose, projected, does."""
     sc = short(12.0)
@@ -141,6 +146,7 @@ def run_cli(*args, env=None):
                           text=True, env=env)
 
 
+@pytest.mark.slow
 def test_unstartable_gl_backend_fails_clearly(tmp_path):
     env = dict(os.environ, MUJOCO_GL="osmesa")
     env.pop("PYOPENGL_PLATFORM", None)
@@ -153,6 +159,7 @@ def test_unstartable_gl_backend_fails_clearly(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_cli_video_and_render(tmp_path):
     out = tmp_path / "run"
     r = run_cli("run", "--duration", "2", "--no-plots", "--video", "--resolution", "320x180",
@@ -181,6 +188,7 @@ def test_render_of_a_missing_log_exits_2(tmp_path):
     assert r.returncode == 2 and "no such trajectory" in r.stderr
 
 
+@pytest.mark.slow
 def test_serial_and_threaded_writers_give_identical_frames(tmp_path):
     """The writer thread and ffmpeg's flip change nothing in the decoded frames."""
     sc = short(3.0, "kinematic")
@@ -232,6 +240,7 @@ def test_a_fault_mid_video_leaves_no_file_and_no_thread(tmp_path, monkeypatch, f
         os.kill(pids[-1], 0)
 
 
+@pytest.mark.slow
 def test_the_chase_view_shows_the_whole_formation_over_the_paper_video():
     """Segmentation every 2 s of the paper video: the UAV's rotors span >= 55 px (the floor
     asked for is 40; the former 5 m view gave 50), and the UAV and the whole MARV lie
