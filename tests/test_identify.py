@@ -73,10 +73,12 @@ def test_step_time_constants_match_identified_model(pioneer, bebop):
             assert measured == pytest.approx(model, rel=rel), name
 
 
+@pytest.mark.slow
 def test_same_seed_same_result():
     assert identify_bebop(3) == identify_bebop(3)
 
 
+@pytest.mark.slow
 def test_main_identify_all_json(capsys):
     assert main_identify("all", as_json=True) == 0
     doc = json.loads(capsys.readouterr().out)
@@ -101,6 +103,7 @@ def run_identify(*args):
                           capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_cli_json():
     r = run_identify("--robot", "pioneer", "--json")
     assert r.returncode == 0, r.stderr
