@@ -392,6 +392,8 @@ def test_load_of_generated_toml(tmp_path_factory, text):
 @given(st.one_of(mutated_text(), st.text(max_size=200), st.binary(max_size=100)))
 @example("[run]\nx = " + "[" * 3000 + "]" * 3000)  # RecursionError out of tomllib
 @example(PAPER_TEXT.replace("radius = 2.0", "radius = " + "9" * 400))  # OverflowError
+@example(PAPER_TEXT.replace("sample_time = 0.1", "sample_time = 1"))  # the camera's rate was
+#                      checked without a camera, so the file loaded and its resolved copy not
 @pytest.mark.slow
 def test_load_of_mutated_and_random_text(tmp_path_factory, text):
     check_load(tmp_path_factory.mktemp("fuzz"), text)

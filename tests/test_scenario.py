@@ -163,3 +163,10 @@ def test_every_builtin_parses_back_from_its_resolved_document():
     for name in scn.BUILTIN:
         sc = scn.load(name)
         assert scn.parse(tomllib.loads(scn.dumps(sc)), sc.source) == sc, name
+
+
+def test_the_camera_rate_binds_only_a_camera_that_runs():
+    doc = {"path": {"kind": "circle"}, "control": {"sample_time": 1.0}}
+    assert scn.parse(doc).controller.sample_time == 1.0
+    with pytest.raises(scn.ScenarioError, match=r"perception\.rate_hz = 5\.0: must divide"):
+        scn.parse({**doc, "perception": {"enabled": True}})

@@ -272,7 +272,10 @@ def _check_perception(src: str, p: PerceptionSpec, ctrl: ControllerParams,
                    f"width and height must be 1..{MAX_RESOLUTION} px")
     rate = 1.0 / sample_time
     frames = rate / p.rate_hz
-    if p.rate_hz > rate * (1 + 1e-9) or abs(frames - round(frames)) > 1e-9 * frames:
+    # Only a camera that runs must fit the control rate: a scenario without one
+    # is not refused for a rate it never uses.
+    if p.enabled and (p.rate_hz > rate * (1 + 1e-9)
+                      or abs(frames - round(frames)) > 1e-9 * frames):
         raise _err(src, "perception.rate_hz", p.rate_hz,
                    f"must divide the control rate {rate:g} Hz (1 / control.sample_time) into "
                    f"whole periods, e.g. {rate:g}, {rate / 2:g} or {rate / 5:g}")
