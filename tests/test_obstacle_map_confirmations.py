@@ -11,7 +11,7 @@ import pytest
 
 from marv_mujoco.perception.detect import Detection
 from marv_mujoco.perception.obstacle_map import ObstacleMap, Track
-from marv_mujoco.perception.spec import PerceptionSpec
+from marv_mujoco.scenario.perception import PerceptionSpec
 
 
 def det(x, y, r=0.15, sigma=0.01):
