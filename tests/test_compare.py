@@ -12,6 +12,8 @@ import pytest
 from marv_mujoco import scenario as scn
 from marv_mujoco.compare import poi_difference, run_compare
 
+from .conftest import slow_fixture
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 BACKEND_KEYS = {"status", "reason", "max_abs_gamma_deg", "path_error_rms_m", "axle_slip",
                 "min_body_obstacle_distance_m", "body_distance_measures",
@@ -21,6 +23,7 @@ POI_RMS_BOUND_M = 0.05
 
 
 @pytest.fixture(scope="module")
+@slow_fixture
 def compared(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare")
     sc = scn.load("paper-circle")
@@ -85,6 +88,7 @@ def test_figures_are_png(compared, name):
     assert data[:8] == PNG_SIGNATURE and len(data) > 10_000
 
 
+@pytest.mark.slow
 def test_cli_compare(tmp_path):
     out = tmp_path / "cmp"
     r = subprocess.run([sys.executable, "-m", "marv_mujoco.cli", "compare", "--duration", "5",
@@ -105,6 +109,7 @@ def test_poi_difference_uses_the_common_prefix():
     assert d["rms_m"] == pytest.approx(0.03) and d["max_m"] == pytest.approx(0.03)
 
 
+@pytest.mark.slow
 def test_returns_1_when_a_run_stops_early(tmp_path):
     sc = scn.load("paper-circle")
     sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, duration=20.0,

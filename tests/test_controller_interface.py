@@ -130,6 +130,7 @@ def test_a_user_controller_writes_every_output(example_module, tmp_path):
         "pure_pursuit:PurePursuit"
 
 
+@pytest.mark.slow
 def test_a_user_controller_runs_in_a_sweep(example_module, tmp_path):
     base = tmp_path / "base.toml"
     base.write_text(scn.dumps(forward_line("kinematic", 20.0)))

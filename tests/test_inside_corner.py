@@ -57,6 +57,7 @@ def test_the_chain_task_completes_the_lap_clear_of_the_pillar(runs):
         assert s["min_body_obstacle_distance_m"] >= 0.1
 
 
+@pytest.mark.slow
 def test_the_hull_bounds_mujocos_geoms_closely():
     """Row by row, the hull is never farther from the pillar than MuJoCo's nearest MARV geom,
     and within 1 cm of it where they are close (the tyres' spheres fill their squares' sides)."""
