@@ -284,13 +284,43 @@ def goal_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
             "goal_reached": bool(arrived[-1] and goal_met(run, pos, head))}
 
 
-def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
-    """When the run passed the end of each segment of a manoeuvre (empty otherwise).
+def segment_arrivals(path, s: np.ndarray, tol: float, speed: float) -> list[np.ndarray]:
+    """(T,) per segment: whether each instant arrives at that segment's end by driving there.
 
-    A segment is reached when the manoeuvre progress (``path_s``) first comes
-    within ``[cusp] switch_distance`` of its end (the last: reaches it): at a cusp the reference
-    element changes, so the progress jumps over the stretch of the next leg
-    behind the new element.
+    Instant k arrives at segment j's end when its progress is within ``tol``
+    of that end (past it: at a cusp the progress jumps to the next leg) and
+    instant k - 1 was on j's leg short of it: the element that drives j's leg
+    drove there. A leg whose new element starts at or past its end (shorter
+    than the stretch behind it) never arrives, though its end is passed. The
+    path's own end is ``maneuver.end_arrivals``, as the judge counts it.
+
+    Args:
+        path: a ``maneuver.Maneuver``.
+        s: (T,) m, manoeuvre progress (``path_s``).
+        tol: m, ``[cusp] switch_distance``.
+        speed: V_e, m/s.
+    """
+    leg, legs = 0, []
+    for a, b in zip(path.segments, path.segments[1:] + (None,), strict=True):
+        legs.append(leg)
+        leg += b is not None and b.direction != a.direction
+    out = []
+    for j, end in enumerate(path.segment_ends[:-1]):
+        near = s >= end - tol
+        hit = np.zeros(s.shape, bool)
+        hit[1:] = near[1:] & ~near[:-1] & (s[:-1] >= path.legs[legs[j]].start)
+        out.append(hit)
+    out.append(maneuver.end_arrivals(path, s, speed))
+    return out
+
+
+def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
+    """When the run drove to the end of each segment of a manoeuvre (empty otherwise).
+
+    A segment is reached when its leg's element drives to its end
+    (``segment_arrivals``); the count runs from the first segment and stops at
+    the first one not reached (a run that stopped short, or a leg that lay
+    behind the element taking over at its cusp).
 
     Returns:
         ``segments_reached`` (how many, from the first), ``segment_end_times_s``
@@ -300,17 +330,14 @@ def segment_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     path = sc.path_geometry
     if not hasattr(path, "segment_ends") or not len(log["t"]):
         return {}
-    t, s = log["t"], log["path_s"]
-    tol = sc.controller.cusp.switch_distance
+    t, s = log["t"], np.asarray(log["path_s"], float)
     times = []
-    last = len(path.segment_ends) - 1
-    arrivals = maneuver.end_arrivals(path, s, sc.controller.path_speed)
-    for i, end in enumerate(path.segment_ends):
-        # The path's own end counts when the element arrives there, as the judge counts it.
-        hit = np.nonzero(arrivals if i == last else s >= end - tol)[0]
-        if not len(hit):
+    for hit in segment_arrivals(path, s, sc.controller.cusp.switch_distance,
+                                sc.controller.path_speed):
+        k = np.nonzero(hit)[0]
+        if not len(k) or (times and t[k[0]] < times[-1]):
             break
-        times.append(float(t[hit[0]]))
+        times.append(float(t[k[0]]))
     # Each reached segment began where the one before it ended; a run that stopped
     # short of a segment's end (interrupted, failed, too short) counts only those reached.
     starts = [float(t[0]), *times][:len(times)]

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from marv_mujoco import metrics, runner
@@ -61,3 +62,42 @@ def test_ctrl_c_before_the_first_segment_ends_exits_130_with_files(tmp_path, mon
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted" and s["segments_reached"] == 0
     assert "Traceback" not in capsys.readouterr().err
+
+
+def three_legs(middle_end_x, duration=60.0):
+    """Forward to x = 3, backward to `middle_end_x`, forward to x = 6."""
+    line = [("forward", 0.0, 3.0), ("backward", 3.0, middle_end_x),
+            ("forward", middle_end_x, 6.0)]
+    doc = {"run": {"name": "three-legs", "backend": "kinematic", "duration": duration},
+           "control": {"path_speed": 0.15},
+           "path": {"kind": "segments",
+                    "segments": [{"kind": "line", "direction": d, "start": [a, 0.0],
+                                  "end": [b, 0.0]} for d, a, b in line]}}
+    return scn.parse(doc, "test")
+
+
+def test_a_leg_that_lies_behind_the_element_taking_over_is_not_reached():
+    # The 0.5 m backward leg is shorter than the chain: the PoI that takes over at
+    # the cusp lies past its end, so the controller switches on at once and the
+    # leg is never driven. Its end was passed (path_s jumps over it), not reached.
+    sc = three_legs(2.5)
+    res = runner.simulate(sc)
+    s = metrics.run_summary(res, sc)
+    assert s["status"] == "completed"
+    assert s["segments_reached"] == 1
+    assert s["segment_durations_s"] == s["segment_end_times_s"][:1]
+    assert min(s["segment_durations_s"]) > 0
+
+
+def test_segment_arrivals_need_the_instant_before_on_the_leg_short_of_the_end():
+    sc = three_legs(0.5)  # a 2.5 m backward leg, which its PoI drives
+    path, tol = sc.path_geometry, sc.controller.cusp.switch_distance
+    ends = path.segment_ends  # 3.0, 5.5, 11.0
+    # Driven: each end approached from short of it on its own leg.
+    s = np.array([0.0, 2.0, 2.995, 4.7, 5.0, 5.495, 7.0, 10.0, ends[2]])
+    got = [np.nonzero(h)[0].tolist() for h in metrics.segment_arrivals(path, s, tol, 0.15)]
+    assert got == [[2], [5], [8]]
+    # Jumped: from the first leg straight past the second leg's end.
+    s = np.array([0.0, 2.995, 5.6, 7.0])
+    got = [np.nonzero(h)[0].tolist() for h in metrics.segment_arrivals(path, s, tol, 0.15)]
+    assert got == [[1], [], []]
