@@ -16,6 +16,17 @@ BUILTIN = {
 }
 
 
+def is_builtin(controller) -> bool:
+    """Whether a controller is an instance of a built-in kind (not a subclass).
+
+    The runner trusts only these to report the true reference element's
+    ``path_s`` and ``path_error`` (they compute exactly that from an exact
+    measurement); any other controller's are its own claims.
+    """
+    cls = type(controller)
+    return f"{cls.__module__}:{cls.__qualname__}" in BUILTIN.values()
+
+
 def _import(kind: str):
     module_name, _, attr = kind.partition(":")
     if not module_name or not attr:

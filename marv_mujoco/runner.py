@@ -166,10 +166,13 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
         cfg = cfg.with_obstacles(())
     prow = None
     guard = Guard(controller, log.signal_shapes(perceived))
-    # The controller's path progress is the truth unless the sensing layer altered
-    # what it saw, or it reports none.
-    own_truth = plant.sensing_faults or not {"path_s", "path_error"} <= controller.signals
-    reports_s = "path_s" in controller.signals
+    # A built-in controller's path progress is the truth unless the sensing layer
+    # altered what it saw, or it reports none; any other's is only its claim, and
+    # a claim must not decide the status or the summary (judged on the plant).
+    trusted = controller_kinds.is_builtin(controller)
+    own_truth = plant.sensing_faults or not trusted or \
+        not {"path_s", "path_error"} <= controller.signals
+    reports_s = trusted and "path_s" in controller.signals
     verdict = None
     t0 = time.perf_counter()
     try:
