@@ -71,6 +71,9 @@ def check(controller) -> None:
                                   + ", ".join(missing) + " (see docs/control-interface.md)")
     if not callable(controller.reset) or not callable(controller.step):
         raise ControllerLoadError(f"controller {what}: reset and step must be methods")
+    if not isinstance(controller.name, str) or not controller.name.strip():
+        raise ControllerLoadError(f"controller {what}: name = {controller.name!r} must be a "
+                                  "non-empty string")
     if not isinstance(controller.signals, (set, frozenset)):
         raise ControllerLoadError(f"controller {what}: signals = {controller.signals!r} must be "
                                   "a frozenset of signal names")

@@ -67,5 +67,11 @@ def load(kind: str):
     except Exception as exc:  # noqa: BLE001 - a user's constructor: report it in one line
         raise ControllerLoadError(f"controller kind {kind!r}: constructing it failed: "
                                   f"{type(exc).__name__}: {exc}") from None
-    check(controller)
+    try:
+        check(controller)
+    except ControllerLoadError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - e.g. a `signals` property that raises
+        raise ControllerLoadError(f"controller kind {kind!r}: reading its members failed: "
+                                  f"{type(exc).__name__}: {exc}") from None
     return controller

@@ -9,9 +9,11 @@ Every controller, the paper's included, is called through :class:`Guard`:
 - its output is checked against the interface (``controllers.interface``):
   ``commands`` with a numeric (2,) ``tractor`` and (4,) ``uav``, a ``memory``,
   and every declared signal, numeric and of the log's shape;
-- any exception of ``reset`` or ``step`` (``SystemExit`` included; Ctrl-C is
-  not caught) and any such output become :class:`ControllerError`, one line
-  naming the controller, the call, the time and the fault. The runner ends
+- any exception of ``reset`` or ``step`` (any ``BaseException``:
+  ``SystemExit`` and ``GeneratorExit`` too; Ctrl-C is not caught), one raised
+  while its output is read (a property, an ``__array__``) and any such output
+  become :class:`ControllerError`, one line naming the controller, the call,
+  the time and the fault. The runner ends
   the run there with status ``error`` and keeps what was computed.
 
 Non-finite commands are not refused here: they are a run's outcome (the
@@ -35,8 +37,11 @@ class ControllerError(Exception):
     """A controller raised, or returned what the interface does not allow (one line)."""
 
 
-def _one_line(text: str, limit: int = 200) -> str:
-    text = " ".join(str(text).split())
+def _one_line(text, limit: int = 200) -> str:
+    try:
+        text = " ".join(str(text).split())
+    except Exception as exc:  # noqa: BLE001 - a user's __str__ may itself fail
+        text = f"<unprintable: its __str__ raised {type(exc).__name__}>"
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
@@ -137,7 +142,9 @@ class Guard:
         freeze(config)
         try:
             return self.controller.reset(config)
-        except (Exception, SystemExit) as exc:  # noqa: BLE001 - any controller's fault
+        except KeyboardInterrupt:  # Ctrl-C and SIGTERM: the run's interrupt, not a fault
+            raise
+        except BaseException as exc:  # noqa: BLE001 - any controller's fault, SystemExit too
             raise self._fail("reset", exc) from None
 
     def step(self, state, memory, config):
@@ -149,9 +156,14 @@ class Guard:
         read_only(state)
         try:
             out = self.controller.step(state, memory, config)
-        except (Exception, SystemExit) as exc:  # noqa: BLE001 - any controller's fault
+        except KeyboardInterrupt:  # Ctrl-C and SIGTERM: the run's interrupt, not a fault
+            raise
+        except BaseException as exc:  # noqa: BLE001 - any controller's fault, SystemExit too
             raise self._fail(f"step at t = {state.t:.1f} s", exc) from None
-        problem = self._problem(out)
+        try:  # reading the output runs the controller's code too (properties, __array__)
+            problem = self._problem(out)
+        except Exception as exc:  # noqa: BLE001 - any controller's fault
+            raise self._fail(f"step at t = {state.t:.1f} s (reading its output)", exc) from None
         if problem is not None:
             raise ControllerError(f"controller {self.label} step at t = {state.t:.1f} s "
                                   f"returned {problem}")
