@@ -171,6 +171,31 @@ def _build(src: str, table: str, cls, data: Any, prefix: str):
         raise ScenarioError(f"{src}: [{prefix}]: {exc}") from None
 
 
+# The geometry each segment kind is drawn from: all required, no other kind's.
+_SEGMENT_GEOMETRY = {"line": ("start", "end"), "arc": ("center", "radius", "start_angle", "sweep"),
+                     "polyline": ("waypoints",)}
+
+
+def _check_segment_keys(src: str, key: str, raw: dict, seg: SegmentSpec) -> None:
+    """Refuse a segment missing its kind's geometry, or setting another kind's.
+
+    A key of another kind at its default passes: a resolved scenario writes
+    every field of every segment.
+    """
+    own = _SEGMENT_GEOMETRY[seg.kind]
+    given = {k.removesuffix("_deg") for k in raw}
+    article = "an" if seg.kind == "arc" else "a"
+    takes = f"{article} {seg.kind} segment takes {', '.join(own)}"
+    for name in own:
+        if name not in given:
+            raise _err(src, f"{key}.{name}", None, f"missing: {takes}")
+    default = SegmentSpec()
+    for name in sorted(given - set(own) - {"kind", "direction"}):
+        if getattr(seg, name) != getattr(default, name):
+            value = raw.get(name, raw.get(f"{name}_deg"))
+            raise _err(src, f"{key}.{name}", value, f"not a key of this segment: {takes}")
+
+
 def _build_path(src: str, data: Any) -> PathSpec:
     """[path], with its [[path.segments]] built one by one."""
     if not isinstance(data, dict):
@@ -189,6 +214,7 @@ def _build_path(src: str, data: Any) -> PathSpec:
     for i, d in enumerate(raw):
         key = f"path.segments[{i}]"
         seg = _build(src, "segments", SegmentSpec, d, key)
+        _check_segment_keys(src, key, d, seg)
         if seg.kind == "polyline" and len(seg.waypoints) < 2:
             raise _err(src, f"{key}.waypoints", [list(w) for w in seg.waypoints],
                        "a polyline needs at least 2 waypoints")
