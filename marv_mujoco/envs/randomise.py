@@ -117,8 +117,10 @@ def draw_scenario(rnd: Randomisation, rng: np.random.Generator, sc: Scenario,
     the seed.
 
     Raises:
-        ScenarioError: MAX_DRAWS draws in a row were refused (the last reason).
+        ScenarioError: the seed is out of range, or MAX_DRAWS draws in a row
+            were refused (the last reason).
     """
+    with_seed(sc, seed)  # the seed's own range first: no draw can mend a refused seed
     for _ in range(MAX_DRAWS):
         settings = rnd.draw(rng, sc)
         try:
