@@ -47,3 +47,20 @@ def test_complete_segments_and_a_resolved_scenario_load():
         sc = parse(seg)
         again = scn.parse(tomllib.loads(scn.dumps(sc)), "resolved")  # every field of every segment written
         assert again.path == sc.path
+
+
+def test_a_switch_distance_no_leg_before_a_cusp_can_be_driven_within_is_refused():
+    back = {"kind": "line", "direction": "backward", "start": [3.0, 0.0], "end": [0.0, 0.0]}
+    doc = {"run": {"name": "k", "backend": "kinematic", "duration": 5.0},
+           "control": {"path_speed": 0.15}, "cusp": {"switch_distance": 3.0},
+           "path": {"kind": "segments", "segments": [LINE, back]}}
+    # At 3 m the 3 m first leg would be left at t = 0, never driven.
+    with pytest.raises(ScenarioError, match=r"cusp\.switch_distance = 3\.0: must be shorter "
+                                            r"than every leg that ends at a cusp \(leg 0"):
+        scn.parse(doc, "test")
+    doc["cusp"]["switch_distance"] = 2.9
+    scn.parse(doc, "test")
+    # The last leg ends at the path's end, not at a cusp: one leg takes any distance.
+    doc["path"]["segments"] = [LINE]
+    doc["cusp"]["switch_distance"] = 50.0
+    scn.parse(doc, "test")

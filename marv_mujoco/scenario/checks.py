@@ -93,6 +93,27 @@ def goal(run, path_spec, path) -> Problem | None:
     return None
 
 
+def cusp_switch(cusp, path) -> Problem | None:
+    """The switch distance must be shorter than every leg that ends at a cusp.
+
+    A leg is left when its element comes within ``switch_distance`` of its end
+    (``maneuver.drive``): on a shorter leg that is at once, before it is driven.
+
+    Args:
+        cusp: the ``params.CuspDesign``.
+        path: the built path (only a manoeuvre has cusps).
+    """
+    legs = getattr(path, "legs", ())[:-1]
+    if not legs:
+        return None
+    i, shortest = min(enumerate(leg.length for leg in legs), key=lambda e: e[1])
+    if cusp.switch_distance < shortest:
+        return None
+    return ("cusp.switch_distance", cusp.switch_distance,
+            f"must be shorter than every leg that ends at a cusp (leg {i}, the shortest, is "
+            f"{shortest:.3g} m): a leg is left when its element comes this close to its end")
+
+
 def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
                 geometry) -> Problem | None:
     """No obstacle may touch a vehicle's collision hull at the start.

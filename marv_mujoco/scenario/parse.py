@@ -256,6 +256,7 @@ def _check_start(source: str, sc: Scenario) -> None:
                    f"needs one [dx, dy] per obstacle ({len(obstacles)})")
     check_backend_support(sc)
     problem = checks.hitch_angles(run, ctrl.avoidance) or checks.goal(run, path, sc.path_geometry) \
+        or checks.cusp_switch(ctrl.cusp, sc.path_geometry) \
         or checks.start_clear(obstacles, *_initial_chain(sc.path_geometry, init, ctrl), geom)
     if problem:
         raise _err(source, *problem)
