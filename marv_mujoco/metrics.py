@@ -291,8 +291,9 @@ def segment_arrivals(path, s: np.ndarray, tol: float, speed: float) -> list[np.n
     of that end (past it: at a cusp the progress jumps to the next leg) and
     instant k - 1 was on j's leg short of it: the element that drives j's leg
     drove there. A leg whose new element starts at or past its end (shorter
-    than the stretch behind it) never arrives, though its end is passed. The
-    path's own end is ``maneuver.end_arrivals``, as the judge counts it.
+    than the stretch behind it) never arrives, though its end is passed. A
+    segment that ends behind the run's start arrives at the first instant.
+    The path's own end is ``maneuver.end_arrivals``, as the judge counts it.
 
     Args:
         path: a ``maneuver.Maneuver``.
@@ -308,6 +309,7 @@ def segment_arrivals(path, s: np.ndarray, tol: float, speed: float) -> list[np.n
     for j, end in enumerate(path.segment_ends[:-1]):
         near = s >= end - tol
         hit = np.zeros(s.shape, bool)
+        hit[:1] = near[:1]  # behind the start (initial.path_s): passed before the run began
         hit[1:] = near[1:] & ~near[:-1] & (s[:-1] >= path.legs[legs[j]].start)
         out.append(hit)
     out.append(maneuver.end_arrivals(path, s, speed))

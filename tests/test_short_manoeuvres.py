@@ -101,3 +101,16 @@ def test_segment_arrivals_need_the_instant_before_on_the_leg_short_of_the_end():
     s = np.array([0.0, 2.995, 5.6, 7.0])
     got = [np.nonzero(h)[0].tolist() for h in metrics.segment_arrivals(path, s, tol, 0.15)]
     assert got == [[1], [], []]
+
+
+def test_segments_behind_a_mid_manoeuvre_start_count_at_the_start():
+    # Start 0.6 m into the backward leg (0.1 m before the second segment's end): the
+    # forward leg lies behind the run, and the count goes on through the rest.
+    sc = three_legs(0.5, duration=5.0)
+    doc = dict(sc.raw)
+    doc["initial"] = {"path_s": 3.6}
+    sc = scn.parse(doc, "test")
+    s = np.array([3.6, 4.0, 5.495])
+    got = [np.nonzero(h)[0].tolist()
+           for h in metrics.segment_arrivals(sc.path_geometry, s, 0.01, 0.15)]
+    assert got == [[0], [2], []]
