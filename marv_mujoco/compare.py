@@ -22,7 +22,7 @@ from marv_mujoco.metrics import chain_obstacle_clearance
 from marv_mujoco.outputs import write_run
 from marv_mujoco.plots import COLORS, FIGSIZE, STYLE, _legend, _save, _time_axis, plt
 from marv_mujoco.runner import simulate
-from marv_mujoco.status import RunStatus
+from marv_mujoco.status import RunStatus, exit_code
 
 # The pair compared, the ideal (kinematic) first: the scenario's backends in order.
 BACKENDS = tuple(sorted(scenario.BACKENDS))
@@ -204,7 +204,8 @@ def run_compare(sc, out_dir: Path) -> int:
         out_dir: output folder (created if needed).
 
     Returns:
-        0 if both runs completed, 1 otherwise.
+        The exit status of the worse run (``status.exit_code``): 0 if both
+        completed, 3 if one stopped on an error, 1 if one failed otherwise.
 
     Raises:
         KeyboardInterrupt: a run was interrupted (its outputs are written; the
@@ -236,4 +237,5 @@ def run_compare(sc, out_dir: Path) -> int:
     # Last, so that its presence marks a complete comparison.
     atomic.write_text(out_dir / "comparison.json", json_text(rep))
     print(text)
-    return 0 if ok else 1
+    # Error (3) outranks a failed run (1), as each backend's own `marv-sim run` exits.
+    return max(int(exit_code(RunStatus(r["status"]))) for r in reports.values())

@@ -111,3 +111,14 @@ def test_returns_1_when_a_run_stops_early(tmp_path):
     assert rep["both_completed"] is False
     assert {r["status"] for r in rep["backends"].values()} == {"jackknife"}
     assert (tmp_path / "compare_gamma.png").read_bytes()[:8] == PNG_SIGNATURE
+
+
+def test_a_controller_error_exits_3_as_run_does(tmp_path):
+    # A controller that raises is status error on both backends: the exit table's 3.
+    doc = {"run": {"name": "cmp-error", "duration": 1.5}, "control": {"path_speed": 0.15},
+           "path": {"kind": "line"},
+           "controller": {"kind": "tests.test_controller_faults:Raises"}}
+    sc = scn.parse(doc, "test")
+    assert run_compare(sc, tmp_path) == 3
+    rep = json.loads((tmp_path / "comparison.json").read_text())
+    assert {r["status"] for r in rep["backends"].values()} == {"error"}
