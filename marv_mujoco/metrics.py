@@ -70,7 +70,8 @@ def path_progress(path_s: np.ndarray, length: float, speed: float) -> float:
 
     Args:
         path_s: (T,) arc length of the closest point, m.
-        length: path length, m (inf for open paths).
+        length: path length, m, of a closed path (inf for an open one: its
+            steps are never wraps).
         speed: V_e, m/s (only its sign is used).
 
     Returns:
@@ -228,7 +229,10 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
         nxt = episodes[i + 1][0] if i + 1 < len(episodes) else len(t)
         after = log["path_error"][e:nxt]
         recovered.append(float(after.min()) if len(after) else math.nan)
-    progress = path_progress(log["path_s"], path_length, sc.controller.path_speed)
+    # Only a closed path wraps: on an open one (a manoeuvre's cusp jumps included) every
+    # step counts as it is.
+    progress = path_progress(log["path_s"], path_length if sc.path_geometry.closed
+                             else math.inf, sc.controller.path_speed)
     rate_cmd = np.abs(log["tractor_command"][:, 1])
     return {
         "sim_time_s": sim_time,

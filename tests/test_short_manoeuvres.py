@@ -114,3 +114,22 @@ def test_segments_behind_a_mid_manoeuvre_start_count_at_the_start():
     got = [np.nonzero(h)[0].tolist()
            for h in metrics.segment_arrivals(sc.path_geometry, s, 0.01, 0.15)]
     assert got == [[0], [2], []]
+
+
+def test_progress_over_a_cusp_jump_longer_than_half_the_path_is_not_a_wrap():
+    # A 0.6 m forward leg, then 2.1 m back: at the cusp the PoI takes over 1.69 m
+    # into the 2.7 m path, a step longer than half of it. Only a closed path wraps.
+    doc = {"run": {"name": "wrap", "backend": "kinematic", "duration": 30.0},
+           "control": {"path_speed": 0.15},
+           "path": {"kind": "segments",
+                    "segments": [{"kind": "line", "direction": "forward", "start": [0.0, 0.0],
+                                  "end": [0.6, 0.0]},
+                                 {"kind": "line", "direction": "backward", "start": [0.6, 0.0],
+                                  "end": [-1.5, 0.0]}]}}
+    sc = scn.parse(doc, "test")
+    res = runner.simulate(sc)
+    a = res.log.arrays()
+    assert res.status.value == "completed" and np.diff(a["path_s"]).max() > 1.35
+    s = metrics.run_summary(res, sc, a)
+    assert s["path_progress_m"] == pytest.approx(a["path_s"][-1] - a["path_s"][0])
+    assert s["path_progress_m"] == pytest.approx(sc.path_geometry.length)
