@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 import traceback
 from dataclasses import dataclass
@@ -83,7 +82,8 @@ def run_job(job: Job, ctx: RunContext) -> dict[str, Any]:
                 "reason": f"{type(exc).__name__}: {exc} (at {Path(where.filename).name}:"
                           f"{where.lineno})", "wall_time_s": time.perf_counter() - t0}
     row = {**head, "backend": sc.run.backend, **scalars(summary)}
-    row.update(outcome(summary, result.status.value, math.isfinite(sc.path_geometry.length)))
+    # An open path has an end, not laps, whatever its length (a finite one is not closed).
+    row.update(outcome(summary, result.status.value, sc.path_geometry.closed))
     row.update(status=result.status.value, reason=result.reason,
                wall_time_s=time.perf_counter() - t0)
     return row
