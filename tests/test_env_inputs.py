@@ -16,3 +16,46 @@ def test_a_seed_out_of_range_is_named_not_blamed_on_the_randomisation():
     assert "run.seed = 1180591620717411303424: must be an integer" in msg
     assert "draws of the randomisation" not in msg
     env.reset(seed=2**63 - 1)  # the largest seed a run takes
+
+
+GOAL_NO_HEADING = """
+[run]
+name = "goal-back"
+duration = 60.0
+goal = [-4.0, 0.5]
+[control]
+path_speed = -0.15
+[path]
+kind = "polyline"
+waypoints = [[-4.0, 0.0], [0.0, 0.0]]
+[initial]
+path_s = 4.0
+"""
+
+
+def test_the_batched_env_judges_a_goal_without_heading_as_the_single_env(tmp_path):
+    # No obstacles (the batched reset built an array of shape (0,) for (0, 4)), and a
+    # goal without run.goal_heading: judged on position only, as judge.goal_met does
+    # (the batched judge subtracted None from the heading).
+    import numpy as np
+
+    from marv_mujoco.envs import MarvFormationVectorEnv, PaperPolicy
+
+    path = tmp_path / "goal.toml"
+    path.write_text(GOAL_NO_HEADING)
+    env = MarvFormationEnv(scenario=str(path), backend="kinematic", action_mode="full")
+    obs, _ = env.reset(seed=0)
+    policy, actions = PaperPolicy(env), []
+    for _ in range(600):
+        actions.append(policy(obs))
+        obs, _, done, cut, info = env.step(actions[-1])
+        if done or cut:
+            break
+    assert info["status"] == "missed_goal", info["reason"]
+    vec = MarvFormationVectorEnv(num_envs=1, scenario=str(path))
+    vec.reset(seed=0)
+    for k, a in enumerate(actions):
+        _, _, done, _, vinfo = vec.step(np.asarray(a)[None, :])
+        if done[0]:
+            break
+    assert k == len(actions) - 1 and vinfo["status"][0] == "missed_goal"

@@ -16,6 +16,7 @@ import numpy as np
 
 from marv_mujoco.controllers.chain import hitch_angles_batch
 from marv_mujoco.controllers.paths import END_TOLERANCE
+from marv_mujoco.judge import goal_met
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
 
@@ -120,9 +121,12 @@ class BatchJudge:
             return np.full(len(psi), COMPLETED)
         run = self.run
         pos = np.hypot(poi[:, 0] - run.goal[0], poi[:, 1] - run.goal[1])
-        heading = np.array([math.remainder(float(h) - run.goal_heading, 2 * math.pi)
-                            for h in psi[:, -1]])  # ``judge.goal_error``'s wrap, row by row
-        ok = (pos <= run.goal_tolerance) & (np.abs(heading) <= run.goal_heading_tolerance)
+        # ``judge.goal_error``'s wrap, row by row; without run.goal_heading only the
+        # position is judged (``judge.goal_met``, the one rule).
+        heading = [None if run.goal_heading is None else
+                   math.remainder(float(h) - run.goal_heading, 2 * math.pi) for h in psi[:, -1]]
+        ok = np.array([goal_met(run, float(p), h) for p, h in zip(pos, heading, strict=True)],
+                      bool)
         return np.where(ok, COMPLETED, MISSED_GOAL)
 
     def _at_end(self, s: np.ndarray) -> np.ndarray:

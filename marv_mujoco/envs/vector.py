@@ -147,7 +147,9 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         self._bodies = be.bodies
         self.X[i] = be.x
         self.t[i] = 0.0
-        self.obstacles[i] = [(o.x, o.y, o.radius, o.height) for o in sc.obstacles]
+        # reshape: a scenario without obstacles gives (0, 4), not the list's (0,)
+        self.obstacles[i] = np.array([(o.x, o.y, o.radius, o.height) for o in sc.obstacles],
+                                     float).reshape(-1, 4)
         self.hint[i] = self.truth_hint[i] = sc.initial.path_s
         self.elapsed[i] = 0
         self.judge.reset_rows(np.array([i]), np.array([sc.initial.path_s]))
