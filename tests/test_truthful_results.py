@@ -83,12 +83,14 @@ def test_goal_reached_in_the_summary_agrees_with_the_status_on_a_reversing_path(
     assert s["goal_reached"] is True and s["goal_position_error_m"] < 0.15
 
 
-def test_the_batched_environment_refuses_a_goal_it_cannot_judge():
+def test_the_batched_environment_takes_a_goal_and_judges_it():
+    # It refused run.goal until its judge had a goal check (batch_judge._end_code); the
+    # verdicts are compared with the single environment's in tests/test_env_inputs.py.
     pytest.importorskip("gymnasium")
     from marv_mujoco.envs.vector import MarvFormationVectorEnv
     sc = scn.parse(reversing_polyline(goal=[0.0, 0.0]))
-    with pytest.raises(ValueError, match=r"run.goal = \[0.0, 0.0\]: the batched environment"):
-        MarvFormationVectorEnv(2, sc)
+    env = MarvFormationVectorEnv(2, sc)
+    assert env.judge.goal
 
 
 # --- 2. the end of a path is where the element drove to, not where it projects ---------
@@ -96,9 +98,10 @@ def test_the_batched_environment_refuses_a_goal_it_cannot_judge():
 def short_cusp(back_to):
     doc = kin(paper_doc(control={"path_speed": 0.15}), 25.0)
     doc.pop("obstacles", None)
+    # 5 cm forward: a leg no longer than [cusp] switch_distance (1 cm) is refused at load.
     doc["path"] = {"kind": "segments", "segments": [
-        {"kind": "line", "direction": "forward", "start": [0.0, 0.0], "end": [0.01, 0.0]},
-        {"kind": "line", "direction": "backward", "start": [0.01, 0.0], "end": back_to}]}
+        {"kind": "line", "direction": "forward", "start": [0.0, 0.0], "end": [0.05, 0.0]},
+        {"kind": "line", "direction": "backward", "start": [0.05, 0.0], "end": back_to}]}
     return doc
 
 
@@ -108,7 +111,7 @@ def test_a_last_leg_shorter_than_the_chain_is_not_reached_by_projection(back_to)
     res, s = summary_of(short_cusp(back_to))
     assert res.status is not RunStatus.COMPLETED, res.reason
     assert "reached the end" not in res.reason
-    assert s["segments_reached"] == 1  # the forward centimetre, not the leg it never drove
+    assert s["segments_reached"] == 1  # the forward 5 cm, not the leg it never drove
     assert s["path_error_final_m"] > 1.0
 
 
@@ -204,8 +207,12 @@ def test_an_obstacle_under_the_uav_taller_than_its_altitude_is_refused():
     doc = paper_doc()
     doc["obstacles"] = [{"x": float(uav[0]), "y": float(uav[1]), "radius": 0.1,
                          "height": float(uav[2]) + 1.0}]
-    with pytest.raises(scn.ScenarioError, match="touches the UAV"):
+    with pytest.raises(scn.ScenarioError, match="overlaps the UAV's start") as err:
         scn.parse(doc)
+    # The message names what decides it (the height) and the UAV's hull, not the chain's.
+    msg = str(err.value)
+    assert f"'height': {float(uav[2]) + 1.0}" in msg and "make it lower than" in msg
+    assert "chain_hull" not in msg and "tyres" not in msg
 
 
 # --- 6. nonsense accepted --------------------------------------------------------------------

@@ -140,17 +140,23 @@ def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
     names = ["the tractor", *(f"trailer {i}" for i in range(1, geometry.n_trailers + 1))]
     for i, o in enumerate(obstacles):
         d = hull.distances(axles, psi, (o.x, o.y))
-        what, gap = None, 0.0
         if float(d.min()) < o.radius:
-            what, gap = names[int(hull.element[int(np.argmin(d))])], float(d.min())
-        elif uav_pos[2] - uav.hull_half_height < o.height:
-            gap = float(chain.footprint_distances([uav_pos[:2]], [uav_yaw], [fp],
-                                                  (o.x, o.y))[0])
-            what = "the UAV" if gap < o.radius else None
-        if what is not None:
+            gap = float(d.min())
             return (f"obstacles[{i}]", {"x": o.x, "y": o.y, "radius": o.radius},
-                    f"overlaps the initial MARV pose: it touches {what}, whose collision hull "
+                    "overlaps the initial MARV pose: it touches "
+                    f"{names[int(hull.element[int(np.argmin(d))])]}, whose collision hull "
                     f"(models.robots.chain_hull, tyres included) is {gap:.3f} m from its "
                     f"centre, inside the radius; move it at least {o.radius - gap:.3f} m away "
                     "or make it smaller")
+        bottom = uav_pos[2] - uav.hull_half_height
+        if bottom < o.height:
+            gap = float(chain.footprint_distances([uav_pos[:2]], [uav_yaw], [fp],
+                                                  (o.x, o.y))[0])
+            if gap < o.radius:
+                return (f"obstacles[{i}]", {"x": o.x, "y": o.y, "radius": o.radius,
+                                            "height": o.height},
+                        f"overlaps the UAV's start: its top is above the UAV's hull bottom "
+                        f"({bottom:.3f} m) and the UAV's footprint is {gap:.3f} m from its "
+                        f"centre, inside the radius; move it at least {o.radius - gap:.3f} m "
+                        f"away, or make it lower than {bottom:.3f} m")
     return None
