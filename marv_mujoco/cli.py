@@ -233,6 +233,9 @@ def _check_frames(log_span: float, opts: VideoOptions) -> None:
 def _render(sc, log: dict, video: Path, opts: VideoOptions, gl_backend, quiet: bool) -> None:
     from marv_mujoco.video.writer import write_video
 
+    if not len(log["t"]):  # e.g. a controller that failed at its first step: nothing to draw
+        print(f"video: none written to {video}: the run logged no instant", file=sys.stderr)
+        return
     info = write_video(sc, log, video, opts, gl_backend.software, progress=not quiet)
     print(f"video: {video} ({info['frames']} frames, {info['fps']:.1f} fps rendered, "
           f"{gl_backend.name}: {gl_backend.renderer})")

@@ -121,3 +121,21 @@ def test_a_controller_whose_members_break_is_refused_at_load(kind, says, tmp_pat
     assert rc == 2 and not out.exists()
     assert says in err and "controller.kind" in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
+
+
+class FailsAtOnce(Base):
+    def step(self, state, memory, config):
+        raise RuntimeError("no first step")
+
+
+def test_a_run_with_no_instant_logged_skips_its_video_and_keeps_its_status(tmp_path, capsys):
+    out = tmp_path / "o"
+    rc = main(["run", "paper-circle", "--backend", "kinematic", "--duration", "2",
+               "--controller", "tests.test_controller_odd_faults:FailsAtOnce", "--quiet",
+               "--no-plots", "--video", "--resolution", "64x48", "--fps", "2",
+               "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 3 and "Traceback" not in err and "the run logged no instant" in err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "error" and "step at t = 0.0 s" in s["reason"]
+    assert not (out / "video.mp4").exists()
