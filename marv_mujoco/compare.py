@@ -82,9 +82,10 @@ def _slip(log: dict, n_axles: int) -> dict:
 def _body(log: dict, backend: str, geometry) -> dict:
     """Minimum body-obstacle distance, what it measures, and any intrusion."""
     if backend == "mujoco":
-        dist = _min_or_inf(log["marv_obstacle_distance"])
-        contact = bool(np.any(log["obstacle_contact"]))
-        uav = _min_or_inf(log["uav_obstacle_distance"])
+        # A run that logged no instant has none of the backend's own keys.
+        dist = _min_or_inf(log.get("marv_obstacle_distance", ()))
+        contact = bool(np.any(log.get("obstacle_contact", ())))
+        uav = _min_or_inf(log.get("uav_obstacle_distance", ()))
         inside = dist < 0.0 or contact
     else:
         dist = chain_obstacle_clearance(log, geometry)

@@ -122,3 +122,14 @@ def test_a_controller_error_exits_3_as_run_does(tmp_path):
     assert run_compare(sc, tmp_path) == 3
     rep = json.loads((tmp_path / "comparison.json").read_text())
     assert {r["status"] for r in rep["backends"].values()} == {"error"}
+
+
+def test_a_controller_failing_at_its_first_step_is_compared_without_a_traceback(tmp_path):
+    # Neither log has an instant, so the MuJoCo log lacks its backend's own keys.
+    doc = {"run": {"name": "cmp-none", "duration": 1.0}, "control": {"path_speed": 0.15},
+           "path": {"kind": "line"},
+           "controller": {"kind": "tests.test_controller_odd_faults:FailsAtOnce"}}
+    assert run_compare(scn.parse(doc, "test"), tmp_path) == 3
+    rep = json.loads((tmp_path / "comparison.json").read_text())
+    assert rep["poi_difference"]["samples"] == 0
+    assert rep["backends"]["mujoco"]["obstacle_contact"] is False
