@@ -75,10 +75,32 @@ class _Truth:
     axle midpoint where it drives forward (``controllers.maneuver``).
     """
 
-    def __init__(self, path, geometry, path_s: float, speed: float):
+    def __init__(self, path, geometry, path_s: float, speed: float, switch: float = 0.0):
         self.path, self.geometry, self.s, self.speed = path, geometry, path_s, speed
+        self.switch = switch  # m, [cusp] switch_distance
+
+    def _on_legs(self, state) -> tuple[float, float]:
+        """The true element's progress and error on a manoeuvre.
+
+        The leg changes as ``maneuver.drive`` changes it, at the switch distance
+        from the leg's end, and the new element is searched on all of its leg (a
+        hint would keep the truth on the old leg, and the judge would see a stall).
+        """
+        man = self.path
+        i = man.leg_at(self.s)
+        leg = man.legs[i]
+        x, y = maneuver.reference_point(state.marv, leg.sign, self.geometry)
+        cp = leg.path.closest(x, y, leg.local(self.s - leg.start))
+        if leg.length - leg.progress(cp.s) <= self.switch and i + 1 < len(man.legs):
+            leg = man.legs[i + 1]
+            x, y = maneuver.reference_point(state.marv, leg.sign, self.geometry)
+            cp = leg.path.closest(x, y, None)
+        self.s = leg.start + leg.progress(cp.s)
+        return self.s, math.hypot(cp.x - x, cp.y - y)
 
     def __call__(self, state) -> tuple[float, float]:
+        if isinstance(self.path, maneuver.Maneuver):
+            return self._on_legs(state)
         sign = maneuver.direction(self.path, self.s, self.speed)
         x, y = maneuver.reference_point(state.marv, sign, self.geometry)
         cp = self.path.closest(x, y, self.s)
@@ -128,7 +150,7 @@ class Plant:
         self.channel = CommandChannel(sc.sensing.command_drop_rate, sc.limits,
                                       self.sample_time, seed)
         self.truth = _Truth(self.config.path, sc.controller.geometry, sc.initial.path_s,
-                            sc.controller.path_speed)
+                            sc.controller.path_speed, sc.controller.cusp.switch_distance)
         self.judge = Judge(sc, self.n_steps)
         self.sensing_faults = sc.sensing.active
 
