@@ -184,8 +184,8 @@ SCHEMA: tuple[Key, ...] = (
     _c("desired_point", (2,), "m", "path point used as (x_fd, y_fd): the closest to the "
        "reference element (the PoI reversing, the tractor's axle forward)"),
     _k("path_s", (), "m", "arc length (manoeuvre progress on a segments path) of the desired "
-       "point of a built-in controller; for any other, of the true reference element's "
-       "closest point",
+       "point of a built-in controller without sensing faults; otherwise of the true "
+       "reference element's closest point (what the judge used)",
        lambda r: r.loop.path_s),
     _k("path_error", (), "m", "distance of the reference element (the PoI reversing, the "
        "tractor's axle forward) to the path", lambda r: r.loop.path_error),

@@ -68,6 +68,9 @@ def make_backend(sc: Scenario):
     raise ValueError(f"unknown backend {sc.run.backend!r}")  # validated by the scenario
 
 
+CUSP_BAND = 0.25  # m: how far short of a cusp the truth follows a tractor that has turned
+
+
 class _Truth:
     """The true reference element's path progress and path error.
 
@@ -83,7 +86,8 @@ class _Truth:
         """The true element's progress and error on a manoeuvre.
 
         The leg changes as ``maneuver.drive`` changes it, at the switch distance
-        from the leg's end, and the new element is searched on all of its leg (a
+        from the leg's end (or within ``CUSP_BAND`` of it once the tractor drives
+        the next leg's way), and the new element is searched on all of its leg (a
         hint would keep the truth on the old leg, and the judge would see a stall).
         """
         man = self.path
@@ -91,7 +95,12 @@ class _Truth:
         leg = man.legs[i]
         x, y = maneuver.reference_point(state.marv, leg.sign, self.geometry)
         cp = leg.path.closest(x, y, leg.local(self.s - leg.start))
-        if leg.length - leg.progress(cp.s) <= self.switch and i + 1 < len(man.legs):
+        remaining = leg.length - leg.progress(cp.s)
+        # A controller switches on what it measured: with a biased measurement the true
+        # element can stop short of the switch distance, and the tractor then drives
+        # the next leg's way (sign of the true u_0) within CUSP_BAND of the end.
+        turned = leg.sign * state.marv.u0 < 0.0 and remaining <= CUSP_BAND
+        if (remaining <= self.switch or turned) and i + 1 < len(man.legs):
             leg = man.legs[i + 1]
             x, y = maneuver.reference_point(state.marv, leg.sign, self.geometry)
             cp = leg.path.closest(x, y, None)
@@ -194,7 +203,9 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
     trusted = controller_kinds.is_builtin(controller)
     own_truth = plant.sensing_faults or not trusted or \
         not {"path_s", "path_error"} <= controller.signals
-    reports_s = trusted and "path_s" in controller.signals
+    # The log's path_s is the one the judge used, so the summary's goal, segments and
+    # progress agree with the status (under sensing faults the controller's is measured).
+    reports_s = trusted and "path_s" in controller.signals and not own_truth
     verdict = None
     t0 = time.perf_counter()
     try:

@@ -23,12 +23,14 @@ def parking(**sensing):
     return sc
 
 
-@pytest.mark.parametrize("case", ["user-controller", "sensing-faults"])
+@pytest.mark.parametrize("case", ["user-controller", "optitrack", "odometry"])
 def test_a_manoeuvre_judged_on_the_runners_truth_completes(case):
+    # odometry: a 2 cm position bias stops the true axle 3.3 cm short of the cusp,
+    # beyond the 1 cm switch distance; the tractor then reverses (runner.CUSP_BAND).
     if case == "user-controller":
         sc, controller = parking(), RenamedPaper()
     else:
-        sc, controller = parking(preset="optitrack"), None
+        sc, controller = parking(preset=case), None
     res = runner.simulate(sc, controller=controller)
     assert res.status.value == "completed", res.reason
     s = metrics.run_summary(res, sc)
