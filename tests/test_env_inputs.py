@@ -54,8 +54,29 @@ def test_the_batched_env_judges_a_goal_without_heading_as_the_single_env(tmp_pat
     assert info["status"] == "missed_goal", info["reason"]
     vec = MarvFormationVectorEnv(num_envs=1, scenario=str(path))
     vec.reset(seed=0)
-    for k, a in enumerate(actions):
+    steps = 0
+    for a in actions:
         _, _, done, _, vinfo = vec.step(np.asarray(a)[None, :])
+        steps += 1
         if done[0]:
             break
-    assert k == len(actions) - 1 and vinfo["status"][0] == "missed_goal"
+    assert steps == len(actions) and vinfo["status"][0] == "missed_goal"
+
+
+@pytest.mark.parametrize("kwargs, says", [
+    ({"n_obstacles": 1.5}, "n_obstacles = 1.5 must be an integer in 0..1000"),
+    ({"n_obstacles": 10**9}, "n_obstacles = 1000000000 must be an integer"),
+    ({"n_obstacles": True}, "n_obstacles = True must be an integer"),
+    ({"lookahead": -1.0}, "lookahead = -1.0 must be a tuple of finite arc lengths"),
+    ({"lookahead": (float("inf"),)}, "lookahead = (inf,) must be a tuple"),
+    ({"lookahead": ("a",)}, "lookahead = ('a',) must be a tuple"),
+    ({"n_trailers": 0}, "n_trailers = 0 must be an integer >= 1"),
+])
+def test_an_observation_spec_outside_its_meaning_is_refused_naming_the_field(kwargs, says):
+    # 1.5 obstacles made a float observation size; 10**9 a 4e9-float observation at
+    # reset; a float lookahead a bare TypeError.
+    from marv_mujoco.envs import ObservationSpec
+
+    with pytest.raises(ValueError, match=r"^observation: ") as err:
+        ObservationSpec(kwargs.pop("n_trailers", 2), **kwargs)
+    assert says in str(err.value)

@@ -36,6 +36,9 @@ class Field:
     meaning: str
 
 
+MAX_OBSERVED_OBSTACLES = 1000  # the observation's obstacle slots, as the map's tracks
+
+
 @dataclass(frozen=True)
 class ObservationSpec:
     """What the observation holds beyond the fixed blocks.
@@ -52,9 +55,21 @@ class ObservationSpec:
     n_obstacles: int = 2
 
     def __post_init__(self):
-        if self.n_obstacles < 0 or any(not d > 0 for d in self.lookahead):
-            raise ValueError(f"observation: n_obstacles = {self.n_obstacles} must be >= 0 and "
-                             f"lookahead = {self.lookahead} must be > 0 m")
+        def whole(v) -> bool:
+            return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+        if not whole(self.n_trailers) or self.n_trailers < 1:
+            raise ValueError(f"observation: n_trailers = {self.n_trailers!r} must be an "
+                             "integer >= 1")
+        if not whole(self.n_obstacles) or not 0 <= self.n_obstacles <= MAX_OBSERVED_OBSTACLES:
+            raise ValueError(f"observation: n_obstacles = {self.n_obstacles!r} must be an "
+                             f"integer in 0..{MAX_OBSERVED_OBSTACLES}")
+        ok = isinstance(self.lookahead, (tuple, list)) and all(
+            isinstance(d, (int, float, np.number)) and not isinstance(d, (bool, np.bool_))
+            and math.isfinite(d) and d > 0 for d in self.lookahead)
+        if not ok:
+            raise ValueError(f"observation: lookahead = {self.lookahead!r} must be a tuple of "
+                             "finite arc lengths > 0 m")
 
     @functools.cached_property
     def fields(self) -> tuple[Field, ...]:
