@@ -16,6 +16,17 @@ BUILTIN = {
 }
 
 
+def is_builtin(controller) -> bool:
+    """Whether a controller is an instance of a built-in kind (not a subclass).
+
+    The runner trusts only these to report the true reference element's
+    ``path_s`` and ``path_error`` (they compute exactly that from an exact
+    measurement); any other controller's are its own claims.
+    """
+    cls = type(controller)
+    return f"{cls.__module__}:{cls.__qualname__}" in BUILTIN.values()
+
+
 def _import(kind: str):
     module_name, _, attr = kind.partition(":")
     if not module_name or not attr:
@@ -56,5 +67,11 @@ def load(kind: str):
     except Exception as exc:  # noqa: BLE001 - a user's constructor: report it in one line
         raise ControllerLoadError(f"controller kind {kind!r}: constructing it failed: "
                                   f"{type(exc).__name__}: {exc}") from None
-    check(controller)
+    try:
+        check(controller)
+    except ControllerLoadError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - e.g. a `signals` property that raises
+        raise ControllerLoadError(f"controller kind {kind!r}: reading its members failed: "
+                                  f"{type(exc).__name__}: {exc}") from None
     return controller

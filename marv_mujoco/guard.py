@@ -10,11 +10,12 @@ Every controller, the paper's included, is called through :class:`Guard`:
 - its output is checked against the interface (``controllers.interface``):
   ``commands`` with a numeric (2,) ``tractor`` and (4,) ``uav``, a ``memory``,
   and every declared signal, numeric and of the log's shape;
-- any exception of ``reset`` or ``step`` (``SystemExit`` included; Ctrl-C and
-  SIGTERM are the run's interrupt, not caught) and any such output become
-  :class:`ControllerError`, one line naming the controller, the call, the
-  time and the fault. The runner ends the run there with status ``error``
-  and keeps what was computed.
+- any exception of ``reset`` or ``step`` (any ``BaseException``:
+  ``SystemExit`` and ``GeneratorExit`` too; Ctrl-C is not caught), one raised
+  while its output is read (a property, an ``__array__``) and any such output
+  become :class:`ControllerError`, one line naming the controller, the call,
+  the time and the fault. The runner ends
+  the run there with status ``error`` and keeps what was computed.
 
 Non-finite commands are not refused here: they are a run's outcome (the
 judge's ``diverged``), not a breach of the interface.
@@ -37,8 +38,11 @@ class ControllerError(Exception):
     """A controller raised, or returned what the interface does not allow (one line)."""
 
 
-def _one_line(text: str, limit: int = 200) -> str:
-    text = " ".join(str(text).split())
+def _one_line(text, limit: int = 200) -> str:
+    try:
+        text = " ".join(str(text).split())
+    except Exception as exc:  # noqa: BLE001 - a user's __str__ may itself fail
+        text = f"<unprintable: its __str__ raised {type(exc).__name__}>"
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
@@ -157,11 +161,14 @@ class Guard:
         """
         try:
             out = self.controller.step(state, memory, config)
-            problem = self._problem(out)  # an output's own properties may raise too
         except KeyboardInterrupt:  # Ctrl-C and SIGTERM: the run's interrupt, not a fault
             raise
         except BaseException as exc:  # noqa: BLE001 - any controller's fault, SystemExit too
             raise self._fail(f"step at t = {state.t:.1f} s", exc) from None
+        try:  # reading the output runs the controller's code too (properties, __array__)
+            problem = self._problem(out)
+        except Exception as exc:  # noqa: BLE001 - any controller's fault
+            raise self._fail(f"step at t = {state.t:.1f} s (reading its output)", exc) from None
         if problem is not None:
             raise ControllerError(f"controller {self.label} step at t = {state.t:.1f} s "
                                   f"returned {problem}")

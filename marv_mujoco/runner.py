@@ -70,6 +70,9 @@ def make_backend(sc: Scenario):
     raise ValueError(f"unknown backend {sc.run.backend!r}")  # validated by the scenario
 
 
+CUSP_BAND = 0.25  # m: how far short of a cusp the truth follows a tractor that has turned
+
+
 class _Truth:
     """The true reference element's path progress and path error.
 
@@ -77,10 +80,38 @@ class _Truth:
     axle midpoint where it drives forward (``controllers.maneuver``).
     """
 
-    def __init__(self, path, geometry, path_s: float, speed: float):
+    def __init__(self, path, geometry, path_s: float, speed: float, switch: float = 0.0):
         self.path, self.geometry, self.s, self.speed = path, geometry, path_s, speed
+        self.switch = switch  # m, [cusp] switch_distance
+
+    def _on_legs(self, state) -> tuple[float, float]:
+        """The true element's progress and error on a manoeuvre.
+
+        The leg changes as ``maneuver.drive`` changes it, at the switch distance
+        from the leg's end (or within ``CUSP_BAND`` of it once the tractor drives
+        the next leg's way), and the new element is searched on all of its leg (a
+        hint would keep the truth on the old leg, and the judge would see a stall).
+        """
+        man = self.path
+        i = man.leg_at(self.s)
+        leg = man.legs[i]
+        x, y = maneuver.reference_point(state.marv, leg.sign, self.geometry)
+        cp = leg.path.closest(x, y, leg.local(self.s - leg.start))
+        remaining = leg.length - leg.progress(cp.s)
+        # A controller switches on what it measured: with a biased measurement the true
+        # element can stop short of the switch distance, and the tractor then drives
+        # the next leg's way (sign of the true u_0) within CUSP_BAND of the end.
+        turned = leg.sign * state.marv.u0 < 0.0 and remaining <= CUSP_BAND
+        if (remaining <= self.switch or turned) and i + 1 < len(man.legs):
+            leg = man.legs[i + 1]
+            x, y = maneuver.reference_point(state.marv, leg.sign, self.geometry)
+            cp = leg.path.closest(x, y, None)
+        self.s = leg.start + leg.progress(cp.s)
+        return self.s, math.hypot(cp.x - x, cp.y - y)
 
     def __call__(self, state) -> tuple[float, float]:
+        if isinstance(self.path, maneuver.Maneuver):
+            return self._on_legs(state)
         sign = maneuver.direction(self.path, self.s, self.speed)
         x, y = maneuver.reference_point(state.marv, sign, self.geometry)
         cp = self.path.closest(x, y, self.s)
@@ -138,7 +169,7 @@ class Plant:
         self.channel = CommandChannel(sc.sensing.command_drop_rate, sc.limits,
                                       self.sample_time, seed)
         self.truth = _Truth(self.config.path, sc.controller.geometry, sc.initial.path_s,
-                            sc.controller.path_speed)
+                            sc.controller.path_speed, sc.controller.cusp.switch_distance)
         self.judge = Judge(sc, self.n_steps)
         self.sensing_faults = sc.sensing.active
         self.true_state = self.measured = self.fresh = None
@@ -247,10 +278,15 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
         cfg = cfg.with_obstacles(())
     prow = None
     guard = Guard(controller, log.signal_shapes(perceived))
-    # The controller's path progress is the truth unless the sensing layer altered
-    # what it saw, or it reports none.
-    own_truth = plant.sensing_faults or not {"path_s", "path_error"} <= controller.signals
-    reports_s = "path_s" in controller.signals
+    # A built-in controller's path progress is the truth unless the sensing layer
+    # altered what it saw, or it reports none; any other's is only its claim, and
+    # a claim must not decide the status or the summary (judged on the plant).
+    trusted = controller_kinds.is_builtin(controller)
+    own_truth = plant.sensing_faults or not trusted or \
+        not {"path_s", "path_error"} <= controller.signals
+    # The log's path_s is the one the judge used, so the summary's goal, segments and
+    # progress agree with the status (under sensing faults the controller's is measured).
+    reports_s = trusted and "path_s" in controller.signals and not own_truth
     record = partial(_record, log, plant, perceived, reports_s)
     t0 = time.perf_counter()
     try:

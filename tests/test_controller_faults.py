@@ -161,7 +161,7 @@ FAULTS = {
     "WritesItsState": ("raised ValueError: assignment destination is read-only", ROWS_BEFORE),
     "WritesItsHeading": ("raised ValueError: assignment destination is read-only", ROWS_BEFORE),
     "RaisesBase": ("step at t = 1.1 s raised Stop: custom base exception", ROWS_BEFORE),
-    "RaisingProperty": ("step at t = 1.1 s raised ZeroDivisionError: not computed",
+    "RaisingProperty": ("step at t = 1.1 s (reading its output) raised ZeroDivisionError: not computed",
                         ROWS_BEFORE),
     "ResetRaises": ("reset raised ValueError: no gains for this path", 0),
 }
