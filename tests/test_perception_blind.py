@@ -105,3 +105,19 @@ def test_the_videos_uav_inset_sees_the_obstacle_in_a_70_m_scene():
     inset = rgb[12:12 + h, 320 - 12 - w:320 - 12]  # top right, 12 px in
     # The obstacle's top, and the floor's checkerboard around it (black when clipped).
     assert colour_mask(inset, SPEC).sum() > 10 and np.median(inset) > 100
+
+
+@pytest.mark.parametrize("margin, blind", [(0.03, False), (100.0, True)])
+def test_a_self_mask_over_the_whole_frame_is_an_error(margin, blind):
+    """A camera whose every pixel is masked as the MARV itself sees nothing: it says so."""
+    sc = scn.with_settings(scn.load("paper-circle-perceived"),
+                           {"run.backend": "kinematic", "run.duration": 1.0,
+                            "perception.self_mask_margin": margin}, "test")
+    r = simulate(sc)
+    if blind:
+        assert r.status is RunStatus.ERROR
+        assert "blind at t = 0.0 s" in r.reason and "self_mask_margin = 100 m" in r.reason
+        assert "covers the whole frame" in r.reason
+    else:
+        assert r.status is RunStatus.COMPLETED, r.reason
+        assert r.log.arrays()["frame_processed"].sum() == 6  # 5 Hz over 0..1 s

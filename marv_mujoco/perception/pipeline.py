@@ -78,6 +78,10 @@ class Perception:
             model, self._live, self._layout = scene.model, None, scene_layout(scene)
         self.renderer = CameraRenderer(model, CAMERA, w, h)
         self.mask = SelfMask(self.intr, body_parts(self.geom), spec.self_mask_margin)
+        # Pixel centres spread over the frame, edges included, to tell a frame the
+        # self-mask hides entirely (9 x 7 rays: a few microseconds a frame).
+        cols, rows = np.meshgrid(np.linspace(0.5, w - 0.5, 9), np.linspace(0.5, h - 0.5, 7))
+        self._probe = (cols.ravel(), rows.ravel())
         self.map = ObstacleMap(spec)
         self._noise = streams.stream(sc.run.seed, streams.PIXEL_NOISE)
         self._drop = streams.stream(sc.run.seed, streams.FRAME_DROP)
@@ -156,6 +160,11 @@ class Perception:
         def masked(cols, rows):
             return self.mask.masked(pose, body, cols, rows)
 
+        if masked(*self._probe).all():  # a mask over the whole frame: nothing can be seen
+            raise BlindCameraError(
+                f"the UAV camera is blind at t = {true.t:.1f} s: the mask of the MARV's own "
+                f"bodies (perception.self_mask_margin = {sp.self_mask_margin:g} m) covers "
+                "the whole frame")
         result = detect(rgb, self.intr, pose, sp, masked)
 
         def visible(x: float, y: float) -> bool:
