@@ -118,6 +118,7 @@ def test_returns_1_when_a_run_stops_early(tmp_path):
     assert (tmp_path / "compare_gamma.png").read_bytes()[:8] == PNG_SIGNATURE
 
 
+@pytest.mark.slow
 def test_a_controller_error_exits_3_as_run_does(tmp_path):
     # A controller that raises is status error on both backends: the exit table's 3.
     doc = {"run": {"name": "cmp-error", "duration": 1.5}, "control": {"path_speed": 0.15},

@@ -46,6 +46,7 @@ def direct_loop(sc):
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "mujoco"])
+@pytest.mark.slow
 def test_paper_stack_through_the_interface_is_bit_identical(backend):
     sc = short("paper-circle", backend, 25.0)  # reaches the first obstacle's avoidance
     a = simulate(sc).log.arrays()
@@ -98,6 +99,7 @@ def forward_line(backend, duration=60.0):
 
 
 @pytest.mark.parametrize("backend", ["kinematic", "mujoco"])
+@pytest.mark.slow
 def test_a_user_controller_runs_on_both_backends(example_module, backend):
     sc = forward_line(backend)
     res = simulate(sc)
@@ -116,6 +118,7 @@ def test_a_user_controller_runs_on_both_backends(example_module, backend):
     assert s["controller"] == "pure_pursuit:PurePursuit"
 
 
+@pytest.mark.slow
 def test_a_user_controller_writes_every_output(example_module, tmp_path):
     from marv_mujoco.outputs import write_run
 
@@ -145,6 +148,7 @@ def test_a_user_controller_runs_in_a_sweep(example_module, tmp_path):
     assert len(rows) == 3 and all(",completed," in row for row in rows[1:])
 
 
+@pytest.mark.slow
 def test_a_user_controller_renders_a_video(example_module):
     from marv_mujoco.video.options import VideoOptions
     from marv_mujoco.video.writer import iter_frames

@@ -151,6 +151,7 @@ def test_wind_and_patch_are_seeded_and_logged():
     assert mujoco.mj_name2id(be.model, mujoco.mjtObj.mjOBJ_GEOM, "friction_patch0") >= 0
 
 
+@pytest.mark.slow
 def test_closed_loop_wind_leaves_the_velocity_error_eq34_predicts():
     # Eq. (34) cancels the model's drag but not the wind's force m K_v w, so the
     # velocity error settles where K_d (v_ref - v) + K_v w = 0:

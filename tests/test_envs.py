@@ -220,6 +220,7 @@ def test_jackknife_ends_the_episode_with_its_penalty():
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.slow
 def test_same_seed_and_actions_give_the_same_episode(backend):
     rnd = Randomisation(obstacle_shift=0.2, lateral_offset=(-0.1, 0.1),
                         heading_offset=(-0.1, 0.1), position_std=(0.0, 0.005),
@@ -361,6 +362,7 @@ def test_two_agent_env_checks_each_agents_action_against_its_space(actions, mess
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.slow
 def test_render_gives_the_videos_frames_deterministically(backend):
     frames = []
     for _ in range(2):
@@ -395,6 +397,7 @@ def test_single_agent_terms_are_the_documented_ones_and_sum_to_the_reward():
     assert r == pytest.approx(sum(terms.values()), abs=1e-12)
 
 
+@pytest.mark.slow
 def test_a_refused_draw_is_drawn_again_and_an_impossible_one_named(monkeypatch):
     from marv_mujoco.scenario import with_settings
     # Obstacle 0 beside the start and moved anywhere within 0.6 m: some draws put
@@ -420,6 +423,7 @@ def test_a_refused_draw_is_drawn_again_and_an_impossible_one_named(monkeypatch):
         env.reset(seed=0)
 
 
+@pytest.mark.slow
 def test_async_vector_env_of_mujoco_envs_equals_single_envs():
     """The MuJoCo backend vectorises through Gymnasium's AsyncVectorEnv, worker processes."""
     venv = gym.make_vec(envs.ENV_ID, num_envs=2, vectorization_mode="async", backend="mujoco")
@@ -450,6 +454,7 @@ def test_error_terms_stop_growing_at_their_cap():
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.slow
 def test_a_pickled_env_continues_bit_for_bit(backend, tmp_path):
     import pickle
     env = MarvFormationEnv("paper-circle", backend=backend)

@@ -64,6 +64,7 @@ def fake_ffmpeg(tmp_path: Path, code: int, junk: bool = True) -> str:
 
 
 @pytest.mark.parametrize("code", [1, 0])
+@pytest.mark.slow
 def test_a_failed_encode_exits_74_and_keeps_the_earlier_video(short_run_dir, tmp_path,
                                                               monkeypatch, capsys, code):
     """Exit 1 from ffmpeg, or an exit 0 with a file that does not decode: not written."""
@@ -95,6 +96,7 @@ def tiny_tmpfs(tmp_path):
         subprocess.run(["umount", str(mnt)], capture_output=True)
 
 
+@pytest.mark.slow
 def test_render_onto_a_full_disk_keeps_the_good_video(short_run_dir, tiny_tmpfs):
     run = copy_run(short_run_dir, tiny_tmpfs / "r")
     good = (run / "video.mp4").read_bytes()
@@ -204,6 +206,7 @@ def test_sweep_records_that_cannot_be_written_keep_the_earlier_ones(tmp_path, mo
 # --- outputs the system refuses: one line, exit 74, before simulating -----------------
 
 @pytest.mark.parametrize("make", ["under_a_file", "dangling_link", "name_too_long"])
+@pytest.mark.slow
 def test_an_unwritable_out_is_one_line_and_exit_74(tmp_path, make):
     if make == "under_a_file":
         (tmp_path / "f").write_text("x")

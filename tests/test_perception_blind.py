@@ -51,6 +51,7 @@ SCENES = {"2 m circle": ({}, ()), "50 m circle": ({"path.radius": 50.0}, ()),
 
 
 @pytest.mark.parametrize("name", SCENES)
+@pytest.mark.slow
 def test_the_obstacle_top_is_seen_whatever_the_scenes_size(name):
     extent, rgb = _render(_scene(*SCENES[name]), (OBSTACLE.x, OBSTACLE.y + 0.3, 1.3))
     top = colour_mask(rgb, SPEC)

@@ -32,6 +32,7 @@ def _without(tmp_path, arrays, key):
     return path
 
 
+@pytest.mark.slow
 def test_each_key_is_either_required_or_not_needed_to_render(perceived_run, tmp_path):
     _out, sc, arrays = perceived_run
     assert {"map", "map_confirmed", "detections", "frame_processed"} <= arrays.keys()
@@ -75,6 +76,7 @@ radius = 0.1
 """
 
 
+@pytest.mark.slow
 def test_a_full_map_is_counted_in_the_log_and_the_summary_and_warned_about(tmp_path, capsys):
     base = scn.scenario_path("paper-circle-perceived").read_text()
     base = base[:base.index("[perception]")]  # its perception table and obstacles replaced

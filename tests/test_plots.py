@@ -114,6 +114,7 @@ def test_truncated_log(tmp_path, rows):
     check_pngs(paths, out)
 
 
+@pytest.mark.slow
 def test_avoidance_shading_to_end(tmp_path):
     log = synthetic_log(1, TWO_OBSTACLES, T=50)
     log["avoidance_active"][:] = True

@@ -53,6 +53,7 @@ def _outcome(fn):
 @example(1e300, None, False, False)
 @example(1e-9, "kinematic", False, False)
 @example(1e6, "mujoco", True, True)
+@pytest.mark.slow
 def test_a_cli_override_is_accepted_exactly_when_the_file_would_be(duration, backend,
                                                                    no_avoidance, no_gain):
     argv = ["run", f"--duration={duration!r}"]

@@ -24,6 +24,7 @@ def parking(**sensing):
 
 
 @pytest.mark.parametrize("case", ["user-controller", "optitrack", "odometry"])
+@pytest.mark.slow
 def test_a_manoeuvre_judged_on_the_runners_truth_completes(case):
     # odometry: a 2 cm position bias stops the true axle 3.3 cm short of the cusp,
     # beyond the 1 cm switch distance; the tractor then reverses (runner.CUSP_BAND).

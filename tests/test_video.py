@@ -90,6 +90,7 @@ def test_render_from_saved_log_reproduces_the_frames(tmp_path):
         assert np.array_equal(a, b)
 
 
+@pytest.mark.slow
 def test_kinematic_runs_render_in_the_same_scene():
     sc = short(2.0, "kinematic")
     log = simulate(sc).log.arrays()
@@ -178,6 +179,7 @@ def test_cli_video_and_render(tmp_path):
 @pytest.mark.parametrize("args,needle", [
     (("--resolution", "12x7"), "--resolution"), (("--resolution", "wide"), "--resolution"),
     (("--fps", "0"), "--fps"), (("--speed", "-2"), "--speed")])
+@pytest.mark.slow
 def test_bad_video_options_exit_2(tmp_path, args, needle):
     r = run_cli("run", "--duration", "1", "--video", *args, "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
@@ -213,6 +215,7 @@ def _no_writer_thread():
 
 
 @pytest.mark.parametrize("fault", ["encoder killed", "ctrl-c"])
+@pytest.mark.slow
 def test_a_fault_mid_video_leaves_no_file_and_no_thread(tmp_path, monkeypatch, fault):
     sc = short(3.0, "kinematic")
     log = simulate(sc).log.arrays()
