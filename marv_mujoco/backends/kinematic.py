@@ -172,33 +172,39 @@ class KinematicBackend:
         return tuple(sorted(out, key=lambda c: c.obstacle))
 
 
-def _derivative(k: tuple, psi: list, u: float, w: float, yaw: float, vx: float, vy: float,
-                vz: float, vr: float, cos=math.cos, sin=math.sin) -> tuple:
-    """The state's rates where its positions' rates are not already in the arguments.
+def _stage_rates(u: float, psi: list, d: list, a: float, w: float, links: tuple,
+                 cos=math.cos, sin=math.sin) -> tuple:
+    """x0', y0' and every heading rate at an RK4 stage's headings psi + a d.
+
+    ``chain.heading_rates`` operation for operation, on the stage headings
+    built as the textbook RK4 builds them (psi_i + a d_i, element by element),
+    without building the stage's heading list first.
 
     Args:
-        k: ``KinematicBackend._coefficients``.
-        psi: headings psi_0..psi_N, rad.
-        u: tractor u0 of eq. (6), m/s.
-        w: tractor w0 of eq. (6), rad/s.
-        yaw: UAV yaw, rad.
-        vx: UAV world velocity x of eq. (8), m/s.
-        vy: UAV world velocity y, m/s.
-        vz: UAV world velocity z, m/s.
-        vr: UAV yaw rate, rad/s.
+        u: the stage's tractor u0 of eq. (6), m/s.
+        psi: headings psi_0..psi_N at the step's start, rad.
+        d: their rates at the previous stage, rad/s.
+        a: the stage's fraction of the step times the step, s (h/2 or h).
+        w: the stage's tractor w0 of eq. (6), rad/s.
+        links: ``KinematicBackend._links``.
         cos: math.cos, bound here so that the hot loop looks it up locally.
         sin: math.sin, likewise.
 
     Returns:
-        (x0', y0', [psi_0'..psi_N'], u0', w0', vx', vy', vz', vr'); the UAV's
-        position and yaw rates are its velocity and yaw rate themselves.
+        (x0', y0', [psi_0'..psi_N']).
     """
-    links, t1, t2, t3, t4, nt5, t6, c0, c1, bx, by, bz, br, kv0, kv1, kv2, kv3 = k
-    p0 = psi[0]
-    c, s = cos(yaw), sin(yaw)
-    return (u * cos(p0), u * sin(p0), chain.heading_rates(u, w, psi, links),
-            (t3 * w * w - t4 * u + c0) / t1, (nt5 * u * w - t6 * w + c1) / t2,
-            c * bx - s * by - kv0 * vx, s * bx + c * by - kv1 * vy, bz - kv2 * vz, br - kv3 * vr)
+    p0 = prev = psi[0] + a * d[0]
+    out = [w]
+    up, wp = u, w
+    for (lp, li), p, dp in zip(links, psi[1:], d[1:], strict=True):
+        cur = p + a * dp
+        g = prev - cur
+        c, s = cos(g), sin(g)
+        lw = lp * wp
+        up, wp = up * c + lw * s, (up * s - lw * c) / li
+        out.append(wp)
+        prev = cur
+    return u * cos(p0), u * sin(p0), out
 
 
 def _rk4(x: list, n: int, k: tuple, steps: int, h: float) -> list:
@@ -207,28 +213,48 @@ def _rk4(x: list, n: int, k: tuple, steps: int, h: float) -> list:
     The arithmetic is the textbook RK4's, component by component, as
     ``BatchKinematics.advance`` repeats it (a + h/2 k1, ..., a + h/6 (k1 + 2 k2 +
     2 k3 + k4)), on plain floats held in locals: no stage state is built for
-    the positions, whose stage values no rate reads.
+    the positions, whose stage values no rate reads, and the rates of eqs. (6)
+    and (8) are written out in place (the chain's in ``_stage_rates``).
     """
+    links, t1, t2, t3, t4, nt5, t6, c0, c1, bx, by, bz, br, kv0, kv1, kv2, kv3 = k
+    cos, sin, rates, stage = math.cos, math.sin, chain.heading_rates, _stage_rates
     half, sixth = 0.5 * h, h / 6.0
     X, Y = x[0], x[1]
     psi = x[2:3 + n]
     u, w = x[n + 3], x[n + 4]
     px, py, pz, yaw, vx, vy, vz, vr = x[n + 5:n + 13]
-    f = _derivative
     for _ in range(steps):
-        X1, Y1, P1, U1, W1, A1, B1, C1, D1 = f(k, psi, u, w, yaw, vx, vy, vz, vr)
+        p0 = psi[0]
+        X1, Y1, P1 = u * cos(p0), u * sin(p0), rates(u, w, psi, links)
+        U1, W1 = (t3 * w * w - t4 * u + c0) / t1, (nt5 * u * w - t6 * w + c1) / t2
+        c, s = cos(yaw), sin(yaw)
+        A1, B1 = c * bx - s * by - kv0 * vx, s * bx + c * by - kv1 * vy
+        C1, D1 = bz - kv2 * vz, br - kv3 * vr
+
+        u2, w2, yw = u + half * U1, w + half * W1, yaw + half * vr
         vx2, vy2, vz2, vr2 = vx + half * A1, vy + half * B1, vz + half * C1, vr + half * D1
-        X2, Y2, P2, U2, W2, A2, B2, C2, D2 = f(
-            k, [a + half * b for a, b in zip(psi, P1, strict=True)], u + half * U1,
-            w + half * W1, yaw + half * vr, vx2, vy2, vz2, vr2)
+        X2, Y2, P2 = stage(u2, psi, P1, half, w2, links)
+        U2, W2 = (t3 * w2 * w2 - t4 * u2 + c0) / t1, (nt5 * u2 * w2 - t6 * w2 + c1) / t2
+        c, s = cos(yw), sin(yw)
+        A2, B2 = c * bx - s * by - kv0 * vx2, s * bx + c * by - kv1 * vy2
+        C2, D2 = bz - kv2 * vz2, br - kv3 * vr2
+
+        u3, w3, yw = u + half * U2, w + half * W2, yaw + half * vr2
         vx3, vy3, vz3, vr3 = vx + half * A2, vy + half * B2, vz + half * C2, vr + half * D2
-        X3, Y3, P3, U3, W3, A3, B3, C3, D3 = f(
-            k, [a + half * b for a, b in zip(psi, P2, strict=True)], u + half * U2,
-            w + half * W2, yaw + half * vr2, vx3, vy3, vz3, vr3)
+        X3, Y3, P3 = stage(u3, psi, P2, half, w3, links)
+        U3, W3 = (t3 * w3 * w3 - t4 * u3 + c0) / t1, (nt5 * u3 * w3 - t6 * w3 + c1) / t2
+        c, s = cos(yw), sin(yw)
+        A3, B3 = c * bx - s * by - kv0 * vx3, s * bx + c * by - kv1 * vy3
+        C3, D3 = bz - kv2 * vz3, br - kv3 * vr3
+
+        u4, w4, yw = u + h * U3, w + h * W3, yaw + h * vr3
         vx4, vy4, vz4, vr4 = vx + h * A3, vy + h * B3, vz + h * C3, vr + h * D3
-        X4, Y4, P4, U4, W4, A4, B4, C4, D4 = f(
-            k, [a + h * b for a, b in zip(psi, P3, strict=True)], u + h * U3, w + h * W3,
-            yaw + h * vr3, vx4, vy4, vz4, vr4)
+        X4, Y4, P4 = stage(u4, psi, P3, h, w4, links)
+        U4, W4 = (t3 * w4 * w4 - t4 * u4 + c0) / t1, (nt5 * u4 * w4 - t6 * w4 + c1) / t2
+        c, s = cos(yw), sin(yw)
+        A4, B4 = c * bx - s * by - kv0 * vx4, s * bx + c * by - kv1 * vy4
+        C4, D4 = bz - kv2 * vz4, br - kv3 * vr4
+
         X += sixth * (X1 + 2.0 * X2 + 2.0 * X3 + X4)
         Y += sixth * (Y1 + 2.0 * Y2 + 2.0 * Y3 + Y4)
         psi = [a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
