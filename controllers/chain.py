@@ -38,8 +38,19 @@ def hitch_angles(psi: np.ndarray) -> np.ndarray:
     Returns:
         (N,) hitch angles, rad.
     """
-    p = np.asarray(psi, float).tolist()  # plain floats: the judge calls this every instant
-    return np.array([math.remainder(a - b, 2 * math.pi) for a, b in zip(p, p[1:], strict=False)])
+    return np.array(hitch_list(psi))
+
+
+def hitch_list(psi) -> list[float]:
+    """``hitch_angles`` as a list of plain floats, the same values.
+
+    The judge and the log read it every instant.
+
+    Args:
+        psi: (N+1,) headings, rad, tractor first (an array or a sequence of floats).
+    """
+    p = np.asarray(psi, float).tolist()
+    return [math.remainder(a - b, 2 * math.pi) for a, b in zip(p, p[1:], strict=False)]
 
 
 def hitch_angles_batch(psi: np.ndarray) -> np.ndarray:
@@ -84,6 +95,18 @@ def axle_positions(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry) ->
     Returns:
         (N+1, 2) axle midpoints, m, world.
     """
+    return np.array(axle_list(x0, y0, psi, geom))
+
+
+def axle_list(x0: float, y0: float, psi, geom: MarvGeometry) -> list[tuple[float, float]]:
+    """``axle_positions`` as N+1 (x, y) pairs of plain floats, the same values.
+
+    Args:
+        x0: tractor axle midpoint x, m, world.
+        y0: tractor axle midpoint y, m, world.
+        psi: (N+1,) headings, rad (an array or a sequence of floats).
+        geom: chain lengths.
+    """
     x, y = float(x0), float(y0)
     out = [(x, y)]
     p = np.asarray(psi, float).tolist()  # plain floats: called several times each instant
@@ -92,7 +115,7 @@ def axle_positions(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry) ->
         x = x - l_prev * math.cos(a) - l_i * math.cos(b)
         y = y - l_prev * math.sin(a) - l_i * math.sin(b)
         out.append((x, y))
-    return np.array(out)
+    return out
 
 
 def hitch_positions(axles: np.ndarray, psi: np.ndarray, geom: MarvGeometry) -> np.ndarray:

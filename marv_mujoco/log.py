@@ -65,16 +65,18 @@ class LoopSignals:
 class _Row:
     """The values one row is filled from, with the chain's geometry worked out once."""
 
-    __slots__ = ("state", "out", "loop", "psi", "axles", "geom", "measured_psi", "widths",
-                 "n_obstacles", "_map")
+    __slots__ = ("state", "out", "loop", "psi", "axles", "gamma", "geom", "measured_psi",
+                 "widths", "n_obstacles", "_map")
 
     def __init__(self, state: SystemState, out, loop: LoopSignals, geom, widths, n_obstacles):
         m = state.marv
         self.state, self.out, self.loop = state, out, loop
-        self.psi = np.asarray(m.psi)
+        # Plain floats: every key below reads them, every instant.
+        self.psi = np.asarray(m.psi, float).tolist()
         self.geom = geom
-        self.axles = chain.axle_positions(m.x0, m.y0, self.psi, geom)
-        self.measured_psi = np.asarray(loop.measured.marv.psi)
+        self.axles = chain.axle_list(m.x0, m.y0, self.psi, geom)
+        self.gamma = chain.hitch_list(self.psi)
+        self.measured_psi = loop.measured.marv.psi
         self.widths, self.n_obstacles = widths, n_obstacles
         self._map = None
 
@@ -165,12 +167,12 @@ SCHEMA: tuple[Key, ...] = (
     _k("tractor_pose", (3,), "m, m, rad", "x, y, psi of the tractor's axle midpoint",
        lambda r: (r.state.marv.x0, r.state.marv.y0, r.psi[0])),
     _k("trailer_poses", ("N", 3), "m, m, rad", "x, y, psi of each trailer's axle midpoint",
-       lambda r: np.column_stack([r.axles[1:], r.psi[1:]])),
+       lambda r: [v for (x, y), p in zip(r.axles[1:], r.psi[1:], strict=True)
+                  for v in (x, y, p)]),
     _k("poi", (3,), "m", "PoI, the rear of the last trailer (z = 0)",
-       lambda r: (*chain.poi_position(r.axles[-1, 0], r.axles[-1, 1], r.psi[-1],
-                                      r.geom.poi_offset), 0.0)),
+       lambda r: (*chain.poi_position(*r.axles[-1], r.psi[-1], r.geom.poi_offset), 0.0)),
     _k("gamma", ("N",), "rad", "hitch angles psi_{i-1} - psi_i",
-       lambda r: chain.hitch_angles(r.psi)),
+       lambda r: r.gamma),
     _k("psi_rate", ("N+1",), "rad/s", "heading rate of every element, tractor first",
        lambda r: r.state.marv.psi_rate),
     _k("uav_pos", (3,), "m", "UAV position", lambda r: r.state.uav.pos),
@@ -211,7 +213,8 @@ SCHEMA: tuple[Key, ...] = (
     _k("measured_tractor_pose", (3,), "m, m, rad", "tractor_pose as the controller saw it",
        lambda r: (r.loop.measured.marv.x0, r.loop.measured.marv.y0, r.measured_psi[0])),
     _k("measured_gamma", ("N",), "rad", "gamma as the controller saw it",
-       lambda r: chain.hitch_angles(r.measured_psi)),
+       lambda r: r.gamma if r.measured_psi is r.state.marv.psi
+       else chain.hitch_list(r.measured_psi)),
     _k("measured_uav_pos", (3,), "m", "uav_pos as the controller saw it",
        lambda r: r.loop.measured.uav.pos),
     _k("measurement_fresh", (), "", "False where the measurement was lost and the last held",
@@ -456,11 +459,23 @@ class TrajectoryLog:
         self.widths = widths(perception) if PERCEPTION in sources else (0, 0)
         self._keys = tuple(k for k in SCHEMA if k.source in sources
                            and (k.signal is None or signals is None or k.signal in signals))
+        # One (capacity, width) buffer per dtype, each key a view of its columns:
+        # a row is written with one assignment per dtype (``record``).
+        shapes = {k.name: row_shape(k, n, m, None, self.widths) for k in self._keys}
+        self._groups = []
         self.data = {}
-        for k in self._keys:
-            shape = (capacity, *row_shape(k, n, m, None, self.widths))
-            self.data[k.name] = (np.zeros(shape, bool) if k.dtype == "bool"
-                                 else np.full(shape, np.nan))
+        for dtype, fill in ((float, np.nan), (bool, False)):
+            keys = tuple(k for k in self._keys if (k.dtype == "bool") == (dtype is bool))
+            sizes = [math.prod(shapes[k.name]) for k in keys]
+            buf = np.full((capacity, sum(sizes)), fill, dtype)
+            start = 0
+            for k, size in zip(keys, sizes, strict=True):
+                view = buf[:, start:start + size].reshape(capacity, *shapes[k.name])
+                if view.size and not np.shares_memory(view, buf):  # never a copy
+                    raise RuntimeError(f"log key {k.name}: not a view of the row buffer")
+                self.data[k.name] = view
+                start += size
+            self._groups.append((buf, keys))
         table = np.array([[o.x, o.y, o.radius] for o in obstacles], float).reshape(m, 3)
         self.static = {"obstacles": table, "obstacles_believed": table.copy()}
         self.extra: dict[str, np.ndarray] = {}
@@ -506,14 +521,42 @@ class TrajectoryLog:
         """
         k = self.n
         row = _Row(state, out, loop, self.geom, self.widths, self.static["obstacles"].shape[0])
-        for key in self._keys:
-            self.data[key.name][k] = key.value(row)
+        for buf, keys in self._groups:
+            flat = []
+            for key in keys:  # C order, as numpy writes a value; inline: 40 keys a row
+                value = key.value(row)
+                kind = type(value)
+                if kind is float or kind is bool or kind is np.float64 or kind is int:
+                    flat.append(value)
+                elif kind is np.ndarray:
+                    flat += value.ravel().tolist()
+                elif kind is tuple or kind is list:
+                    flat += value  # flat ones (a nested one fails the size check below)
+                else:
+                    flat += np.ravel(value).tolist()
+            try:
+                if len(flat) != buf.shape[1]:
+                    raise ValueError("row of the wrong size")
+                buf[k] = flat
+            except (ValueError, TypeError):  # a value of another shape: key by key, to name it
+                self._record_keys(k, keys, row)
         for name, v in extra.items():
             v = np.asarray(v)
             if name not in self.extra:  # allocated on its first row, like the others up front
                 self.extra[name] = np.zeros((self.capacity, *v.shape), v.dtype)
             self.extra[name][k] = v
         self.n = k + 1
+
+    def _record_keys(self, k: int, keys, row: _Row) -> None:
+        """Write row k key by key (raises ValueError naming a key whose value does not fit)."""
+        for key in keys:
+            column = self.data[key.name]
+            value = np.asarray(key.value(row))
+            try:
+                column[k] = value.reshape(column.shape[1:])
+            except (ValueError, TypeError) as exc:
+                raise ValueError(f"log key {key.name}: a value of shape {value.shape} "
+                                 f"where {column.shape[1:]} is logged ({exc})") from None
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The rows logged so far, plus static and backend-specific keys."""
