@@ -160,17 +160,32 @@ class CommandChannel:
         """
         got_t, got_u = self._delivered(self._rng_tractor), self._delivered(self._rng_uav)
         if got_t:
-            self._target_tractor = np.asarray(commands.tractor, float).copy()
+            self._target_tractor = np.array(commands.tractor, float)  # a copy: ours to hold
         if got_u:
-            self._target_uav = np.asarray(commands.uav, float).copy()
+            self._target_uav = np.array(commands.uav, float)
         tractor, uav = self._target_tractor, self._target_uav
         if self.limits.enabled:
             tractor = limit_tractor(tractor, self._executed_tractor, self.limits,
                                     self.sample_time)
             uav = limit_uav(uav, self.limits)
-        tractor = np.clip(tractor, *self._tractor_range)
-        uav = np.clip(uav, *self._uav_range)
-        sat_t = bool(np.any(tractor != self._target_tractor))
-        sat_u = bool(np.any(uav != self._target_uav))
+        tractor, sat_t = _clipped(tractor, self._target_tractor, self._tractor_range)
+        uav, sat_u = _clipped(uav, self._target_uav, self._uav_range)
         self._executed_tractor = tractor.copy()
         return Actuation(Commands(tractor, uav), got_t, got_u, sat_t, sat_u)
+
+
+def _clipped(value: np.ndarray, target: np.ndarray, bounds) -> tuple[np.ndarray, bool]:
+    """`value` within the actuator's input range, and whether it differs from `target`.
+
+    ``np.clip`` and ``np.any(clipped != target)`` on plain floats (a NaN stays
+    NaN and counts as changed; the bounds are never zero, so no zero's sign is
+    at stake): these are a few numbers every period.
+
+    Args:
+        value: (n,) what the limits left of the target.
+        target: (n,) what the robot received.
+        bounds: ((n,) lower, (n,) upper) bounds (``robots`` ``ctrl_range``).
+    """
+    out = [lo if v < lo else hi if v > hi else v
+           for v, lo, hi in zip(value.tolist(), *bounds, strict=True)]
+    return np.array(out), any(a != b for a, b in zip(out, target.tolist(), strict=True))

@@ -121,3 +121,22 @@ def test_limit_keys_are_validated():
         scn.parse(_doc(limits={"tractor_wheel_speed": -1.0}))
     sc = scn.parse(_doc(limits={"enabled": True, "tractor_rotation_speed_deg": 90.0}))
     assert sc.limits.tractor_rotation_speed == pytest.approx(math.pi / 2)
+
+
+def test_the_input_range_clips_as_numpy_does_and_flags_every_change():
+    from marv_mujoco.actuation import _clipped
+    from marv_mujoco.models import robots
+    rng = np.random.default_rng(3)
+    for bounds in (robots.pioneer().ctrl_range, robots.bebop().ctrl_range):
+        lo, hi = np.array(bounds[0]), np.array(bounds[1])
+        n = lo.size
+        edge = [np.nan, np.inf, -np.inf, 0.0, -0.0, 5e-324]
+        for _ in range(2000):
+            v = rng.normal(0.0, 2.0 * hi, n)
+            v[rng.random(n) < 0.2] = rng.choice(edge)
+            v[rng.random(n) < 0.2] = lo[0] if rng.random() < 0.5 else hi[0]
+            target = v if rng.random() < 0.5 else rng.normal(0.0, hi, n)
+            got, sat = _clipped(v, target, bounds)
+            want = np.clip(v, lo, hi)
+            assert got.dtype == want.dtype and got.tobytes() == want.tobytes()
+            assert sat is bool(np.any(want != target))
