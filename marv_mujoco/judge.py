@@ -16,7 +16,7 @@ import numpy as np
 
 from marv_mujoco.backends.base import Contact
 from marv_mujoco.controllers import chain, maneuver
-from marv_mujoco.controllers.chain import hitch_angles
+from marv_mujoco.controllers.chain import hitch_list
 from marv_mujoco.controllers.paths import END_TOLERANCE
 from marv_mujoco.controllers.state import Commands, SystemState
 from marv_mujoco.scenario import Scenario
@@ -56,6 +56,14 @@ class Verdict:
     status: RunStatus
     reason: str
     stops: bool
+
+
+def _argmax(values: list[float]) -> int:
+    """``np.argmax`` of a list of floats: the first NaN, else the first largest."""
+    for i, v in enumerate(values):
+        if v != v:
+            return i
+    return values.index(max(values))
 
 
 class Judge:
@@ -130,11 +138,11 @@ class Judge:
     def _failure(self, state: SystemState, path_error: float, commands: Commands,
                  contacts: tuple[Contact, ...]) -> Verdict | None:
         run, t = self.run, state.t
-        gamma = hitch_angles(state.marv.psi)
-        worst = int(np.abs(gamma).argmax())
-        if abs(gamma[worst]) > run.jackknife_limit:
+        size = [abs(g) for g in hitch_list(state.marv.psi)]  # plain floats: every instant
+        worst = _argmax(size)
+        if size[worst] > run.jackknife_limit:
             return Verdict(RunStatus.JACKKNIFE,
-                           f"jackknife: |gamma_{worst + 1}| = {math.degrees(abs(gamma[worst])):.1f}"
+                           f"jackknife: |gamma_{worst + 1}| = {math.degrees(size[worst]):.1f}"
                            f" deg > {math.degrees(run.jackknife_limit):.0f} deg at t = {t:.1f} s",
                            True)
         if path_error > run.divergence_path_error:
