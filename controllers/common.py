@@ -260,19 +260,20 @@ def uav_command(state: SystemState, point_velocity, q: np.ndarray, q_ref_dot: np
         (world reference (4,), body reference u_ref^k (4,), command (4,)).
     """
     Ts = P.sample_time
-    Jinv = formation.inverse_jacobian(q)
     v_uav = np.array([point_velocity[0], point_velocity[1], q_ref_dot[2]]) + \
-        Jinv[3:, 3:] @ q_ref_dot[3:]
+        formation.shape_jacobian(q) @ q_ref_dot[3:]
     u_state = state.uav
     yaw_err = float(formation.wrap_angle(heading - u_state.yaw))
     yaw_rate_ref = heading_rate + P.uav.yaw_gain * yaw_err
-    uav_world = np.array([*v_uav, yaw_rate_ref])
+    uav_world = np.array([*v_uav.tolist(), yaw_rate_ref])
     uk = formation.world_to_body_yaw(uav_world, u_state.yaw)
     if P.ablation.dynamic_compensation:
-        uk_dot = (uk - np.asarray(memory.uav_ref)) / Ts if memory.started else np.zeros_like(uk)
-        vel_w = np.array([*u_state.vel, u_state.yaw_rate])
+        # Plain floats, element by element as numpy would: four numbers every period.
+        uk_dot = [(a - b) / Ts for a, b in zip(uk.tolist(), memory.uav_ref, strict=True)] \
+            if memory.started else [0.0] * 4
+        vel_w = [*map(float, u_state.vel), float(u_state.yaw_rate)]
         uav_cmd = compensation.uav_compensation(uk, uk_dot, vel_w, u_state.yaw,
-                                                np.asarray(P.uav.Kd), P.bebop)
+                                                P.uav.Kd, P.bebop)
     else:
         uav_cmd = uk
     return uav_world, uk, np.asarray(uav_cmd, float)

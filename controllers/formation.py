@@ -65,7 +65,7 @@ def errors(point, speed: float, x_f: float, y_f: float, uav_pos,
     q_d = desired_formation(point.x, point.y, point.phi, speed, shape)
     qd_dot = np.array([speed * math.cos(point.phi), speed * math.sin(point.phi), 0.0, 0.0,
                        point.kappa * speed, 0.0])
-    q = forward_transform(np.array([x_f, y_f, 0.0, *uav_pos]))
+    q = forward_transform(np.array([x_f, y_f, 0.0, *np.asarray(uav_pos, float).tolist()]))
     q_t = q_d - q
     q_t[4:] = wrap_angle(q_t[4:])
     return q_d, qd_dot, q, q_t
@@ -111,15 +111,29 @@ def inverse_jacobian(q: np.ndarray) -> np.ndarray:
     Returns:
         (6, 6) Jacobian of the inverse transform.
     """
-    rho, al, be = q[3], q[4], q[5]
-    ca, sa, cb, sb = math.cos(al), math.sin(al), math.cos(be), math.sin(be)
     J = np.zeros((6, 6))
     J[0, 0] = J[1, 1] = J[2, 2] = 1.0
     J[3, 0] = J[4, 1] = J[5, 2] = 1.0
-    J[3, 3:] = (ca * cb, -rho * sa * cb, -rho * ca * sb)
-    J[4, 3:] = (sa * cb, rho * ca * cb, -rho * sa * sb)
-    J[5, 3:] = (sb, 0.0, rho * cb)
+    J[3:, 3:] = shape_jacobian(q)
     return J
+
+
+def shape_jacobian(q: np.ndarray) -> np.ndarray:
+    """The block of J^-1(q) (eq. (13)) from (rho, alpha, beta) to the UAV's position.
+
+    ``inverse_jacobian(q)[3:, 3:]``, built on its own: the stacks need only it.
+
+    Args:
+        q: (6,) formation variables.
+
+    Returns:
+        (3, 3) d(x, y, z)_uav / d(rho, alpha, beta).
+    """
+    rho, al, be = q[3], q[4], q[5]
+    ca, sa, cb, sb = math.cos(al), math.sin(al), math.cos(be), math.sin(be)
+    return np.array([(ca * cb, -rho * sa * cb, -rho * ca * sb),
+                     (sa * cb, rho * ca * cb, -rho * sa * sb),
+                     (sb, 0.0, rho * cb)])
 
 
 def formation_law(q_tilde: np.ndarray, qd_dot: np.ndarray, K1f: np.ndarray,

@@ -56,7 +56,8 @@ def _formation_gains(P, memory: ControllerMemory, psi_rate) -> tuple:
     g = gain_adjust.adjust_gains(K1f[:3], P.pioneer_gains.ku, P.pioneer_gains.kw,
                                  memory.w_last_ref, memory.kin_ref[1], triggered,
                                  P.gain_adjustment)
-    return g, np.concatenate([g.K1f_position, K1f[3:]]), np.asarray(P.formation.K2f, float)
+    return g, np.array([*g.K1f_position.tolist(), *K1f[3:].tolist()]), \
+        np.asarray(P.formation.K2f, float)
 
 
 def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
@@ -128,13 +129,13 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
     uav_world, uk, uav_cmd = uav_command(state, V, q, q_ref_dot, psi[-1], m.psi_rate[-1],
                                          memory, P)
 
-    new_mem = ControllerMemory(cp.s, (u0r, w0r), float(wN), tuple(float(v) for v in uk),
+    new_mem = ControllerMemory(cp.s, (u0r, w0r), float(wN), tuple(uk.tolist()),
                                side, dom, True, chain_floor, chain_dom)
     return ControllerOutput(
         commands=Commands(tractor_cmd, uav_cmd), q=q, q_desired=q_d, q_tilde=q_t,
         desired_point=np.array([cp.x, cp.y]), path_s=cp.s, U=U, avoidance_weight=sigma,
         path_error=math.hypot(cp.x - px, cp.y - py), avoidance_active=sigma > 0.0,
-        gain_adjust_active=g.active, gains=np.array([*g.K1f_position, g.ku, g.kw]),
+        gain_adjust_active=g.active, gains=np.array([*g.K1f_position.tolist(), g.ku, g.kw]),
         poi_velocity_ref=np.asarray(V, float), trailer_ref=np.array([uN, wN]),
         tractor_kinematic_ref=np.array([u0r, w0r]), uav_velocity_ref=uav_world,
         memory=new_mem, chain_weight=chain_sigma, chain_clearance=chain_gap)

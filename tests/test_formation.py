@@ -62,3 +62,15 @@ def test_desired_formation_faces_the_direction_of_travel():
     assert back.tolist() == [1.0, -2.0, 0.0, 1.5, 0.5 + math.pi + 0.25, 0.7]
     assert formation.desired_formation(1.0, -2.0, 0.5, 0.15, shape)[4] == 0.75
     assert formation.desired_formation(1.0, -2.0, 0.5, 0.0, shape)[4] == 0.75  # not reversing
+
+
+def test_shape_jacobian_is_the_inverse_jacobians_uav_block_and_maps_alike():
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        q = np.array([*rng.normal(size=3), rng.uniform(0.1, 3.0),
+                      *rng.uniform(-3.0, 3.0, 2)])
+        rate = rng.normal(size=6)
+        block = formation.shape_jacobian(q)
+        full = formation.inverse_jacobian(q)
+        assert block.tobytes() == np.ascontiguousarray(full[3:, 3:]).tobytes()
+        assert (block @ rate[3:]).tobytes() == (full[3:, 3:] @ rate[3:]).tobytes()

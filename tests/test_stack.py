@@ -226,3 +226,34 @@ def test_a_given_poi_velocity_replaces_formation_law_and_avoidance():
     want = chain.poi_inverse_kinematics(*v, psi[-1], sc.controller.geometry.poi_offset)
     assert got.trailer_ref[0] == pytest.approx(want[0], abs=1e-12)
     assert abs(got.trailer_ref[1]) <= abs(want[1]) + 1e-12  # the soft limit only shrinks w_N
+
+
+def _uav_command_in_arrays(st, point_velocity, q, q_ref_dot, heading, heading_rate, memory, P):
+    """common.uav_command as written on numpy arrays throughout (its former body)."""
+    Jinv = formation.inverse_jacobian(q)
+    v_uav = np.array([point_velocity[0], point_velocity[1], q_ref_dot[2]]) + \
+        Jinv[3:, 3:] @ q_ref_dot[3:]
+    yaw_err = float(formation.wrap_angle(heading - st.uav.yaw))
+    uav_world = np.array([*v_uav, heading_rate + P.uav.yaw_gain * yaw_err])
+    uk = formation.world_to_body_yaw(uav_world, st.uav.yaw)
+    uk_dot = (uk - np.asarray(memory.uav_ref)) / P.sample_time if memory.started \
+        else np.zeros_like(uk)
+    vel_w = np.array([*st.uav.vel, st.uav.yaw_rate])
+    cmd = compensation.uav_compensation(uk, uk_dot, vel_w, st.uav.yaw, np.asarray(P.uav.Kd),
+                                        P.bebop)
+    return uav_world, uk, np.asarray(cmd, float)
+
+
+def test_uav_command_on_plain_floats_is_the_array_formulation_bit_for_bit():
+    from marv_mujoco.controllers import common
+    rng = np.random.default_rng(6)
+    for i in range(300):
+        st = state(yaw=rng.uniform(-3, 3))
+        q = np.array([*rng.normal(size=3), rng.uniform(0.3, 3), *rng.uniform(-3, 3, 2)])
+        memory = stack.ControllerMemory(uav_ref=tuple(rng.normal(size=4).tolist()),
+                                        started=bool(i % 2))
+        args = (st, rng.normal(size=2), q, rng.normal(size=6), rng.uniform(-3, 3),
+                rng.normal(), memory, P0)
+        for got, want in zip(common.uav_command(*args), _uav_command_in_arrays(*args),
+                             strict=True):
+            assert got.dtype == want.dtype and got.tobytes() == want.tobytes()
