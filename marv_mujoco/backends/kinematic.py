@@ -150,10 +150,10 @@ class KinematicBackend:
         if not (near or low):
             return ()
         psi = x[2:3 + n]
-        axles = chain.axle_positions(x[0], x[1], psi, self.geom)
+        centres = chain.axle_list(x[0], x[1], psi, self.geom)
+        axles = None  # the hull's array, built only for an obstacle within reach
         names = ["tractor", *(f"trailer {i}" for i in range(1, n + 1))]
         out = []
-        centres = axles.tolist()
         for j in near:
             o = b.obstacles[j]
             # An element's rectangles lie within its reach of its axle midpoint: an
@@ -161,6 +161,7 @@ class KinematicBackend:
             if all(math.hypot(o.x - cx, o.y - cy) >= r + o.radius + 1e-9
                    for (cx, cy), r in zip(centres, self._element_reach, strict=True)):
                 continue
+            axles = np.array(centres) if axles is None else axles
             d = b.hull_arrays.distances(axles, psi, (o.x, o.y))
             hit = sorted({int(e) for e in b.hull_arrays.element[d < o.radius]})
             out += [Contact(j, names[i]) for i in hit]
