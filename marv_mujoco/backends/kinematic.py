@@ -19,6 +19,7 @@ from marv_mujoco.controllers import chain
 from marv_mujoco.controllers.params import BebopModel, MarvGeometry, Obstacle, PioneerModel
 from marv_mujoco.controllers.state import Commands, MarvState, SystemState, UavState
 
+from . import rk4_kernel
 from .base import BackendDivergedError, Contact
 
 
@@ -112,13 +113,17 @@ class KinematicBackend:
         cmd = (float(commands.tractor[0]), float(commands.tractor[1]),
                *[float(v) for v in commands.uav])
         steps = max(1, round(duration / self.dt))
-        try:
-            x = _rk4(self.x, self._n, self._coefficients(cmd), steps, duration / steps)
-        except (ValueError, OverflowError):  # math.cos(inf) and the like: the state blew up
-            raise BackendDivergedError(
-                f"state overflowed within t = {self.t:.2f} .. {self.t + duration:.2f} s") from None
-        if not all(map(math.isfinite, x)):
-            raise BackendDivergedError(f"non-finite state at t = {self.t + duration:.2f} s")
+        k, h = self._coefficients(cmd), duration / steps
+        kernel = rk4_kernel.load(_rk4) if self._n < rk4_kernel.MAX_ELEMENTS else None
+        x = kernel(self.x, self._n, k, steps, h) if kernel is not None else None
+        if x is None or not all(map(math.isfinite, x)):  # Python says how it blew up
+            try:
+                x = _rk4(self.x, self._n, k, steps, h)
+            except (ValueError, OverflowError):  # math.cos(inf) and the like
+                raise BackendDivergedError(f"state overflowed within t = {self.t:.2f} .. "
+                                           f"{self.t + duration:.2f} s") from None
+            if not all(map(math.isfinite, x)):
+                raise BackendDivergedError(f"non-finite state at t = {self.t + duration:.2f} s")
         self.x = x
         self.t += duration
 
