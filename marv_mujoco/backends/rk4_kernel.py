@@ -58,12 +58,17 @@ def _wrap(lib: ctypes.CDLL) -> Callable:
 
     def rk4(x: list, n: int, k: tuple, steps: int, h: float) -> list:
         """``kinematic._rk4(x, n, k, steps, h)`` in C (n + 1 <= MAX_ELEMENTS)."""
-        links = k[0]
         buf = (_D * len(x))(*x)
-        fn(buf, n, (_D * n)(*[a for a, _ in links]), (_D * n)(*[b for _, b in links]),
-           (_D * 16)(*k[1:]), steps, h)
+        fn(buf, n, *_link_arrays(k[0]), (_D * 16)(*k[1:]), steps, h)
         return buf[:]
     return rk4
+
+
+@functools.lru_cache(maxsize=16)
+def _link_arrays(links: tuple) -> tuple:
+    """The chain's (L_{i-1,0}) and (L_i) as C arrays (one run's links: built once; read only)."""
+    n = len(links)
+    return (_D * n)(*[a for a, _ in links]), (_D * n)(*[b for _, b in links])
 
 
 def _probe(c_rk4: Callable, py_rk4: Callable) -> bool:
