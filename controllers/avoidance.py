@@ -184,9 +184,11 @@ def nsb_avoid(x: float, y: float, v_sec: np.ndarray, obstacles: tuple[Obstacle, 
     """
     if not obstacles:
         return AvoidanceResult(np.asarray(v_sec, float), np.zeros(0), 0.0, -1, 0)
-    U = np.array([potential(x, y, o, p) for o in obstacles])
-    k = int(np.argmax(U))
-    u_k = float(U[k])
+    us = [potential(x, y, o, p) for o in obstacles]
+    U = np.array(us)
+    # np.argmax's index: the first largest (a NaN potential means a NaN PoI: all are NaN).
+    k = max(range(len(us)), key=us.__getitem__)
+    u_k = float(us[k])
     side = prev_side if prev_dominant == k else 0
     if u_k < p.U_d / d.release_ratio:
         side = 0

@@ -65,7 +65,7 @@ def errors(point, speed: float, x_f: float, y_f: float, uav_pos,
     q_d = desired_formation(point.x, point.y, point.phi, speed, shape)
     qd_dot = np.array([speed * math.cos(point.phi), speed * math.sin(point.phi), 0.0, 0.0,
                        point.kappa * speed, 0.0])
-    q = forward_transform(np.array([x_f, y_f, 0.0, *np.asarray(uav_pos, float).tolist()]))
+    q = _forward(float(x_f), float(y_f), 0.0, *np.asarray(uav_pos, float).tolist())
     q_t = q_d - q
     q_t[4:] = wrap_angle(q_t[4:])
     return q_d, qd_dot, q, q_t
@@ -80,10 +80,15 @@ def forward_transform(x: np.ndarray) -> np.ndarray:
     Returns:
         (6,) formation variables (m, m, m, m, rad, rad).
     """
-    dx, dy, dz = x[3] - x[0], x[4] - x[1], x[5] - x[2]
+    return _forward(*np.asarray(x, float).tolist())
+
+
+def _forward(x: float, y: float, z: float, ux: float, uy: float, uz: float) -> np.ndarray:
+    """``forward_transform`` of the robot variables as six plain floats."""
+    dx, dy, dz = ux - x, uy - y, uz - z
     horiz = math.hypot(dx, dy)
-    return np.array([x[0], x[1], x[2], math.sqrt(horiz * horiz + dz * dz),
-                     math.atan2(dy, dx), math.atan2(dz, horiz)])
+    return np.array([x, y, z, math.sqrt(horiz * horiz + dz * dz), math.atan2(dy, dx),
+                     math.atan2(dz, horiz)])
 
 
 def inverse_transform(q: np.ndarray) -> np.ndarray:

@@ -39,7 +39,7 @@ def adjustment_triggered(w0_ref: float, psi_rates: np.ndarray, p: GainAdjustment
     Returns:
         True if the gains are to be adjusted.
     """
-    rates = [abs(float(v)) for v in psi_rates]
+    rates = [abs(v) for v in np.asarray(psi_rates, float).tolist()]
     return (abs(w0_ref) > p.w0_threshold or any(v > p.psi_rate_threshold for v in rates[:-1])
             or rates[-1] > p.last_psi_rate_threshold)
 

@@ -193,3 +193,16 @@ def test_a_side_committed_for_another_obstacle_is_not_inherited():
 def test_a_tie_in_the_tangential_component_goes_counter_clockwise():
     x, y = OBS.x - 0.8 * R_D, OBS.y
     assert av.nsb_avoid(x, y, np.zeros(2), (OBS,), P, D, 0.15).side == 1
+
+
+def test_the_dominant_obstacle_is_numpys_argmax_ties_to_the_first():
+    rng = np.random.default_rng(8)
+    for _ in range(500):
+        obs = tuple(Obstacle(float(x), float(y), 0.15) for x, y in rng.uniform(-1, 1, (3, 2)))
+        if rng.random() < 0.3:  # a tie: the same obstacle twice
+            obs = (obs[1], obs[0], obs[1])
+        x, y = rng.uniform(-1, 1, 2).tolist()
+        res = av.nsb_avoid(x, y, np.array([0.1, 0.0]), obs, P, D, 0.05)
+        assert res.dominant == int(np.argmax(res.U))
+    nan = av.nsb_avoid(math.nan, 0.0, np.array([0.1, 0.0]), obs, P, D, 0.05)
+    assert nan.dominant == 0 and np.isnan(nan.U).all()
