@@ -116,9 +116,9 @@ EXIT_MEANINGS = MappingProxyType({
     ExitCode.BAD_INPUT: "bad input: one line names the file, the key or flag, the value and "
                         "what is allowed; nothing was written",
     ExitCode.RUN_ERROR: "a run stopped on an error (status error): its controller raised or "
-                        "returned what the interface does not allow; all its files are "
-                        "written, and the reason names the controller, the time and the "
-                        "fault",
+                        "returned what the interface does not allow, or the UAV camera "
+                        "could not show the floor; all its files are written, and the "
+                        "reason names the controller or the camera, the time and the fault",
     ExitCode.OS_ERROR: "the system refused a read or a write (disk full, read-only folder, "
                        "name too long, ...): one line names the file and the reason; earlier "
                        "files of the same name are kept",
