@@ -6,6 +6,7 @@ others. The batched judge of the vector environment is held to the same
 verdicts on the same instants.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -43,6 +44,12 @@ def line(speed=-0.15, **settings):
         "path.kind": "polyline", "path.waypoints": [[0.0, 0.0], [4.0, 0.0]],
         "control.path_speed": speed, "initial.path_s": 4.0 if speed < 0 else 0.0,
         **{f"run.{k}": v for k, v in settings.items()}}, "test")
+
+
+def arrive(judge, st, end=0.0, before=0.1):
+    """Judge an instant `before` m short of the end, then `st` at the end; the last verdict."""
+    assert judge.check(state(st.t - 0.1, st.marv.psi), end + before, 0.0, STILL, ()) is None
+    return judge.check(st, end, 0.0, STILL, ())
 
 
 def moving(judge, n, s0, ds, t0=0.0, **kw):
@@ -232,12 +239,25 @@ def test_a_closed_path_never_ends_and_its_run_completes_at_its_duration():
 def test_an_open_path_completes_where_its_element_reaches_the_end(speed, end, element):
     sc = line(speed)
     back = -math.copysign(1e-3, speed)
-    assert Judge(sc, 10).check(state(), end + back, 0.0, STILL, ()) is None
-    v = Judge(sc, 10).check(state(7.0), end + back * 1e-4, 0.0, STILL, ())
+    judge = Judge(sc, 10)
+    assert judge.check(state(), end + back, 0.0, STILL, ()) is None  # 1 mm short
+    v = judge.check(state(7.0), end + back * 1e-4, 0.0, STILL, ())  # 0.1 um short: there
     assert v.status is RunStatus.COMPLETED and v.stops
     assert v.reason == f"the {element} reached the end of the path at t = 7.0 s"
+    # The first instant never arrives: an element that starts at the end did not drive there.
+    assert Judge(sc, 10).check(state(), end, 0.0, STILL, ()) is None
     # The far end is not the end it travels to.
-    assert Judge(sc, 10).check(state(), 4.0 - end, 0.0, STILL, ()) is None
+    judge = Judge(sc, 10)
+    assert judge.check(state(), 2.0, 0.0, STILL, ()) is None
+    assert judge.check(state(), 4.0 - end, 0.0, STILL, ()) is None
+
+
+def test_an_instant_at_the_end_after_one_at_the_end_does_not_arrive_again():
+    # stop_on = []: a collision at the end goes on, and the next instant there is no arrival
+    judge = Judge(line(stop_on=[]), 10)
+    assert judge.check(state(), 0.5, 0.0, STILL, ()) is None
+    assert judge.check(state(), 0.0, 0.0, STILL, TOUCH) is None  # arrived, but collided
+    assert judge.check(state(), 0.0, 0.0, STILL, ()) is None
 
 
 def test_an_open_path_that_completes_after_a_collision_ends_collided():
@@ -277,7 +297,7 @@ def test_goal_error_is_the_distance_of_the_poi_and_the_wrapped_heading_of_the_la
 def test_the_end_of_a_path_with_a_goal_reaches_or_misses_it_by_both_tolerances(
         dx, dheading, reached):
     sc = goal_line(dx=dx, dheading=dheading)
-    v = Judge(sc, 10).check(state(9.0), 0.0, 0.0, STILL, ())
+    v = arrive(Judge(sc, 10), state(9.0))
     assert v.stops
     assert v.status is (RunStatus.COMPLETED if reached else RunStatus.MISSED_GOAL)
     what = "reached its goal" if reached else "missed its goal"
@@ -290,7 +310,10 @@ def test_the_goal_tolerances_are_inclusive():
     pos, heading = goal_error(state(), sc.controller.geometry, sc.run)
     at = line(goal=list(sc.run.goal), goal_heading_deg=math.degrees(sc.run.goal_heading),
               goal_tolerance=pos, goal_heading_tolerance=abs(heading))
-    assert Judge(at, 10).check(state(), 0.0, 0.0, STILL, ()).status is RunStatus.COMPLETED
+    assert arrive(Judge(at, 10), state()).status is RunStatus.COMPLETED
+    just_out = line(goal=list(sc.run.goal), goal_heading_deg=math.degrees(sc.run.goal_heading),
+                    goal_tolerance=pos * (1 - 1e-9), goal_heading_tolerance=abs(heading))
+    assert arrive(Judge(just_out, 10), state()).status is RunStatus.MISSED_GOAL
 
 
 def test_a_run_that_ends_before_the_end_of_its_goal_path_missed_the_goal():
@@ -324,8 +347,10 @@ def both(sc, instants, rows=1):
     single, batched = None, None
     for i, (psi, s, err, contact) in enumerate(instants):
         v = judge.check(state(0.1 * (i + 1), psi), s, err, STILL, TOUCH if contact else ())
-        code, status = batch.check(r, np.tile(psi, (rows, 1)), np.full(rows, s),
-                                   np.full(rows, err), np.full(rows, contact))
+        poi = chain.poi_of(0.0, 0.0, np.array(psi, float), sc.controller.geometry)
+        code, status = batch.check(r, np.tile(psi, (rows, 1)), np.tile(poi, (rows, 1)),
+                                   np.full(rows, s), np.full(rows, err), np.zeros((rows, 6)),
+                                   np.full(rows, contact))
         assert (code == code[0]).all() and (status == status[0]).all()
         first = judge.first.status if judge.first is not None else None
         assert [CODES[c] if c != NONE else None for c in batch.first] == [first] * rows
@@ -338,12 +363,23 @@ def both(sc, instants, rows=1):
             break
     else:
         single, batched = judge.final("ran")[0], CODES[batch.final(r)[0]]
-    np.testing.assert_allclose(batch.progress[0, :judge.k], judge.progress[:judge.k])
+    # The batch keeps the last window + 1 checks' progress, a ring: the judge's same values.
+    ring = batch.progress.shape[1]
+    assert ring == judge.window + 1
+    kept = np.arange(max(0, judge.k - ring), judge.k)
+    np.testing.assert_allclose(batch.progress[0, kept % ring], judge.progress[kept])
+    assert batch.last_progress(r) == pytest.approx([judge.last_progress()] * rows)
     assert batch.window == judge.window
     return single, batched
 
 
 STRAIGHT = (0.0, 0.0, 0.0)
+
+
+def bcheck(batch, rows, psi, path_s, path_error, contact):
+    """BatchJudge.check of rows with finite (zero) commands, PoIs at the origin (no goal)."""
+    return batch.check(rows, psi, np.zeros((len(rows), 2)), path_s, path_error,
+                       np.zeros((len(rows), 6)), contact)
 
 
 @pytest.mark.parametrize("case, instants, settings, expected", [
@@ -398,12 +434,12 @@ def test_the_batched_judge_checks_only_the_rows_asked_and_resets_them():
     batch.reset_rows(np.arange(2), np.zeros(2))
     psi = np.zeros((1, 3))
     for i in range(10):
-        code, _ = batch.check(np.array([0]), psi, np.array([-0.015 * (i + 1)]), np.zeros(1),
+        code, _ = bcheck(batch, np.array([0]), psi, np.array([-0.015 * (i + 1)]), np.zeros(1),
                               np.zeros(1, bool))
         assert code[0] == NONE
     assert batch.k.tolist() == [10, 0]
     assert batch.last_progress(np.arange(2)) == pytest.approx([0.15, 0.0])
-    code, status = batch.check(np.array([1]), psi, np.zeros(1), np.zeros(1), np.ones(1, bool))
+    code, status = bcheck(batch, np.array([1]), psi, np.zeros(1), np.zeros(1), np.ones(1, bool))
     assert CODES[code[0]] is RunStatus.COLLISION
     batch.reset_rows(np.array([0]), np.array([1.0]))
     assert batch.k.tolist() == [0, 1] and batch.last_progress(np.array([0]))[0] == 0.0
@@ -442,7 +478,7 @@ def test_the_batched_judge_has_the_same_stall_distance(by, stalls_at):
     assert both(sc, jump(30, 1, by), rows=2) == (RunStatus.STALLED, RunStatus.STALLED)
     batch = BatchJudge(sc, 30, 1)
     batch.reset_rows(np.arange(1), np.zeros(1))
-    codes = [batch.check(np.arange(1), np.zeros((1, 3)), np.array([s]), np.zeros(1),
+    codes = [bcheck(batch, np.arange(1), np.zeros((1, 3)), np.array([s]), np.zeros(1),
                          np.zeros(1, bool))[0][0] for _p, s, _e, _c in jump(stalls_at + 1, 1, by)]
     assert codes[:stalls_at] == [NONE] * stalls_at and CODES[codes[-1]] is RunStatus.STALLED
 
@@ -453,40 +489,77 @@ def test_the_goal_distance_counts_both_coordinates():
     sc = line(goal=[px, py + 0.2], goal_heading_deg=0.0)
     pos, _ = goal_error(state(), sc.controller.geometry, sc.run)
     assert pos == pytest.approx(0.2)
-    assert Judge(sc, 10).check(state(), 0.0, 0.0, STILL, ()).status is RunStatus.MISSED_GOAL
+    assert arrive(Judge(sc, 10), state()).status is RunStatus.MISSED_GOAL
 
 
 def test_the_end_of_a_path_is_within_the_end_tolerance_inclusive():
     from marv_mujoco.controllers.paths import END_TOLERANCE
 
     sc = line()  # reversing: the end is s = 0
-    v = Judge(sc, 10).check(state(), END_TOLERANCE, 0.0, STILL, ())
+    v = arrive(Judge(sc, 10), state(), before=0.1)
     assert v is not None and v.status is RunStatus.COMPLETED
-    assert Judge(sc, 10).check(state(), 2 * END_TOLERANCE, 0.0, STILL, ()) is None
+    judge = Judge(sc, 10)
+    assert judge.check(state(), 0.1, 0.0, STILL, ()) is None
+    assert judge.check(state(), END_TOLERANCE, 0.0, STILL, ()).status is RunStatus.COMPLETED
+    judge = Judge(sc, 10)
+    assert judge.check(state(), 0.1, 0.0, STILL, ()) is None
+    assert judge.check(state(), 2 * END_TOLERANCE, 0.0, STILL, ()) is None
     batch = BatchJudge(sc, 10, 2)
     batch.reset_rows(np.arange(2), np.full(2, 4.0))
-    code, status = batch.check(np.arange(2), np.zeros((2, 3)),
-                               np.array([END_TOLERANCE, 2 * END_TOLERANCE]), np.zeros(2),
-                               np.zeros(2, bool))
+    rows = np.arange(2)
+    code, _ = bcheck(batch, rows, np.zeros((2, 3)), np.full(2, 0.1), np.zeros(2),
+                     np.zeros(2, bool))
+    assert code.tolist() == [NONE, NONE]
+    code, status = bcheck(batch, rows, np.zeros((2, 3)),
+                          np.array([END_TOLERANCE, 2 * END_TOLERANCE]), np.zeros(2),
+                          np.zeros(2, bool))
     assert code.tolist() == [CODES.index(RunStatus.COMPLETED), NONE]
     assert status.tolist() == code.tolist()
 
 
+@pytest.mark.parametrize("speed", [-0.15, 0.15])
+def test_neither_judge_completes_a_run_at_its_first_instant_at_the_end(speed):
+    # An element that starts at the end did not drive there (maneuver.end_arrivals).
+    sc = line(speed)
+    end = 0.0 if speed < 0 else 4.0
+    assert Judge(sc, 10).check(state(), end, 0.0, STILL, ()) is None
+    batch = BatchJudge(sc, 10, 2)
+    batch.reset_rows(np.arange(2), np.full(2, end))
+    code, _ = bcheck(batch, np.arange(2), np.zeros((2, 3)), np.full(2, end), np.zeros(2),
+                     np.zeros(2, bool))
+    assert code.tolist() == [NONE, NONE]
+    # nor does a row reset at the end, after an earlier episode was short of it
+    code, _ = bcheck(batch, np.arange(1), np.zeros((1, 3)), np.full(1, end - math.copysign(0.5, speed)),
+                     np.zeros(1), np.zeros(1, bool))
+    assert code.tolist() == [NONE]
+    batch.reset_rows(np.arange(1), np.full(1, end))
+    code, _ = bcheck(batch, np.arange(1), np.zeros((1, 3)), np.full(1, end), np.zeros(1),
+                     np.zeros(1, bool))
+    assert code.tolist() == [NONE]
+
+
 def test_the_element_that_ends_a_manoeuvre_is_its_last_legs():
     # parking: V_e > 0 (its first leg drives forward) but the last leg reverses.
-    sc = scn.with_settings(scn.load("parking"), {"run.goal": [], "run.backend": "kinematic"},
-                           "test")
+    sc = scn.with_settings(scn.load("parking"), {"run.backend": "kinematic"}, "test")
+    sc = dataclasses.replace(sc, run=dataclasses.replace(sc.run, goal=(), goal_heading=None))
     assert sc.controller.path_speed > 0
-    v = Judge(sc, 10).check(state(3.0), sc.path_geometry.length, 0.0, STILL, ())
+    path = sc.path_geometry
+    last = path.legs[-1].start
+    assert 0.0 < last < path.length
+    v = arrive(Judge(sc, 10), state(3.0), path.length, -0.5 * (path.length - last))
     assert v.status is RunStatus.COMPLETED
     assert v.reason == "the PoI reached the end of the path at t = 3.0 s"
+    # Coming from an earlier leg is a projection onto the end, not an arrival.
+    judge = Judge(sc, 10)
+    assert judge.check(state(), 0.5 * last, 0.0, STILL, ()) is None
+    assert judge.check(state(), path.length, 0.0, STILL, ()) is None
 
 
 def test_the_batched_judge_judges_each_row_on_its_own():
     sc = circle(jackknife_limit_deg=90.0, stop_on=[])
     batch = BatchJudge(sc, 10, 3)  # fresh, without reset_rows: every row at s = 0
     psi = np.array([[0.0, -1.6, -1.6], [0.0, -math.pi / 2, -math.pi / 2], [0.0, 0.3, 0.3]])
-    code, status = batch.check(np.arange(3), psi, np.full(3, -0.015), np.zeros(3),
+    code, status = bcheck(batch, np.arange(3), psi, np.full(3, -0.015), np.zeros(3),
                                np.array([False, False, True]))
     assert [CODES[c] if c != NONE else None for c in code] == [RunStatus.JACKKNIFE, None, None]
     assert status.tolist() == code.tolist()

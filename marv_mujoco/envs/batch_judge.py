@@ -3,7 +3,9 @@
 Each row has its own progress record, check counter and first non-stopping
 failure; a row is checked only when asked (``rows``), so rows reset or left
 out keep their records. A non-finite command diverges a row, and an open
-path's end is judged against ``run.goal`` where the scenario has one. The
+path's end, where a row arrives at it (``maneuver.end_arrivals``: short of it
+at the row's previous check), is judged against ``run.goal`` where the
+scenario has one. The
 record keeps only the last stall window + 1 checks (a ring), all the checks
 read: its memory does not grow with the episode's length.
 """
@@ -14,6 +16,7 @@ import math
 
 import numpy as np
 
+from marv_mujoco.controllers import maneuver
 from marv_mujoco.controllers.chain import hitch_angles_batch
 from marv_mujoco.controllers.paths import END_TOLERANCE
 from marv_mujoco.judge import goal_met
@@ -48,6 +51,8 @@ class BatchJudge:
         self.s_last = np.zeros(rows)
         self.first = np.full(rows, NONE)
         self.k = np.zeros(rows, int)
+        self.end = maneuver.end_progress(self.path, self.speed)
+        self.short = np.zeros(rows, bool)  # the last check's progress was short of the end
         self.stop_collision = RunStatus.COLLISION.value in sc.run.stop_on
         self.stop_stall = RunStatus.STALLED.value in sc.run.stop_on
         self._need = sc.run.stall_fraction * abs(self.speed) * sc.run.stall_time
@@ -58,6 +63,7 @@ class BatchJudge:
         self.s_last[rows] = path_s
         self.first[rows] = NONE
         self.k[rows] = 0
+        self.short[rows] = False  # a row's first check never arrives (``Judge``)
 
     def last_progress(self, rows: np.ndarray) -> np.ndarray:
         """(R,) the rows' cumulative progress at their last check, m (0 before any)."""
@@ -85,6 +91,7 @@ class BatchJudge:
             there is one).
         """
         run = self.run
+        arrived = self._arrives(rows, path_s)
         ds = path_s - self.s_last[rows]
         if self.path.closed:
             length = self.path.length
@@ -109,7 +116,7 @@ class BatchJudge:
         failed_on = (code != NONE) & ~stops
         self.first[rows] = np.where(failed_on & (first == NONE), code, first)
         code = np.where(failed_on, NONE, code)
-        code = np.where((code == NONE) & self._at_end(path_s), self._end_code(psi, poi), code)
+        code = np.where((code == NONE) & arrived, self._end_code(psi, poi), code)
         first = self.first[rows]
         status = np.where((code != NONE) & (first != NONE),
                           np.where(code == COMPLETED, first, code), code)
@@ -129,11 +136,13 @@ class BatchJudge:
                       bool)
         return np.where(ok, COMPLETED, MISSED_GOAL)
 
-    def _at_end(self, s: np.ndarray) -> np.ndarray:
-        if self.path.closed or not math.isfinite(self.path.length):
+    def _arrives(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """(R,) whether the rows' progress s arrives at the end (``Judge._arrives``)."""
+        was_short = self.short[rows]
+        self.short[rows] = maneuver.short_of_end(self.path, s, self.speed)
+        if self.end is None:
             return np.zeros(len(s), bool)
-        end = self.path.length if self.speed > 0 else 0.0
-        return np.abs(s - end) <= END_TOLERANCE
+        return was_short & (np.abs(s - self.end) <= END_TOLERANCE)
 
     def final(self, rows: np.ndarray) -> np.ndarray:
         """(R,) status codes of rows that ran their whole episode (``Judge.final``)."""
