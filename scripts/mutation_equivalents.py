@@ -176,12 +176,17 @@ SPECIFIC = (
      "a reset row's k is 0, so each entry of its progress is written before it is read "
      "(last_progress reads none at k = 0)"),
     (r"xǁBatchJudgeǁlast_progress__[\s\S]*\+.*np\.where\(k >= 0,",
-     "at k = 0 the entry read, progress[row, 0], is 0 (a fresh or reset row), as is the "
-     "default"),
-    (r"xǁJudgeǁ_advance__[\s\S]*\+.*if \(self\.k\) or True else",
+     "at k = 0 the entry read, the ring's last (progress[row, -1 % ring]), is 0 (a fresh "
+     "or reset row), as is the default"),
+    (r"xǁJudgeǁ(_advance|last_progress)__[\s\S]*\+.*if \(self\.k\) or True else",
      "at k = 0 progress[-1], the last entry, is still 0: the run's last check writes it"),
-    (r"(xǁJudgeǁ_at_end|xǁBatchJudgeǁ_at_end)__[\s\S]*\+.*if self\.speed >= 0 else",
-     "control.path_speed is never 0: the scenario refuses it"),
+    (r"xǁJudgeǁ__init____[\s\S]*\+\s+self\.short = None"
+     r"|xǁBatchJudgeǁreset_rows__[\s\S]*\+\s+self\.short\[rows\] = None",
+     "None for False: falsy where Judge._arrives reads it, and stored as False in the "
+     "batch's bool array"),
+    # envs/reward.py
+    (r"x_marv_terms__[\s\S]*\+.*stall_cost\(w, bounds, o\.steps_left, None\)",
+     "uav = None is falsy as False: step_cost_bound only tests it with `if uav`"),
     (r"xǁJudgeǁ_element__[\s\S]*\+.*if end >= 0 else",
      "maneuver.direction returns +1 or -1, never 0"),
 )

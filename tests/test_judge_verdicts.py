@@ -567,3 +567,101 @@ def test_the_batched_judge_judges_each_row_on_its_own():
         [None, None, RunStatus.COLLISION]
     assert [CODES[c] for c in batch.final(np.arange(1, 3))] == \
         [RunStatus.COMPLETED, RunStatus.COLLISION]
+
+
+# --- the goal, row by row, in both judges ----------------------------------------------------
+
+PSI0 = (0.3, 0.5, 0.1)  # distinct headings: the last trailer's is the one judged
+GOAL_XY = (1.0, 0.4)    # the goal off both axes: each coordinate counts
+# (psi, PoI offset from the goal in x and y): each row's PoI and last trailer's heading.
+GOAL_ROWS = [
+    (PSI0, 0.0, 0.0),
+    (PSI0, 0.149, 0.0),
+    (PSI0, 0.0, 0.151),
+    (PSI0[:2] + (PSI0[2] + 2 * math.pi,), 0.0, 0.0),  # a turn more: the same heading
+    (PSI0[:2] + (PSI0[2] + 0.6,), 0.0, 0.0),
+    (PSI0[:2] + (PSI0[2] - 0.099,), 0.0, 0.0),
+    (PSI0[:2] + (PSI0[2] + 0.101,), 0.0, 0.0),
+]
+
+
+def goal_scenario(heading: bool):
+    settings = {"goal": list(GOAL_XY)}
+    if heading:
+        settings["goal_heading_deg"] = math.degrees(PSI0[2])
+    return line(**settings)
+
+
+def goal_states(sc, t=9.0):
+    """Each row's state: the chain placed so that its PoI lies at the goal plus the offset."""
+    out = []
+    for psi, dx, dy in GOAL_ROWS:
+        px, py = chain.poi_of(0.0, 0.0, np.array(psi), sc.controller.geometry)
+        out.append(state(t, psi, GOAL_XY[0] + dx - px, GOAL_XY[1] + dy - py))
+    return out
+
+
+@pytest.mark.parametrize("heading, expected", [
+    (True, ["reached", "reached", "missed", "reached", "missed", "reached", "missed"]),
+    (False, ["reached", "reached", "missed", "reached", "reached", "reached", "reached"]),
+], ids=["with goal_heading", "position only"])
+def test_both_judges_reach_or_miss_the_goal_row_by_row(heading, expected):
+    sc = goal_scenario(heading)
+    states = goal_states(sc)
+    verdicts = [arrive(Judge(sc, 10), st) for st in states]
+    want = [RunStatus.COMPLETED if e == "reached" else RunStatus.MISSED_GOAL for e in expected]
+    assert [v.status for v in verdicts] == want
+    assert all(v.stops for v in verdicts)
+    if not heading:
+        assert verdicts[1].reason == ("the PoI reached its goal at t = 9.0 s: 0.149 m off "
+                                      "(tolerance 0.15 m; no run.goal_heading)")
+    n = len(states)
+    rows = np.arange(n)
+    batch = BatchJudge(sc, 10, n)
+    batch.reset_rows(rows, np.full(n, 4.0))
+    psi = np.array([st.marv.psi for st in states])
+    poi = np.array([chain.poi_of(st.marv.x0, st.marv.y0, st.marv.psi, sc.controller.geometry)
+                    for st in states])
+    code, _ = batch.check(rows, psi, poi, np.full(n, 0.1), np.zeros(n), np.zeros((n, 6)),
+                          np.zeros(n, bool))
+    assert (code == NONE).all()
+    code, status = batch.check(rows, psi, poi, np.zeros(n), np.zeros(n), np.zeros((n, 6)),
+                               np.zeros(n, bool))
+    assert [CODES[c] for c in code] == want
+    assert status.tolist() == code.tolist()
+
+
+def test_goal_error_without_a_goal_heading_is_the_distance_alone():
+    sc = goal_scenario(False)
+    pos, heading = goal_error(goal_states(sc)[2], sc.controller.geometry, sc.run)
+    assert pos == pytest.approx(0.151) and heading is None
+
+
+def test_a_run_with_a_goal_that_ends_short_of_the_path_end_missed_it_in_both_judges():
+    sc = goal_scenario(True)
+    batch = BatchJudge(sc, 10, 2)
+    batch.reset_rows(np.arange(2), np.full(2, 4.0))
+    assert Judge(sc, 10).final("ran")[0] is RunStatus.MISSED_GOAL
+    assert [CODES[c] for c in batch.final(np.arange(2))] == [RunStatus.MISSED_GOAL] * 2
+    assert [CODES[c] for c in BatchJudge(line(), 10, 1).final(np.arange(1))] == \
+        [RunStatus.COMPLETED]
+
+
+@pytest.mark.parametrize("column", [0, 1, 2, 5])
+def test_the_batched_judge_diverges_only_the_row_with_a_non_finite_command(column):
+    batch = BatchJudge(circle(), 10, 3)
+    commands = np.zeros((3, 6))
+    commands[1, column] = math.nan if column % 2 else math.inf
+    code, status = batch.check(np.arange(3), np.zeros((3, 3)), np.zeros((3, 2)),
+                               np.full(3, -0.015), np.zeros(3), commands, np.zeros(3, bool))
+    assert [CODES[c] if c != NONE else None for c in code] == [None, RunStatus.DIVERGED, None]
+    assert status.tolist() == code.tolist()
+
+
+def test_the_progress_before_any_instant_is_zero_and_then_the_sum_of_the_steps():
+    judge = Judge(circle(), 10)
+    assert judge.last_progress() == 0.0
+    judge.check(state(), -0.015, 0.0, STILL, ())
+    assert judge.last_progress() == pytest.approx(0.015)
+    batch = BatchJudge(circle(), 10, 2)
+    assert batch.last_progress(np.arange(2)).tolist() == [0.0, 0.0]
