@@ -184,6 +184,9 @@ SPECIFIC = (
      r"|xǁBatchJudgeǁreset_rows__[\s\S]*\+\s+self\.short\[rows\] = None",
      "None for False: falsy where Judge._arrives reads it, and stored as False in the "
      "batch's bool array"),
+    (r"xǁBatchJudgeǁ_end_code__[\s\S]*\n-\s+bool\)\n\+\s+(None)?\)",
+     "goal_met returns Python bools, from which np.array infers dtype bool anyway (and an "
+     "empty list of rows selects nothing either way)"),
     # envs/reward.py
     (r"x_marv_terms__[\s\S]*\+.*stall_cost\(w, bounds, o\.steps_left, None\)",
      "uav = None is falsy as False: step_cost_bound only tests it with `if uav`"),
