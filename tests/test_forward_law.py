@@ -162,3 +162,11 @@ def test_a_path_and_a_speed_passed_in_replace_the_configured_ones():
     assert not np.allclose(plain.tractor_kinematic_ref, passed.tractor_kinematic_ref)
     assert forward.step(st, ControllerMemory(), cfg, speed=0.2).tractor_kinematic_ref != \
         pytest.approx(plain.tractor_kinematic_ref)
+
+
+def test_the_hitch_jacobian_takes_integer_hitch_angles_as_angles():
+    # [0, 0] is the straight chain: its poles are -u / L_i, whatever the list's type
+    geom = config().params.geometry
+    want = forward.hitch_jacobian(0.15, 0.0, np.zeros(2), geom)
+    assert forward.hitch_jacobian(0.15, 0.0, [0, 0], geom) == pytest.approx(want, rel=1e-9)
+    assert np.abs(want).max() > 0.1
