@@ -1,0 +1,172 @@
+"""The LQ baseline's law one piece at a time: the path-frame rates, the schedule's lookup, one period.
+
+The rates are checked against the chain's world kinematics by central
+differences on a circle, the schedule's lookup at, between and beyond its
+grid, and one period of ``lq.reverse_step`` at a steady turn, where it must
+command that turn and report the velocities it implies.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from marv_mujoco import scenario as scn
+from marv_mujoco.controllers import chain, formation, lq, paths
+from marv_mujoco.controllers.common import ControllerConfig, ControllerMemory
+from marv_mujoco.controllers.params import AvoidanceDesign, LqDesign, MarvGeometry
+from marv_mujoco.controllers.state import MarvState, SystemState, UavState
+from marv_mujoco.runner import simulate
+
+GEOM = MarvGeometry()
+KMAX = chain.curvature_for_gamma_limit(AvoidanceDesign().steady_gamma_limit, GEOM)
+R = 2.0 / KMAX  # 1/R is a point of the 5-curvature grid: sched.at is exact there
+CIRCLE = paths.CirclePath(0.0, 0.0, R)
+
+
+@pytest.fixture(scope="module")
+def sched():
+    return lq.schedule(GEOM, LqDesign(curvatures=5), KMAX)
+
+
+def path_coordinates(x0, y0, psi, path):
+    """(x of lq.rates, the closest point): e_y, e_psi, gammas of a chain about the path."""
+    px, py = chain.poi_of(x0, y0, psi, GEOM)
+    cp = path.closest(px, py)
+    n = np.array([-math.sin(cp.phi), math.cos(cp.phi)])
+    e_y = float(np.dot([px - cp.x, py - cp.y], n))
+    e_psi = float(formation.wrap_angle(psi[-1] - cp.phi))
+    return np.array([e_y, e_psi, *chain.hitch_angles(psi)]), cp
+
+
+def moved(x0, y0, psi, u0, w0, h):
+    _u, w = chain.forward_transmission(u0, w0, chain.hitch_angles(psi), GEOM)
+    return (x0 + u0 * math.cos(psi[0]) * h, y0 + u0 * math.sin(psi[0]) * h,
+            psi + np.array(w) * h)
+
+
+@pytest.mark.parametrize("u0", [-1.0, -0.3, 0.4])
+def test_the_rates_are_the_chains_motion_in_path_coordinates(u0):
+    # a chain near the circle, bent, off the path and off its heading
+    x0, y0 = 0.3, -2.2
+    psi = np.array([-1.2, -1.45, -1.3])
+    c = 0.7
+    x, cp = path_coordinates(x0, y0, psi, CIRCLE)
+    assert abs(x[0]) > 0.05 and abs(x[1]) > 0.05 and abs(cp.kappa - 1 / R) < 1e-12
+    h = 1e-6
+    ahead = path_coordinates(*moved(x0, y0, psi, u0, c * abs(u0), h), CIRCLE)[0]
+    behind = path_coordinates(*moved(x0, y0, psi, u0, c * abs(u0), -h), CIRCLE)[0]
+    want = (ahead - behind) / (2 * h)
+    assert lq.rates(x, c, 1 / R, GEOM, u0) == pytest.approx(want, abs=1e-6)
+    # and the PoI's path speed per unit tractor speed, reversing
+    if u0 == -1.0:
+        s = [path_coordinates(*moved(x0, y0, psi, -1.0, c, sgn * h), CIRCLE)[1].s
+             for sgn in (1, -1)]
+        assert lq.path_speed_per_unit(x, c, 1 / R, GEOM) == \
+            pytest.approx((s[0] - s[1]) / (2 * h), abs=1e-6)
+
+
+def test_the_schedule_lookup_is_exact_on_the_grid_linear_between_and_clamped_beyond(sched):
+    g = sched.kappa
+    fields = (sched.x_eq, sched.c_eq, sched.K, sched.speed_ratio)
+    for i, k in enumerate(g):
+        got = sched.at(float(k))
+        for value, table in zip(got, fields, strict=True):
+            assert value == pytest.approx(table[i], rel=1e-12, abs=1e-15)
+    for i in range(len(g) - 1):
+        for f in (0.25, 0.5):
+            got = sched.at(float(g[i] + f * (g[i + 1] - g[i])))
+            for value, table in zip(got, fields, strict=True):
+                assert value == pytest.approx(table[i] + f * (table[i + 1] - table[i]),
+                                              rel=1e-9, abs=1e-12)
+    for beyond, end in ((g[-1] + 1.0, -1), (g[0] - 1.0, 0)):
+        got = sched.at(float(beyond))
+        for value, table in zip(got, fields, strict=True):
+            assert value == pytest.approx(table[end], rel=1e-12)
+    x_eq, c_eq, K, ratio = sched.at(0.1)
+    assert type(c_eq) is float and type(ratio) is float and K.shape == (GEOM.n_trailers + 2,)
+
+
+def steady_state(kappa, sched, yaw_offset=0.0):
+    """The chain at the steady reversing turn of the CCW circle of curvature kappa, PoI on it."""
+    x_eq, _c, _K, _r = sched.at(kappa)
+    phi = math.pi / 2  # the closest point at (R, 0), travelling +y
+    psi_n = phi + x_eq[1]
+    gam = x_eq[2:]
+    psi = np.array([psi_n + gam[1] + gam[0], psi_n + gam[1], psi_n])
+    px, py = R, 0.0
+    ox, oy = chain.poi_of(0.0, 0.0, psi, GEOM)
+    m = MarvState(px - ox, py - oy, psi, 0.0, 0.0, np.array([0.01, 0.02, 0.03]))
+    q_yaw = psi_n + yaw_offset
+    return SystemState(1.0, m, UavState(np.array([px, py, 1.0]), np.zeros(3), q_yaw, 0.0))
+
+
+def test_one_period_at_the_steady_turn_commands_that_turn_and_reports_its_velocities(sched):
+    sc = scn.parse({"run": {"backend": "kinematic", "name": "lq"},
+                    "control": {"path_speed": -0.2}, "controller": {"kind": "lq"},
+                    "path": {"kind": "circle", "radius": R}}, "test")
+    cfg = ControllerConfig(sc.controller, CIRCLE, ())
+    kappa = 1 / R
+    st = steady_state(kappa, sched)
+    out = lq.reverse_step(st, ControllerMemory(), cfg, sched)
+    x_eq, c_eq, _K, ratio = sched.at(kappa)
+    assert out.path_error == pytest.approx(0.0, abs=1e-9)
+    u0, w0 = out.tractor_kinematic_ref
+    assert u0 == pytest.approx(-0.2 * ratio, rel=1e-12)
+    assert w0 == pytest.approx(c_eq * 0.2 * ratio, rel=1e-6)
+    # the PoI then moves along the path at |V_e|, backwards (CCW is +s; reversing: -s)
+    assert np.linalg.norm(out.poi_velocity_ref) == pytest.approx(0.2, rel=1e-6)
+    assert out.poi_velocity_ref == pytest.approx([0.0, -0.2], abs=1e-6)
+    h = 1e-6
+    fwd = moved(st.marv.x0, st.marv.y0, st.marv.psi, u0, w0, h)
+    bwd = moved(st.marv.x0, st.marv.y0, st.marv.psi, u0, w0, -h)
+    poi_v = (np.array(chain.poi_of(*fwd, GEOM)) - np.array(chain.poi_of(*bwd, GEOM))) / (2 * h)
+    assert out.poi_velocity_ref == pytest.approx(poi_v, abs=1e-7)
+    ax = (chain.axle_positions(*fwd, GEOM)[-1] - chain.axle_positions(*bwd, GEOM)[-1]) / (2 * h)
+    heading = np.array([math.cos(st.marv.psi[-1]), math.sin(st.marv.psi[-1])])
+    w_last = (fwd[2][-1] - bwd[2][-1]) / (2 * h)
+    assert out.trailer_ref == pytest.approx([ax @ heading, w_last], abs=1e-7)
+    # the UAV's yaw follows the last trailer's, at its measured rate
+    assert out.uav_velocity_ref[3] == pytest.approx(0.03, abs=1e-12)
+    turned = steady_state(kappa, sched, yaw_offset=-0.1)
+    out2 = lq.reverse_step(turned, ControllerMemory(), cfg, sched)
+    assert out2.uav_velocity_ref[3] == pytest.approx(0.03 + sc.controller.uav.yaw_gain * 0.1)
+    mem = out.memory
+    assert mem.path_s == out.path_s and mem.kin_ref == pytest.approx((u0, w0))
+    assert mem.w_last_ref == pytest.approx(out.trailer_ref[1])
+    assert (mem.side, mem.dominant, mem.started) == (0, -1, True)
+    # a path and a speed passed in replace the configured ones
+    other = lq.reverse_step(st, ControllerMemory(), cfg, sched, paths.CirclePath(0, 0, 3.0),
+                            -0.1)
+    assert other.tractor_kinematic_ref[0] == pytest.approx(-0.1 * sched.at(1 / 3.0)[3])
+    assert other.path_error == pytest.approx(3.0 - R, abs=1e-9)
+
+
+def test_off_the_path_the_law_steers_back_through_its_gain(sched):
+    sc = scn.parse({"run": {"backend": "kinematic", "name": "lq"},
+                    "control": {"path_speed": -0.2}, "controller": {"kind": "lq"},
+                    "path": {"kind": "circle", "radius": R}}, "test")
+    cfg = ControllerConfig(sc.controller, CIRCLE, ())
+    st = steady_state(1 / R, sched)
+    moved_out = SystemState(st.t, MarvState(st.marv.x0 + 0.1, st.marv.y0, st.marv.psi, 0.0, 0.0,
+                                            st.marv.psi_rate), st.uav)
+    out = lq.reverse_step(moved_out, ControllerMemory(), cfg, sched)
+    x, cp = path_coordinates(moved_out.marv.x0, moved_out.marv.y0, moved_out.marv.psi, CIRCLE)
+    x_eq, c_eq, K, ratio = sched.at(cp.kappa)
+    assert x[0] == pytest.approx(-0.1, abs=2e-3)  # outward is -n on a CCW circle
+    c = c_eq - float(K @ (x - x_eq))
+    assert out.tractor_kinematic_ref == pytest.approx([-0.2 * ratio, c * 0.2 * ratio],
+                                                      rel=1e-9)
+    assert out.path_error == pytest.approx(abs(x[0]), rel=1e-9)
+
+
+def test_a_short_lq_run_brings_the_poi_onto_the_circle():
+    sc = scn.parse({"run": {"backend": "kinematic", "name": "lq", "duration": 30.0},
+                    "control": {"path_speed": -0.15}, "controller": {"kind": "lq"},
+                    "path": {"kind": "circle", "radius": 2.0},
+                    "initial": {"lateral_offset": 0.2}}, "test")
+    res = simulate(sc)
+    assert res.status.value == "completed", res.reason
+    e = res.log.arrays()["path_error"]
+    assert e[0] == pytest.approx(0.2, abs=1e-6)
+    assert e[-50:].max() < 0.03
