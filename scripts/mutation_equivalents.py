@@ -187,6 +187,18 @@ SPECIFIC = (
     (r"xǁBatchJudgeǁ_end_code__[\s\S]*\n-\s+bool\)\n\+\s+(None)?\)",
      "goal_met returns Python bools, from which np.array infers dtype bool anyway (and an "
      "empty list of rows selects nothing either way)"),
+    # controllers/lq.py
+    (r"xǁScheduleǁat__[\s\S]*\+.*np\.clip\(np\.searchsorted\(self\.kappa, k\) - 1, "
+     r"(None, len\(self\.kappa\) - 2|0, None|0, len\(self\.kappa\) \+ 2)\)",
+     "k is clamped to the grid first: searchsorted gives 0 only at k = kappa[0], where "
+     "i = -1 interpolates a[-1] + 1 (a[0] - a[-1]) = a[0], and never more than G - 1"),
+    (r"xǁLqControllerǁ__init____[\s\S]*\+\s+self\._(key|schedule) = \"\"",
+     "'' is no parameter set (the key is compared by identity) and the schedule is "
+     "computed before it is read"),
+    (r"x_care__[\s\S]*\+\s+n = A\.shape\[1\]",
+     "A is square"),
+    (r"x_care__[\s\S]*\+\s+stable = lam\.real <= 0",
+     "an eigenvalue with real part exactly 0 is refused by the next check either way"),
     # envs/reward.py
     (r"x_marv_terms__[\s\S]*\+.*stall_cost\(w, bounds, o\.steps_left, None\)",
      "uav = None is falsy as False: step_cost_bound only tests it with `if uav`"),

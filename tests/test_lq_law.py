@@ -170,3 +170,76 @@ def test_a_short_lq_run_brings_the_poi_onto_the_circle():
     e = res.log.arrays()["path_error"]
     assert e[0] == pytest.approx(0.2, abs=1e-6)
     assert e[-50:].max() < 0.03
+
+
+def test_each_scheduled_turn_is_an_equilibrium_with_the_speed_ratio_of_its_path_speed(sched):
+    for k, x_eq, c_eq, ratio in zip(sched.kappa, sched.x_eq, sched.c_eq, sched.speed_ratio,
+                                    strict=True):
+        assert lq.rates(x_eq, c_eq, float(k), GEOM) == pytest.approx(np.zeros(4), abs=1e-10)
+        # |u_0| = ratio |V_e| moves the PoI along the path at |V_e|
+        assert ratio * abs(lq.path_speed_per_unit(x_eq, c_eq, float(k), GEOM)) == \
+            pytest.approx(1.0, rel=1e-12)
+    assert sched.kappa[2] == 0.0 and sched.x_eq[2] == pytest.approx(np.zeros(4), abs=1e-12)
+    assert sched.c_eq[1] == pytest.approx(-sched.c_eq[3], rel=1e-9)  # mirror turns
+
+
+def config_lq(speed=-0.2, **run):
+    sc = scn.parse({"run": {"backend": "kinematic", "name": "lq", **run},
+                    "control": {"path_speed": speed}, "controller": {"kind": "lq"},
+                    "path": {"kind": "circle", "radius": R}}, "test")
+    return sc.controller, ControllerConfig(sc.controller, CIRCLE, (), start_s=1.3)
+
+
+def test_off_the_path_elsewhere_on_the_circle_the_reports_are_the_commands_motion(sched):
+    _p, cfg = config_lq()
+    theta = 0.7  # a closest point whose normal has both components
+    psi = np.array([theta + 1.2, theta + 1.5, theta + 1.7])
+    ox, oy = chain.poi_of(0.0, 0.0, psi, GEOM)
+    px, py = (R + 0.12) * math.cos(theta), (R + 0.12) * math.sin(theta)
+    m = MarvState(px - ox, py - oy, psi, 0.0, 0.0, np.array([0.01, 0.02, 0.03]))
+    st = SystemState(1.0, m, UavState(np.array([px, py, 1.0]), np.zeros(3), psi[-1], 0.0))
+    out = lq.reverse_step(st, ControllerMemory(), cfg, sched)
+    x, cp = path_coordinates(m.x0, m.y0, psi, CIRCLE)
+    assert x[0] == pytest.approx(-0.12, abs=1e-9)
+    assert out.path_error == pytest.approx(0.12, abs=1e-9)
+    x_eq, c_eq, K, ratio = sched.at(cp.kappa)
+    c = c_eq - float(K @ (x - x_eq))
+    u0, w0 = out.tractor_kinematic_ref
+    assert (u0, w0) == pytest.approx((-0.2 * ratio, c * 0.2 * ratio), rel=1e-9)
+    h = 1e-6
+    fwd, bwd = moved(m.x0, m.y0, psi, u0, w0, h), moved(m.x0, m.y0, psi, u0, w0, -h)
+    poi_v = (np.array(chain.poi_of(*fwd, GEOM)) - np.array(chain.poi_of(*bwd, GEOM))) / (2 * h)
+    assert out.poi_velocity_ref == pytest.approx(poi_v, abs=1e-7)
+    ax = (chain.axle_positions(*fwd, GEOM)[-1] - chain.axle_positions(*bwd, GEOM)[-1]) / (2 * h)
+    w_last = (fwd[2][-1] - bwd[2][-1]) / (2 * h)
+    heading = np.array([math.cos(psi[-1]), math.sin(psi[-1])])
+    assert out.trailer_ref == pytest.approx([ax @ heading, w_last], abs=1e-7)
+    assert out.memory.w_last_ref == pytest.approx(w_last, abs=1e-7)
+    rates = [(fwd[2][i] - bwd[2][i]) / (2 * h) for i in range(3)]
+    assert max(rates) - min(rates) > 0.01  # the elements turn at different rates here
+
+
+def test_the_controller_computes_its_schedule_once_and_starts_at_the_runs_start(sched):
+    _p, cfg = config_lq()
+    ctl = lq.LqController()
+    first = ctl.reset(cfg)
+    assert first.path_s == 1.3 and first.started is False
+    assert ctl.schedule_for(cfg) is ctl.schedule_for(cfg)
+    st = steady_state(1 / R, sched)
+    got = ctl.step(st, first, cfg)
+    want = lq.reverse_step(st, first, cfg, ctl.schedule_for(cfg))
+    assert got.tractor_kinematic_ref == pytest.approx(want.tractor_kinematic_ref)
+
+
+def test_the_controller_drives_a_forward_path_with_the_forward_law():
+    from marv_mujoco.controllers import forward
+
+    _p, cfg = config_lq(speed=0.2)
+    ctl = lq.LqController()
+    first = ctl.reset(cfg)
+    st = SystemState(1.0, MarvState(R, -0.1, np.array([1.6, 1.5, 1.45]), 0.0, 0.0, np.zeros(3)),
+                     UavState(np.array([R, 0.0, 1.0]), np.zeros(3), 1.6, 0.0))
+    got = ctl.step(st, first, cfg)
+    want = forward.step(st, first, cfg)
+    assert got.tractor_kinematic_ref == pytest.approx(want.tractor_kinematic_ref)
+    assert got.path_error == pytest.approx(want.path_error)
