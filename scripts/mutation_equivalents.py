@@ -199,6 +199,13 @@ SPECIFIC = (
      "A is square"),
     (r"x_care__[\s\S]*\+\s+stable = lam\.real <= 0",
      "an eigenvalue with real part exactly 0 is refused by the next check either way"),
+    (r"x_equilibrium__[\s\S]*\+.*if np\.max\(np\.abs\(r\)\) <= 1e-13:"
+     r"|x_care__[\s\S]*\+.*np\.min\(np\.abs\(lam\.real\)\) <= 1e-12:"
+     r"|x_care__[\s\S]*\+.*if np\.linalg\.cond\(X\[:n\]\) (>= 1e12|> 1000000000001\.0):",
+     "strict against non-strict, or a threshold moved by 1 in 1e12: they differ only at a "
+     "residual, eigenvalue or condition number equal to the threshold to the last bits"),
+    (r"x_care__[\s\S]*\+.*raise ValueError\(\"the hamiltonian has",
+     "the wording of an error message (one capital)"),
     # envs/reward.py
     (r"x_marv_terms__[\s\S]*\+.*stall_cost\(w, bounds, o\.steps_left, None\)",
      "uav = None is falsy as False: step_cost_bound only tests it with `if uav`"),

@@ -172,7 +172,8 @@ def test_a_short_lq_run_brings_the_poi_onto_the_circle():
     assert e[-50:].max() < 0.03
 
 
-def test_each_scheduled_turn_is_an_equilibrium_with_the_speed_ratio_of_its_path_speed(sched):
+def test_each_scheduled_turn_is_an_equilibrium_with_the_speed_ratio_of_its_path_speed():
+    sched = lq.schedule(GEOM, LqDesign(curvatures=5), KMAX)  # built here: this test covers it
     for k, x_eq, c_eq, ratio in zip(sched.kappa, sched.x_eq, sched.c_eq, sched.speed_ratio,
                                     strict=True):
         assert lq.rates(x_eq, c_eq, float(k), GEOM) == pytest.approx(np.zeros(4), abs=1e-10)
@@ -243,3 +244,49 @@ def test_the_controller_drives_a_forward_path_with_the_forward_law():
     want = forward.step(st, first, cfg)
     assert got.tractor_kinematic_ref == pytest.approx(want.tractor_kinematic_ref)
     assert got.path_error == pytest.approx(want.path_error)
+
+
+def test_on_a_manoeuvres_reversing_leg_the_controller_runs_reverse_step_on_that_leg():
+    from marv_mujoco.controllers import forward, maneuver
+
+    sc = scn.with_settings(scn.load("parking"), {"controller.kind": "lq",
+                                                 "run.backend": "kinematic"}, "test")
+    man = sc.path_geometry
+    assert [leg.sign for leg in man.legs] == [1, -1]
+    cfg = ControllerConfig(sc.controller, man, ())
+    ctl = lq.LqController()
+    s0 = man.legs[1].start + 1.0
+    memory = maneuver.start_memory(man, s0, ControllerMemory())
+    p = man.at(s0)
+    psi = np.full(3, p.phi)
+    ox, oy = chain.poi_of(0.0, 0.0, psi, GEOM)
+    st = SystemState(1.0, MarvState(p.x - ox + 0.05, p.y - oy, psi, 0.0, 0.0, np.zeros(3)),
+                     UavState(np.array([p.x, p.y, 1.0]), np.zeros(3), p.phi, 0.0))
+    sched = ctl.schedule_for(cfg)
+
+    def backward(state, mem, c, path=None, speed=None):
+        assert path is not None and speed is not None and speed < 0  # the leg's, reversing
+        return lq.reverse_step(state, mem, c, sched, path, speed)
+
+    want = maneuver.step(st, memory, cfg, backward, forward.step)
+    got = ctl.step(st, memory, cfg)
+    assert got.tractor_kinematic_ref == pytest.approx(want.tractor_kinematic_ref)
+    assert got.path_s == pytest.approx(want.path_s)
+    assert got.tractor_kinematic_ref[0] < 0
+
+
+@pytest.mark.parametrize("q", [0.0, 1e-26])  # eigenvalues 0, 0 and +-1e-13: on the axis
+def test_a_hamiltonian_with_eigenvalues_on_the_imaginary_axis_is_refused(q):
+    A, B, R_ = np.zeros((1, 1)), np.ones((1, 1)), np.ones((1, 1))
+    with pytest.raises(ValueError, match=r"^the Hamiltonian has eigenvalues on the imaginary "
+                                         r"axis$"):
+        lq.care(A, B, np.full((1, 1), q), R_)
+    assert lq.care(A, B, np.ones((1, 1)), R_)[0, 0] == pytest.approx(1.0)  # P = sqrt(Q R)
+
+
+def test_an_unreachable_unstable_mode_is_refused_by_name():
+    A = np.array([[1.0, 0.0], [0.0, 2.0]])
+    B = np.array([[1.0], [0.0]])
+    with pytest.raises(ValueError, match=r"^\(A, B\) is not stabilisable: no stabilising "
+                                         r"Riccati solution$"):
+        lq.care(A, B, np.eye(2), np.eye(1))
