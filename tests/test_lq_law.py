@@ -290,3 +290,23 @@ def test_an_unreachable_unstable_mode_is_refused_by_name():
     with pytest.raises(ValueError, match=r"^\(A, B\) is not stabilisable: no stabilising "
                                          r"Riccati solution$"):
         lq.care(A, B, np.eye(2), np.eye(1))
+
+
+def test_the_schedule_follows_the_unfolded_branch_out_to_tight_turns():
+    # From the straight chain, Newton finds a folded chain at 3 1/m (hitches beyond 160 deg);
+    # continuation from the line, curvature by curvature, keeps the chain unfolded.
+    s = lq.schedule(GEOM, LqDesign(curvatures=9), 3.0)
+    gam = s.x_eq[:, 2:]
+    assert np.abs(gam).max() < 1.7
+    assert np.abs(np.diff(gam, axis=0)).max() < 0.6  # one branch: no jump between turns
+    assert gam[::-1] == pytest.approx(-gam, abs=1e-9)  # mirror turns, left and right
+    assert s.x_eq[-1, 1:] == pytest.approx([0.644, 1.284, 1.6], abs=2e-3)
+    folded = lq.equilibrium(3.0, GEOM)[0]
+    assert np.abs(folded[2:]).max() > 2.5
+    followed = lq.equilibrium(3.0, GEOM, (s.x_eq[-2], float(s.c_eq[-2])))[0]
+    assert followed == pytest.approx(s.x_eq[-1], abs=1e-9)
+
+
+def test_a_curvature_the_chain_cannot_hold_in_reverse_is_refused():
+    with pytest.raises(ValueError, match=r"^no steady reversing turn found for curvature 10 1/m$"):
+        lq.equilibrium(10.0, GEOM)
