@@ -206,6 +206,9 @@ SPECIFIC = (
      "residual, eigenvalue or condition number equal to the threshold to the last bits"),
     (r"x_care__[\s\S]*\+.*raise ValueError\(\"the hamiltonian has",
      "the wording of an error message (one capital)"),
+    (r"x_schedule__[\s\S]*\+.*range\(mid, -2, -1\)",
+     "the extra turn is stored under key -1, which is never read (rows are read for "
+     "0..count-1)"),
     # envs/reward.py
     (r"x_marv_terms__[\s\S]*\+.*stall_cost\(w, bounds, o\.steps_left, None\)",
      "uav = None is falsy as False: step_cost_bound only tests it with `if uav`"),
