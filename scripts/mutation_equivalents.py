@@ -176,12 +176,42 @@ SPECIFIC = (
      "a reset row's k is 0, so each entry of its progress is written before it is read "
      "(last_progress reads none at k = 0)"),
     (r"xǁBatchJudgeǁlast_progress__[\s\S]*\+.*np\.where\(k >= 0,",
-     "at k = 0 the entry read, progress[row, 0], is 0 (a fresh or reset row), as is the "
-     "default"),
-    (r"xǁJudgeǁ_advance__[\s\S]*\+.*if \(self\.k\) or True else",
+     "at k = 0 the entry read, the ring's last (progress[row, -1 % ring]), is 0 (a fresh "
+     "or reset row), as is the default"),
+    (r"xǁJudgeǁ(_advance|last_progress)__[\s\S]*\+.*if \(self\.k\) or True else",
      "at k = 0 progress[-1], the last entry, is still 0: the run's last check writes it"),
-    (r"(xǁJudgeǁ_at_end|xǁBatchJudgeǁ_at_end)__[\s\S]*\+.*if self\.speed >= 0 else",
-     "control.path_speed is never 0: the scenario refuses it"),
+    (r"xǁJudgeǁ__init____[\s\S]*\+\s+self\.short = None"
+     r"|xǁBatchJudgeǁreset_rows__[\s\S]*\+\s+self\.short\[rows\] = None",
+     "None for False: falsy where Judge._arrives reads it, and stored as False in the "
+     "batch's bool array"),
+    (r"xǁBatchJudgeǁ_end_code__[\s\S]*\n-\s+bool\)\n\+\s+(None)?\)",
+     "goal_met returns Python bools, from which np.array infers dtype bool anyway (and an "
+     "empty list of rows selects nothing either way)"),
+    # controllers/lq.py
+    (r"xǁScheduleǁat__[\s\S]*\+.*np\.clip\(np\.searchsorted\(self\.kappa, k\) - 1, "
+     r"(None, len\(self\.kappa\) - 2|0, None|0, len\(self\.kappa\) \+ 2)\)",
+     "k is clamped to the grid first: searchsorted gives 0 only at k = kappa[0], where "
+     "i = -1 interpolates a[-1] + 1 (a[0] - a[-1]) = a[0], and never more than G - 1"),
+    (r"xǁLqControllerǁ__init____[\s\S]*\+\s+self\._(key|schedule) = \"\"",
+     "'' is no parameter set (the key is compared by identity) and the schedule is "
+     "computed before it is read"),
+    (r"x_care__[\s\S]*\+\s+n = A\.shape\[1\]",
+     "A is square"),
+    (r"x_care__[\s\S]*\+\s+stable = lam\.real <= 0",
+     "an eigenvalue with real part exactly 0 is refused by the next check either way"),
+    (r"x_equilibrium__[\s\S]*\+.*if np\.max\(np\.abs\(r\)\) <= 1e-13:"
+     r"|x_care__[\s\S]*\+.*np\.min\(np\.abs\(lam\.real\)\) <= 1e-12:"
+     r"|x_care__[\s\S]*\+.*if np\.linalg\.cond\(X\[:n\]\) (>= 1e12|> 1000000000001\.0):",
+     "strict against non-strict, or a threshold moved by 1 in 1e12: they differ only at a "
+     "residual, eigenvalue or condition number equal to the threshold to the last bits"),
+    (r"x_care__[\s\S]*\+.*raise ValueError\(\"the hamiltonian has",
+     "the wording of an error message (one capital)"),
+    (r"x_schedule__[\s\S]*\+.*range\(mid, -2, -1\)",
+     "the extra turn is stored under key -1, which is never read (rows are read for "
+     "0..count-1)"),
+    # envs/reward.py
+    (r"x_marv_terms__[\s\S]*\+.*stall_cost\(w, bounds, o\.steps_left, None\)",
+     "uav = None is falsy as False: step_cost_bound only tests it with `if uav`"),
     (r"xǁJudgeǁ_element__[\s\S]*\+.*if end >= 0 else",
      "maneuver.direction returns +1 or -1, never 0"),
 )
