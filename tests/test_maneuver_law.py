@@ -133,8 +133,8 @@ def test_segment_index_at_and_around_boundaries():
 
 def u_turn():
     """Forward leg: (0,0)->(4,0)->(4,0.3)->(0,0.3), length 8.3; then a backward leg."""
-    return mv.Maneuver((seg([(0, 0), (4, 0), (4, 0.3), (0, 0.3)], mv.FORWARD),
-                        seg([(0, 0.3), (0, 2.3)], mv.BACKWARD)))
+    return mv.Maneuver((mv.polyline_segment([(0, 0), (4, 0), (4, 0.3), (0, 0.3)], mv.FORWARD),
+                        mv.polyline_segment([(0, 0.3), (0, 2.3)], mv.BACKWARD)))
 
 
 def test_closest_without_a_hint_searches_the_first_leg():
@@ -433,3 +433,71 @@ def test_end_arrivals_need_the_element_to_drive_there_on_the_last_leg():
     assert mv.end_arrivals(man, [4.0, 5.0], 0.1).tolist() == [False, True]
     ring = paths.polyline_path(np.array([(0, 0), (1, 0), (1, 1)]), closed=True)
     assert mv.end_arrivals(ring, [0.0, 0.5, 0.0], 0.1).tolist() == [False] * 3
+
+
+# --- boundaries the tests above leave open ------------------------------------------------
+
+def test_a_direction_change_after_two_segments_starts_a_new_leg():
+    man = mv.Maneuver((seg([(0, 0), (1, 0)], mv.FORWARD), seg([(1, 0), (2, 0)], mv.FORWARD),
+                       seg([(2, 0), (2, 1)], mv.BACKWARD)))
+    assert [(leg.sign, leg.start, leg.length) for leg in man.legs] == \
+        [(1, 0.0, pytest.approx(2.0)), (-1, pytest.approx(2.0), pytest.approx(1.0))]
+
+
+def test_samples_closer_than_a_nanometre_are_merged():
+    man = mv.Maneuver((seg([(0, 0), (1e-9, 0), (1, 0)], mv.FORWARD),))
+    assert len(man.legs[0].path.xy) == 2
+
+
+def test_drive_measures_the_distance_left_near_the_hint():
+    man = u_turn()  # the tractor is 0.1 m from the outbound stretch, 0.2 m from the return
+    laws = Laws()
+    memory = mv.ManeuverMemory(0, 0.06, Inner(path_s=8.25), u0=0.06)
+    out = mv.drive(marv_at(0.05, 0.1, math.pi), memory, cfg_for(man), laws.make("back"),
+                   laws.make("fwd"))
+    # 0.05 m left on the return stretch: brakes (not 8.25 m left: it would speed up)
+    want = math.sqrt(CREEP ** 2 + 2 * D.acceleration * (0.05 - D.switch_distance - 0.06 * T))
+    assert out.memory.speed == pytest.approx(want, rel=1e-6) and want < 0.06
+
+
+def test_at_cruise_the_law_output_is_taken_as_it_is():
+    man = mv.Maneuver((mv.line_segment((0, 0), (6, 0), mv.FORWARD),))
+    laws = Laws(gain=3.0)
+    memory = mv.ManeuverMemory(0, 0.1, Inner(path_s=2.0), u0=0.0)
+    out = mv.drive(marv_at(2.0, 0.0, 0.0), memory, cfg_for(man), laws.make("back"),
+                   laws.make("fwd"))
+    assert len(laws.calls) == 1 and out.tractor_kinematic_ref[0] == pytest.approx(0.3)
+    assert out.memory.speed == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize(("level", "kept"), [(0.5, False), (2.0, True)])
+def test_ramp_keeps_u0ref_within_1e_12_relative_of_the_allowed(level, kept):
+    step = 0.005
+    u0_last = level - step
+    target = u0_last + step
+    v = target + 1.5e-12  # 1.5e-12 over: relative 3e-12 at 0.5 m/s, 0.75e-12 at 2 m/s
+    out, m, calls = ramp(1.0, v, u0_last, step, 1, 3.0)
+    assert (m == v) is kept and (calls == []) is kept
+
+
+def test_ramp_up_keeps_the_profile_speed_when_every_faster_one_overshoots():
+    def run(speed):  # u0 0.01 at the profile's 0.03, 1 m/s at any faster speed
+        return Out(0.0, None, (0.01 if speed <= 0.03 else 1.0, 0.0))
+    out, m = mv._ramp_tractor(run(0.03), 0.03, 0.02, 0.005, 1, 0.2, run)
+    assert m == 0.03 and out.tractor_kinematic_ref[0] == 0.01
+
+
+def test_ramp_down_accepts_a_speed_whose_u0ref_is_exactly_the_allowed():
+    u0_last, step = 0.02, 0.005
+
+    def run(speed):  # u0 exactly one step on below the profile's 0.03, over it at 0.03
+        return Out(0.0, None, (u0_last + step if speed < 0.03 else 0.05, 0.0))
+    out, m = mv._ramp_tractor(run(0.03), 0.03, u0_last, step, 1, 0.2, run)
+    assert m == pytest.approx(0.03, rel=1e-9) and m < 0.03
+
+
+def test_the_end_tolerance_itself_counts_as_at_the_end():
+    line = paths.polyline_path(np.array([(0, 0), (2, 0)]))
+    tol = paths.END_TOLERANCE  # reversing: the end is 0, so |s - end| is exactly tol
+    assert mv.short_of_end(line, np.array([tol, 2 * tol]), -0.1).tolist() == [False, True]
+    assert mv.end_arrivals(line, [0.5, tol], -0.1).tolist() == [False, True]
