@@ -214,4 +214,25 @@ SPECIFIC = (
      "uav = None is falsy as False: step_cost_bound only tests it with `if uav`"),
     (r"xǁJudgeǁ_element__[\s\S]*\+.*if end >= 0 else",
      "maneuver.direction returns +1 or -1, never 0"),
+    # controllers/maneuver.py
+    (r"(xǁLegǁ(progress|local)|xǁManeuverǁ__post_init__|x_drive|x_reference_point)__"
+     r"[\s\S]*\+.*\b(self\.sign|leg\.sign|sign) >= 0",
+     "a leg's sign is +1 or -1, never 0, and reference_point is only given a leg's sign or "
+     "maneuver.direction's (+1 or -1)"),
+    (r"x_polyline_segment__[\s\S]*\+.*Segment\(_densify\(waypoints\), direction, \)",
+     "\"polyline\" is Segment's default kind"),
+    (r"xǁManeuverǁleg_at__[\s\S]*\+.*range\(len\(self\.legs\) - 1, -2, -1\)",
+     "the extra turn (i = -1) looks at the last leg, whose start is >= 0 > s whenever the "
+     "loop gets there, so it falls through to return 0 as before"),
+    (r"x_drive__[\s\S]*-\s+remaining = leg\.length - leg\.progress\(leg\.path\.closest\(\*ref, "
+     r"None\)\.s\)\n\+.*(leg\.length \+ leg\.progress|closest\(\*ref, \)\.s)",
+     "after a switch the hint is None anyway (closest's default), and last = 0: a leg's "
+     "first period runs at the creep speed whatever the distance left (speed_limit returns "
+     "min(target, v_c) with target >= v_c)"),
+    (r"x__ramp_tractor__[\s\S]*\+.*if abs\(want - target\) < 1e-12 \* max",
+     "strict against non-strict: they differ only when |want - target| equals the 1e-12 "
+     "tolerance to the last bit"),
+    (r"x__ramp_tractor__[\s\S]*\+.*\) if want >= target else",
+     "want == target has returned already (|want - target| = 0 is within the tolerance), so "
+     "these lines only see want != target"),
 )
