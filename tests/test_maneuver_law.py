@@ -501,3 +501,15 @@ def test_the_end_tolerance_itself_counts_as_at_the_end():
     tol = paths.END_TOLERANCE  # reversing: the end is 0, so |s - end| is exactly tol
     assert mv.short_of_end(line, np.array([tol, 2 * tol]), -0.1).tolist() == [False, True]
     assert mv.end_arrivals(line, [0.5, tol], -0.1).tolist() == [False, True]
+
+
+def test_drive_lets_the_ramp_go_faster_than_the_profile_up_to_cruise_when_u0ref_lags():
+    man = mv.Maneuver((mv.line_segment((0, 0), (6, 0), mv.FORWARD),))
+    laws = Laws(gain=0.5)  # the chain halves the path speed on the way to the tractor
+    memory = mv.ManeuverMemory(0, 0.03, Inner(path_s=2.0), u0=0.03)
+    out = mv.drive(marv_at(2.0, 0.0, 0.0), memory, cfg_for(man), laws.make("back"),
+                   laws.make("fwd"))
+    # the profile's 0.035 gives u0 0.0175; u0 may only drop one step, to 0.025: |v| 0.05
+    assert out.memory.speed == pytest.approx(0.05, rel=1e-9)
+    assert out.memory.u0 == pytest.approx(0.025, rel=1e-9)
+    assert all(0.035 <= c[2] <= 0.1 for c in laws.calls[1:])
