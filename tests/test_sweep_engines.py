@@ -38,9 +38,12 @@ samples = 2
 
 def start_and_stop(sweep, out, workers, after_rows, sig):
     """Start `marv-sim sweep` in a subprocess, send `sig` once `after_rows` runs are journalled."""
+    # SIG_DFL in the child, so Python installs its KeyboardInterrupt handler even
+    # where the tests run as a background job (which starts with SIGINT ignored).
     proc = subprocess.Popen([sys.executable, "-m", "marv_mujoco.cli", "sweep", str(sweep),
                              "--out", str(out), "--workers", str(workers), "--no-report"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     journal = out / "journal.jsonl"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
