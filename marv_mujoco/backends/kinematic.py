@@ -179,12 +179,11 @@ class KinematicBackend:
 
 
 def _stage_rates(u: float, psi: list, d: list, a: float, w: float, links: tuple,
-                 cos=math.cos, sin=math.sin) -> tuple:
-    """x0', y0' and every heading rate at an RK4 stage's headings psi + a d.
+                 cos=math.cos, sin=math.sin) -> tuple[float, float, list]:
+    """The rates of eq. (6)'s positions and eq. (8)'s headings at one RK4 stage.
 
-    ``chain.heading_rates`` operation for operation, on the stage headings
-    built as the textbook RK4 builds them (psi_i + a d_i, element by element),
-    without building the stage's heading list first.
+    The stage headings are built as the textbook RK4 builds them (psi_i + a d_i,
+    element by element), and their rates are ``chain.heading_rates``'.
 
     Args:
         u: the stage's tractor u0 of eq. (6), m/s.
@@ -199,18 +198,9 @@ def _stage_rates(u: float, psi: list, d: list, a: float, w: float, links: tuple,
     Returns:
         (x0', y0', [psi_0'..psi_N']).
     """
-    p0 = prev = psi[0] + a * d[0]
-    out = [w]
-    up, wp = u, w
-    for (lp, li), p, dp in zip(links, psi[1:], d[1:], strict=True):
-        cur = p + a * dp
-        g = prev - cur
-        c, s = cos(g), sin(g)
-        lw = lp * wp
-        up, wp = up * c + lw * s, (up * s - lw * c) / li
-        out.append(wp)
-        prev = cur
-    return u * cos(p0), u * sin(p0), out
+    staged = [p + a * dp for p, dp in zip(psi, d, strict=True)]
+    p0 = staged[0]
+    return u * cos(p0), u * sin(p0), chain.heading_rates(u, w, staged, links)
 
 
 def _rk4(x: list, n: int, k: tuple, steps: int, h: float) -> list:
@@ -220,7 +210,7 @@ def _rk4(x: list, n: int, k: tuple, steps: int, h: float) -> list:
     ``BatchKinematics.advance`` repeats it (a + h/2 k1, ..., a + h/6 (k1 + 2 k2 +
     2 k3 + k4)), on plain floats held in locals: no stage state is built for
     the positions, whose stage values no rate reads, and the rates of eqs. (6)
-    and (8) are written out in place (the chain's in ``_stage_rates``).
+    and (8) are written out in place (the chain's through ``_stage_rates``).
     """
     links, t1, t2, t3, t4, nt5, t6, c0, c1, bx, by, bz, br, kv0, kv1, kv2, kv3 = k
     cos, sin, rates, stage = math.cos, math.sin, chain.heading_rates, _stage_rates
