@@ -44,6 +44,35 @@ def _box(low, high) -> gym.spaces.Box:
                           dtype=np.float64)
 
 
+def checked_action(action, space, name: str, takes: str, where: str = "") -> np.ndarray:
+    """An action as float64, checked against a Box space, or one ValueError naming it.
+
+    Args:
+        action: what the agent gave.
+        space: its ``gymnasium.spaces.Box``.
+        name: what it is, for messages ("action", "uav's action").
+        takes: what takes the space's shape, for the shape message.
+        where: appended to the out-of-range message.
+
+    Raises:
+        ValueError: not numeric, of another shape, not finite, or outside the box.
+    """
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} {action!r} is not numeric: {exc}") from None
+    if a.shape != space.shape:
+        raise ValueError(f"{name} of shape {a.shape}: {takes} {space.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} {a.tolist()} is not finite")
+    out = (a < space.low) | (a > space.high)
+    if np.any(out):
+        i = int(np.argmax(out))
+        raise ValueError(f"{name.replace('action', f'action[{i}]')} = {a[i]:g} is outside "
+                         f"[{space.low[i]:g}, {space.high[i]:g}]{where}")
+    return a
+
+
 class MarvFormationEnv(gym.Env):
     """The MARV + UAV formation on a scenario's path, on either backend.
 
@@ -278,22 +307,9 @@ class MarvFormationEnv(gym.Env):
 
     # -- actions --------------------------------------------------------------
     def _check_action(self, action) -> np.ndarray:
-        sp = self.action_space
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"action {action!r} is not numeric: {exc}") from None
-        if a.shape != sp.shape:
-            raise ValueError(f"action of shape {a.shape}: the {self.action_mode!r} mode takes "
-                             f"{sp.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action {a.tolist()} is not finite")
-        out = (a < sp.low) | (a > sp.high)
-        if np.any(out):
-            i = int(np.argmax(out))
-            raise ValueError(f"action[{i}] = {a[i]:g} is outside [{sp.low[i]:g}, "
-                             f"{sp.high[i]:g}] ({self.action_mode!r} mode)")
-        return a
+        return checked_action(action, self.action_space, "action",
+                              f"the {self.action_mode!r} mode takes",
+                              f" ({self.action_mode!r} mode)")
 
     def _to_commands(self, a: np.ndarray) -> Commands:
         if self.action_mode == "full":

@@ -14,7 +14,7 @@ from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from .formation_env import MarvFormationEnv
+from .formation_env import MarvFormationEnv, checked_action
 from .reward import RewardWeights, UavRewardWeights, marv_terms, uav_terms
 
 MARV_BLOCKS = ("path_lateral_error", "heading_error", "gamma", "tractor_velocity",
@@ -113,21 +113,8 @@ class MarvUavParallelEnv(ParallelEnv):
 
     def _check_action(self, agent: str, action) -> np.ndarray:
         """One agent's action, checked against its own space."""
-        sp = self._act_spaces[agent]
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{agent}'s action {action!r} is not numeric: {exc}") from None
-        if a.shape != sp.shape:
-            raise ValueError(f"{agent}'s action of shape {a.shape}: its space takes {sp.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"{agent}'s action {a.tolist()} is not finite")
-        out = (a < sp.low) | (a > sp.high)
-        if np.any(out):
-            i = int(np.argmax(out))
-            raise ValueError(f"{agent}'s action[{i}] = {a[i]:g} is outside [{sp.low[i]:g}, "
-                             f"{sp.high[i]:g}]")
-        return a
+        return checked_action(action, self._act_spaces[agent], f"{agent}'s action",
+                              "its space takes")
 
     def render(self):
         """The current frame (``MarvFormationEnv.render``)."""
