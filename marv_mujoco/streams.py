@@ -18,6 +18,7 @@ WIND_GUST = 5
 OBSTACLE_ERROR = 6
 PIXEL_NOISE = 7
 FRAME_DROP = 8
+TERRAIN = 9
 
 
 def stream(seed: int, key: int) -> np.random.Generator:

@@ -17,6 +17,7 @@ from marv_mujoco.controllers.paths import CirclePath, LinePath, figure_eight_pat
 from marv_mujoco.disturbances import FrictionPatch, GroundSpec, WindSpec
 from marv_mujoco.sensing import SensingSpec
 from marv_mujoco.status import RunStatus
+from marv_mujoco.terrain import TerrainSpec
 
 from .perception import Decoy, PerceptionSpec
 
@@ -216,6 +217,7 @@ class Scenario:
         perception: the UAV camera's detector and map (``marv_mujoco.perception``).
         decoys: flat coloured patches on the floor that only the camera sees.
         controller_spec: which controller drives (``[controller]``).
+        terrain: the ground's shape (``[terrain]``; default the flat floor).
     """
 
     run: RunSpec
@@ -233,6 +235,7 @@ class Scenario:
     perception: PerceptionSpec = field(default_factory=PerceptionSpec)
     decoys: tuple[Decoy, ...] = ()
     controller_spec: ControllerSpec = field(default_factory=ControllerSpec)
+    terrain: TerrainSpec = field(default_factory=TerrainSpec)
     path_geometry: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
