@@ -54,6 +54,9 @@ def write(tmp_path, body, name="s.toml"):
     (HEAD + '[random]\n"obstacles[0].x" = { normal = [0.7, 0.1] }\n', "sweep.samples", ">= 1"),
     (HEAD + '[set]\n"control.path_speed" = -0.1\n[grid]\n"control.path_speed" = [-0.2]\n',
      "control.path_speed", "set more than once"),
+    (HEAD + 'compare_backends = 1\n', "sweep.compare_backends", "true or false"),
+    (HEAD + 'compare_backends = true\n[grid]\n"backend" = ["mujoco", "kinematic"]\n',
+     "backend", "do not sweep the backend"),
 ])
 def test_bad_sweep_file_names_the_key_and_exits_2(tmp_path, capsys, body, key, what):
     p = write(tmp_path, body)

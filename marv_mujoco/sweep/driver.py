@@ -157,7 +157,7 @@ def _run(spec: SweepSpec, out: Path, engine: str, workers: int, address: str | N
         if progress is not None:
             progress(len(done), len(seen))
 
-    ctx = RunContext(str(out), spec.keep_outputs)
+    ctx = RunContext(str(out), spec.keep_outputs, spec.compare_backends)
     interrupted = False
     try:
         if engine == "ray":

@@ -12,6 +12,7 @@ from marv_mujoco import scenario as scn
 from marv_mujoco.status import RunStatus
 
 from .jobs import Job
+from .paired import Pair, run_pair
 
 
 @dataclass(frozen=True)
@@ -21,10 +22,12 @@ class RunContext:
     Attributes:
         out_root: the sweep's output folder (per-run folders go under runs/).
         keep_outputs: write each run's trajectory and summary.
+        compare_backends: run each job on both backends (``paired.run_pair``).
     """
 
     out_root: str
     keep_outputs: bool = False
+    compare_backends: bool = False
 
 
 def outcome(summary: dict, status: str, closed_path: bool) -> dict[str, bool]:
@@ -43,6 +46,16 @@ def outcome(summary: dict, status: str, closed_path: bool) -> dict[str, bool]:
         or "collision:" in str(summary.get("reason", ""))
     return {"lap_completed": lap, "collision": collision,
             "success": status == RunStatus.COMPLETED.value}
+
+
+def paired_outcome(pair: Pair, closed_path: bool) -> dict[str, bool]:
+    """A pair's outcome: a success and a lap when both runs have them, a collision if either."""
+    each = [outcome(summary, status, closed_path) for summary, status in pair.ends]
+    if len(each) < 2:   # interrupted: the row is not kept
+        return {}
+    return {"lap_completed": all(o["lap_completed"] for o in each),
+            "collision": any(o["collision"] for o in each),
+            "success": all(o["success"] for o in each)}
 
 
 def run_job(job: Job, ctx: RunContext) -> dict[str, Any]:
@@ -69,6 +82,12 @@ def run_job(job: Job, ctx: RunContext) -> dict[str, Any]:
     sc = None
     try:
         sc = scn.parse(job.doc, f"run {job.index}")
+        if ctx.compare_backends:
+            kept = Path(ctx.out_root) / "runs" / run_folder(job) if ctx.keep_outputs else None
+            pair = run_pair(sc, kept)
+            return {**head, "backend": "both", **pair.metrics,
+                    **paired_outcome(pair, sc.path_geometry.closed), "status": pair.status,
+                    "reason": pair.reason, "wall_time_s": time.perf_counter() - t0}
         result = simulate(sc)
         if ctx.keep_outputs:
             summary = write_run(result, sc, Path(ctx.out_root) / "runs" / run_folder(job),

@@ -16,6 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from marv_mujoco import atomic  # noqa: E402
 
+from . import divergence  # noqa: E402
 from .spec import BACKEND_KEY, SweepSpec, canonical  # noqa: E402
 from .stats import (  # noqa: E402
     backend_pairs,
@@ -160,7 +161,8 @@ def _paired_sections(rows, spec: SweepSpec, out: Path) -> list[str]:
     return md
 
 
-FIGURE_PATTERNS = ("rates_*.png", "heatmap_*.png", "paired_*.png", "backend_differences.png")
+FIGURE_PATTERNS = ("rates_*.png", "heatmap_*.png", "paired_*.png", "backend_differences.png",
+                   "divergence_*.png")
 
 
 def report_figures(out: Path) -> list[Path]:
@@ -215,6 +217,8 @@ def write_report(spec: SweepSpec, rows: list[dict], out: Path) -> Path:
         _heatmap(rows, k1, k2, out / fig)
         md += [f"## Success rate over `{k1}` x `{k2}`", "", f"![heat map]({fig})", ""]
     md += _paired_sections(rows, spec, out)
+    if spec.compare_backends:
+        md += divergence.sections(spec, rows, out, _table)
     failed_rows = [r for r in rows if failed(r)]
     if failed_rows:
         md += ["## Failed runs", "", _table(["index", "key", "status", "reason"],

@@ -10,6 +10,7 @@ A sweep file (TOML)::
     seed = 0                    # seed of the random samples and of the first repetition
     samples = 8                 # random draws of [random] (needs [random])
     keep_outputs = false        # write each run's folder under OUT/runs/
+    compare_backends = false    # run each job on both backends, one row per pair
 
     [set]                       # fixed overrides of every run
     "run.duration" = 40.0
@@ -97,6 +98,8 @@ class SweepSpec:
         repetitions: runs per point.
         seed: seed of the draws; repetition r runs with run.seed = seed + r.
         keep_outputs: write each run's own folder.
+        compare_backends: run each job on both backends (``paired``); then
+            ``run.backend`` may not be swept.
         source: the sweep file's path, for messages.
         base_docs: every base by its name in the file (one entry unless
             ``base`` is a list, which is then the grid key ``sweep.base``).
@@ -114,6 +117,7 @@ class SweepSpec:
     keep_outputs: bool
     source: str
     base_docs: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+    compare_backends: bool = False
 
     @property
     def swept_keys(self) -> tuple[str, ...]:
@@ -220,7 +224,7 @@ def _head(doc: dict, source: str) -> dict:
         if k not in allowed_tables:
             raise _err(source, k, v, "unknown table; allowed: " + ", ".join(allowed_tables))
     head = _table(source, doc, "sweep")
-    known = {"name", "base", "repetitions", "seed", "samples", "keep_outputs"}
+    known = {"name", "base", "repetitions", "seed", "samples", "keep_outputs", "compare_backends"}
     for k, v in head.items():
         if k not in known:
             raise _err(source, f"sweep.{k}", v, "unknown key; allowed: " + ", ".join(sorted(known)))
@@ -318,9 +322,10 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
     reps = _int(source, "sweep.repetitions", head.get("repetitions", 1), 1)
     seed = _int(source, "sweep.seed", head.get("seed", 0), 0)
     samples = _int(source, "sweep.samples", head.get("samples", 0), 0)
-    keep = head.get("keep_outputs", False)
-    if not isinstance(keep, bool):
-        raise _err(source, "sweep.keep_outputs", keep, "expected true or false")
+    keep, paired = (head.get(k, False) for k in ("keep_outputs", "compare_backends"))
+    for k, v in (("keep_outputs", keep), ("compare_backends", paired)):
+        if not isinstance(v, bool):
+            raise _err(source, f"sweep.{k}", v, "expected true or false")
     name = head.get("name", Path(source).stem)
     if not isinstance(name, str) or not re.fullmatch(r"[\w.-]+", name):
         raise _err(source, "sweep.name", name, "expected letters, digits, '.', '_' or '-'")
@@ -334,7 +339,11 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
         raise _err(source, "sweep.samples", samples, "needs a [random] table to draw from")
     spec = SweepSpec(name, base, base_doc, tuple(fixed), tuple(grid), tuple(rand), samples,
                      reps, seed, keep, source,
-                     MappingProxyType({k: d for k, (_b, d) in bases.items()}))
+                     MappingProxyType({k: d for k, (_b, d) in bases.items()}), paired)
+    swept_backend = [k for k in spec.swept_keys if canonical(k) == BACKEND_KEY]
+    if paired and swept_backend:
+        raise _err(source, swept_backend[0], dict(spec.grid).get(swept_backend[0], "[random]"),
+                   "compare_backends runs both backends: do not sweep the backend")
     _check_size(spec, "sweep")
     return spec
 
