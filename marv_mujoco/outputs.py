@@ -65,7 +65,7 @@ def write_run(result, sc, out_dir: Path, plots: bool = True) -> dict:
                           geometry=sc.controller.geometry,
                           influence_radius=influence_radius(sc.controller.potential),
                           jackknife_limit_deg=math.degrees(sc.run.jackknife_limit),
-                          title=sc.run.name, written=done)
+                          title=sc.run.name, written=done, terrain=sc.terrain)
         except KeyboardInterrupt:
             summary["status"] = RunStatus.INTERRUPTED.value
             summary["reason"] = f"{summary['reason']}; interrupted while drawing the figures"

@@ -21,11 +21,14 @@ from matplotlib.transforms import offset_copy  # noqa: E402
 from marv_mujoco.atomic import atomic_path  # noqa: E402
 from marv_mujoco.controllers import chain  # noqa: E402
 from marv_mujoco.models import robots  # noqa: E402
+from marv_mujoco.terrain import Surface, TerrainSpec  # noqa: E402
 
 FIGSIZE = (6.5, 4.0)
 DPI = 200
 FOOTPRINT_INTERVAL = 8.0  # s, shortest time between drawn MARV footprints
 MAX_FOOTPRINTS = 9
+TERRAIN_SAMPLES = 200   # per axis, of the ground's contour lines
+TERRAIN_LEVELS = 10     # contour lines of the ground
 AVOID_COLOR = "tab:red"
 ADJUST_COLOR = "tab:purple"
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:olive")
@@ -110,7 +113,31 @@ def _save(fig, path: pathlib.Path) -> pathlib.Path:
     return path
 
 
-def _fig_xy(log, path, path_xy, geometry, influence_radius, title) -> pathlib.Path:
+def _terrain(ax, terrain: TerrainSpec) -> None:
+    """The ground's contour lines (labelled, m) and the kerbs' outlines over the axes' extent."""
+    surface = Surface(terrain)
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    if surface.grid is not None:
+        gx, gy = np.meshgrid(np.linspace(x0, x1, TERRAIN_SAMPLES),
+                             np.linspace(y0, y1, TERRAIN_SAMPLES))
+        z = surface.ground_height(gx, gy)
+        if np.ptp(z) > 0.0:
+            lines = ax.contour(gx, gy, z, levels=TERRAIN_LEVELS, colors="0.55",
+                               linewidths=0.5, zorder=1)
+            ax.clabel(lines, fontsize=5.5, fmt="%.2f m")
+    for j, k in enumerate(terrain.kerbs):
+        c, s = np.cos(k.yaw), np.sin(k.yaw)
+        local = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * [k.size[0] / 2, k.size[1] / 2]
+        world = local @ np.array([[c, s], [-s, c]]) + k.center
+        ax.add_patch(Polygon(world, closed=True, fc="none", ec="0.35", hatch="////", lw=0.6,
+                             zorder=1, label=None if j else "kerb"))
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+
+
+def _fig_xy(log, path, path_xy, geometry, influence_radius, title,
+            terrain: TerrainSpec | None = None) -> pathlib.Path:
     fig, ax = plt.subplots(figsize=FIGSIZE)
     path_xy = np.asarray(path_xy, float).reshape(-1, 2)
     ax.plot(path_xy[:, 0], path_xy[:, 1], "--", color="0.55", lw=1.0, label="desired path")
@@ -130,6 +157,8 @@ def _fig_xy(log, path, path_xy, geometry, influence_radius, title) -> pathlib.Pa
     ax.set(xlabel="x (m)", ylabel="y (m)", title=title or None)
     ax.set_aspect("equal", adjustable="box")
     ax.autoscale_view()
+    if terrain is not None and not terrain.flat:
+        _terrain(ax, terrain)
     ax.grid(True)
     _legend(ax)
     return _save(fig, path)
@@ -227,7 +256,8 @@ def _fig_gamma(log, path, limit_deg, title) -> pathlib.Path:
 
 def write_figures(log: dict, out_dir: pathlib.Path, *, path_xy: np.ndarray, geometry,
                   influence_radius: float, jackknife_limit_deg: float = 95.0,
-                  title: str = "", written: list | None = None) -> list[pathlib.Path]:
+                  title: str = "", written: list | None = None,
+                  terrain: TerrainSpec | None = None) -> list[pathlib.Path]:
     """Write the paper's Figure 3 (a)-(d) as PNGs, each atomically.
 
     Args:
@@ -241,6 +271,8 @@ def write_figures(log: dict, out_dir: pathlib.Path, *, path_xy: np.ndarray, geom
         title: optional title on every figure.
         written: if given, each figure's path is appended as soon as it is on
             disk, so a caller still knows which were done when interrupted.
+        terrain: the ground; other than flat, Figure 3(a) draws its contour
+            lines and kerbs.
 
     Returns:
         Paths of fig3a_xy.png, fig3b_formation_errors.png, fig3c_gains.png and
@@ -251,7 +283,7 @@ def write_figures(log: dict, out_dir: pathlib.Path, *, path_xy: np.ndarray, geom
     log = {k: np.asarray(v) for k, v in log.items()}
     figures = (
         lambda: _fig_xy(log, out_dir / "fig3a_xy.png", path_xy, geometry, influence_radius,
-                        title),
+                        title, terrain),
         lambda: _fig_errors(log, out_dir / "fig3b_formation_errors.png", title),
         lambda: _fig_gains(log, out_dir / "fig3c_gains.png", title),
         lambda: _fig_gamma(log, out_dir / "fig3d_gamma.png", jackknife_limit_deg, title),

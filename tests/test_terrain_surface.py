@@ -116,3 +116,29 @@ def test_kerbs_box_and_ramp():
     assert s.height(-1.0, 0.3) == pytest.approx(0.04)
     assert s.height(-1.0 + 0.25, 0.0) == pytest.approx(0.08)
     assert s.height(-1.0 - 0.2, 0.0) == pytest.approx(0.08 * 0.1)
+
+
+def test_figure_draws_the_grounds_contours_and_kerbs():
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    from marv_mujoco.plots import _terrain
+
+    spec = TerrainSpec(slope=10 * DEG, size=(8.0, 8.0), resolution=0.1,
+                       kerbs=(Kerb(center=(1.0, 0.0), size=(0.3, 1.0)),))
+    fig, ax = plt.subplots()
+    ax.set_xlim(-2, 2)
+    ax.set_ylim(-2, 2)
+    _terrain(ax, spec)
+    (lines,) = [c for c in fig.axes[0].get_children() if hasattr(c, "levels")]
+    # The 10 deg plane rises tan(10 deg) * 4 m across the view; the lines span it.
+    lo, hi = math.tan(10 * DEG) * -2, math.tan(10 * DEG) * 2
+    inside = lines.levels[(lines.levels > lo) & (lines.levels < hi)]
+    assert len(inside) >= 5 and len(lines.levels) <= len(inside) + 2
+    assert sum(isinstance(p, Polygon) for p in ax.patches) == 1
+    assert ax.get_xlim() == (-2, 2)
+    plt.close(fig)
+    fig, ax = plt.subplots()
+    _terrain(ax, TerrainSpec())
+    assert not ax.patches and not [c for c in ax.get_children() if hasattr(c, "levels")]
+    plt.close(fig)
