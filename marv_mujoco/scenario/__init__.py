@@ -6,7 +6,9 @@ paper's values) or to the run set-up below. Angles may be given in degrees by
 suffixing the key with ``_deg``. Faults and disturbances have their own
 tables, all off when absent: ``[sensing]`` (``marv_mujoco.sensing``),
 ``[limits]`` (``marv_mujoco.actuation``), ``[wind]``, ``[ground]`` and
-``[[friction_patches]]`` (``marv_mujoco.disturbances``, MuJoCo backend only).
+``[[friction_patches]]`` (``marv_mujoco.disturbances``, MuJoCo backend only);
+the ground's shape ``[terrain]`` with ``[[terrain.kerbs]]`` (``marv_mujoco.terrain``)
+and the trailers' loads ``[[trailers]]`` (``terrain_table``).
 
 The package's parts: ``tables`` (the dataclasses of a resolved scenario and
 its limits), ``perception`` (the [perception] and [[decoys]] tables),
@@ -53,6 +55,7 @@ from .tables import (
     Scenario,
     ScenarioError,
     SegmentSpec,
+    TrailerLoad,
 )
 
 __all__ = [
@@ -60,6 +63,7 @@ __all__ = [
     "MAX_NAME_BYTES", "MAX_PHYSICS_STEPS", "MAX_RESOLUTION", "MAX_STEPS", "MIN_POSITIVE",
     "OBSTACLE_RGB", "SOURCES", "ControllerSpec", "Decoy", "InitialSpec", "Obstacle", "PathSpec",
     "PerceptionSpec", "RunSpec", "Scenario", "ScenarioError", "SegmentSpec",
+    "TrailerLoad",
     "check_backend_support", "coerce_value", "dumps", "initial_conditions", "key_choices",
     "key_type", "load", "parse", "read_toml", "scenario_path", "set_key", "to_dict",
     "with_run", "with_seed", "with_settings",

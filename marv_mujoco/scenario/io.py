@@ -13,6 +13,8 @@ from typing import Any
 
 import tomli_w
 
+from marv_mujoco.terrain import TerrainSpec
+
 from .coerce import (
     _coerce,
     _field_types,
@@ -241,7 +243,10 @@ def to_dict(sc: Scenario) -> dict:
             **{t: conv(getattr(sc, t)) for t in _SETUP_TABLES},
             "obstacles": [conv(o) for o in sc.obstacles],
             "friction_patches": [conv(p) for p in sc.friction_patches],
-            "decoys": [conv(d) for d in sc.decoys], "controller": conv(sc.controller_spec)}
+            "decoys": [conv(d) for d in sc.decoys], "controller": conv(sc.controller_spec),
+            # Written only when set, so a flat, unloaded scenario's copy reads as before.
+            **({"terrain": conv(sc.terrain)} if sc.terrain != TerrainSpec() else {}),
+            **({"trailers": [conv(t) for t in sc.trailers]} if sc.trailers else {})}
 
 
 

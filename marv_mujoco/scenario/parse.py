@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -16,7 +17,7 @@ from marv_mujoco.disturbances import FrictionPatch, GroundSpec
 from marv_mujoco.models import robots
 from marv_mujoco.sensing import SensingSpec, with_preset
 
-from . import checks
+from . import checks, terrain_table
 from .coerce import (
     _build,
     _build_array,
@@ -34,6 +35,7 @@ from .rules import (
     _CONTROL_KEYS,
     _SETUP_TABLES,
     _TABLES,
+    _TERRAIN_TABLES,
 )
 from .start import _initial_chain
 from .tables import (
@@ -87,8 +89,24 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
         if path.kind == "segments":
             raise _err(source, "path.segments", len(path.segments), str(exc)) from None
         raise _err(source, "path.waypoints", [list(w) for w in path.waypoints], str(exc)) from None
+    sc = _with_terrain(source, data, sc)
     _check_start(source, sc)
     return sc
+
+
+def _with_terrain(source: str, data: dict, sc: Scenario) -> Scenario:
+    """[terrain] (its grid defaulted from the path) and [[trailers]], when given."""
+    if "terrain" not in data and "trailers" not in data:
+        return sc  # the flat floor, unloaded: today's scenario, untouched
+    terrain = sc.terrain
+    if "terrain" in data:
+        terrain, given = terrain_table.build_terrain(source, data["terrain"])
+        terrain = terrain_table.with_default_grid(terrain, given, sc.path_geometry,
+                                                  sc.controller, sc.initial)
+        terrain_table.check_grid(source, terrain)
+    trailers = terrain_table.build_trailers(source, data.get("trailers", []),
+                                            sc.controller.geometry.n_trailers)
+    return dataclasses.replace(sc, terrain=terrain, trailers=trailers)
 
 
 def _build_tables(source: str, data: Any) -> dict[str, Any]:
@@ -103,7 +121,8 @@ def _build_tables(source: str, data: Any) -> dict[str, Any]:
         raise _err(source, "path", None, "a [path] table is required")
     parts: dict[str, Any] = {}
     for table, (cls, _attr) in _TABLES.items():
-        if table == "control" or table in _ARRAYS or table not in data:
+        if table == "control" or table in _ARRAYS or table in _TERRAIN_TABLES \
+                or table not in data:
             continue
         if table == "path":
             parts[table] = _build_path(source, data[table])
@@ -255,9 +274,11 @@ def _check_start(source: str, sc: Scenario) -> None:
         raise _err(source, "sensing.obstacle_offsets", [list(o) for o in offsets],
                    f"needs one [dx, dy] per obstacle ({len(obstacles)})")
     check_backend_support(sc)
+    start = _initial_chain(sc.path_geometry, init, ctrl)
     problem = checks.hitch_angles(run, ctrl.avoidance) or checks.goal(run, path, sc.path_geometry) \
         or checks.cusp_switch(ctrl.cusp, sc.path_geometry) \
-        or checks.start_clear(obstacles, *_initial_chain(sc.path_geometry, init, ctrl), geom)
+        or checks.start_clear(obstacles, *start, geom) \
+        or terrain_table.start_on_terrain(sc.terrain, start[0], start[1], geom)
     if problem:
         raise _err(source, *problem)
 

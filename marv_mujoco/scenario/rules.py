@@ -25,6 +25,7 @@ from marv_mujoco.controllers.params import (
 from marv_mujoco.disturbances import FrictionPatch, GroundSpec, WindSpec
 from marv_mujoco.sensing import PRESETS, SensingSpec
 from marv_mujoco.status import RunStatus
+from marv_mujoco.terrain import TerrainSpec
 
 from .perception import SOURCES, Decoy, PerceptionSpec
 from .tables import (
@@ -33,6 +34,7 @@ from .tables import (
     InitialSpec,
     PathSpec,
     RunSpec,
+    TrailerLoad,
 )
 
 _RESERVED_NAMES = frozenset({"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)),
@@ -40,7 +42,8 @@ _RESERVED_NAMES = frozenset({"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in ra
 _RESERVED_CHARS = frozenset('<>:"/\\|?*')
 # Ranges of integer fields other than +-MAX_MAGNITUDE: the seed is what numpy's
 # generators accept; the LQ schedule's size is odd and bounded (params.LQ_CURVATURES).
-_INT_RANGES = {"run.seed": range(2 ** 63), "lq.curvatures": LQ_CURVATURES}
+_INT_RANGES = {"run.seed": range(2 ** 63), "terrain.noise_seed": range(2 ** 63),
+               "lq.curvatures": LQ_CURVATURES}
 
 
 # table name -> (dataclass, attribute of ControllerParams or None)
@@ -72,10 +75,15 @@ _TABLES: dict[str, tuple[type, str | None]] = {
     "friction_patches": (FrictionPatch, None),
     "perception": (PerceptionSpec, None),
     "decoys": (Decoy, None),
+    "terrain": (TerrainSpec, None),
+    "trailers": (TrailerLoad, None),
 }
 # Tables of the run set-up beside the controller's (resolved into Scenario fields).
 _SETUP_TABLES = ("sensing", "limits", "wind", "ground", "perception")
 _ARRAYS = ("obstacles", "friction_patches", "decoys")
+# Built by scenario.terrain_table, not field by field: nested arrays, files, defaults
+# that depend on the path.
+_TERRAIN_TABLES = ("terrain", "trailers")
 _CONTROL_KEYS = {"path_speed": float, "sample_time": float}
 
 # Fields that must be > 0, by table. Everything else only has to be finite.
@@ -108,6 +116,8 @@ _POSITIVE = {
                    "roundness", "obstacle_height", "confirm_after", "gate", "smoothing",
                    "max_tracks", "max_detections"},
     "decoys": {"size"},
+    "terrain": {"size", "resolution", "noise_wavelength", "rut_spacing", "rut_width"},
+    "terrain.kerbs": {"size", "height"},
 }
 _NON_NEGATIVE = {"run": {"stall_fraction"},
                  "gain_adjustment": {"lambda_K1f", "lambda_ku", "lambda_kw"},
@@ -120,7 +130,9 @@ _NON_NEGATIVE = {"run": {"stall_fraction"},
                  "perception": {"min_saturation", "min_value", "border", "self_mask_margin",
                                 "confirm_ratio",
                                 "forget_after", "pixel_noise", "drop_rate"},
-                 "decoys": {"rgb"}}
+                 "decoys": {"rgb"},
+                 "terrain": {"slope", "noise_amplitude", "rut_depth"},
+                 "trailers": {"payload_mass"}}
 _WHY_BELOW_ONE = {"drop_rate": "a probability per control period",
                   "command_drop_rate": "a probability per control period",
                   "U_d": "the potential of eq. (20) never exceeds 1, so U > U_d could never "
@@ -137,6 +149,7 @@ _CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline", "se
             ("avoidance", "elements"): ("poi", "all"),
             ("run", "stop_on"): (RunStatus.COLLISION.value, RunStatus.STALLED.value),
             ("sensing", "preset"): tuple(PRESETS),
-            ("perception", "obstacles"): SOURCES}
+            ("perception", "obstacles"): SOURCES,
+            ("terrain.kerbs", "shape"): ("box", "ramp")}
 
 

@@ -201,6 +201,20 @@ class RunSpec:
 
 
 @dataclass(frozen=True)
+class TrailerLoad:
+    """One ``[[trailers]]`` entry: the load a trailer carries (MuJoCo backend's physics).
+
+    Attributes:
+        payload_mass: kg, a solid box added to the trailer's body (0: none).
+        payload_com: (offset, height), m: the load's centre of mass along the
+            trailer from its axle midpoint (forward +), and above the axle midpoint.
+    """
+
+    payload_mass: float = 0.0
+    payload_com: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A resolved scenario: everything a run needs.
 
@@ -218,6 +232,7 @@ class Scenario:
         decoys: flat coloured patches on the floor that only the camera sees.
         controller_spec: which controller drives (``[controller]``).
         terrain: the ground's shape (``[terrain]``; default the flat floor).
+        trailers: each trailer's load, in chain order (``[[trailers]]``; empty: none).
     """
 
     run: RunSpec
@@ -236,6 +251,7 @@ class Scenario:
     decoys: tuple[Decoy, ...] = ()
     controller_spec: ControllerSpec = field(default_factory=ControllerSpec)
     terrain: TerrainSpec = field(default_factory=TerrainSpec)
+    trailers: tuple[TrailerLoad, ...] = ()
     path_geometry: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
