@@ -260,10 +260,26 @@ def footprint_distances(axles: np.ndarray, psi: np.ndarray, footprints,
     fp = np.asarray(footprints, float).reshape(-1, 3)
     d = np.asarray(point, float) - axles
     c, s = np.cos(psi), np.sin(psi)
-    along, across = c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]
-    centre, half_len = 0.5 * (fp[:, 0] + fp[:, 1]), 0.5 * (fp[:, 1] - fp[:, 0])
+    return rect_distances(c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1], fp)
+
+
+def rect_distances(along: np.ndarray, across: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """Distance from points to rectangles given in each rectangle's own frame (0 inside), m.
+
+    The one home of the rectangle gap: ``footprint_distances`` and the batched
+    kinematic backend's contact check both call it.
+
+    Args:
+        along: (..., K) each point's coordinate along its rectangle's x axis, m.
+        across: (..., K) the coordinate across it (y), m.
+        rects: (K, 3) (rear, front, half_width) rectangles, m.
+
+    Returns:
+        (..., K) distances, m.
+    """
+    centre, half_len = 0.5 * (rects[:, 0] + rects[:, 1]), 0.5 * (rects[:, 1] - rects[:, 0])
     gx = np.maximum(np.abs(along - centre) - half_len, 0.0)
-    gy = np.maximum(np.abs(across) - fp[:, 2], 0.0)
+    gy = np.maximum(np.abs(across) - rects[:, 2], 0.0)
     return np.hypot(gx, gy)
 
 

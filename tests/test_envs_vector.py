@@ -43,6 +43,35 @@ def test_batch_kinematics_equals_the_single_backend():
     np.testing.assert_array_equal(Y[3], X[3])
 
 
+def test_batch_contacts_use_chains_rectangle_distance_to_the_bit():
+    """On a grid of obstacle centres round one pose, the batch's contacts switch at
+    exactly chain's footprint distance: no contact at radius d, contact one ulp above."""
+    from marv_mujoco.backends.kinematic import Bodies
+    from marv_mujoco.models import robots
+    geom = MarvGeometry()
+    batch = BatchKinematics(geom, PioneerModel(), BebopModel())
+    bodies = Bodies((), robots.chain_hull(geom.n_trailers), (-0.15, 0.2, 0.17), 0.05)
+    k = batch.layout.uav
+    x = np.zeros(batch.layout.size)
+    x[batch.layout.psi] = (0.3, 0.7, -0.2)
+    x[k:k + 4] = (-0.6, 0.4, 1.0, 0.9)
+    gx, gy = np.meshgrid(np.linspace(-2.5, 1.0, 36), np.linspace(-1.5, 1.5, 31))
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    X = np.repeat(x[None], len(pts), axis=0)
+    axles, psi = batch.axles(X[:1])[0], x[batch.layout.psi]
+    d_marv = np.array([bodies.hull_arrays.distances(axles, psi, p).min() for p in pts])
+    d_uav = np.array([chain.footprint_distances([x[k:k + 2]], [x[k + 3]],
+                                                [bodies.uav_footprint], p)[0] for p in pts])
+    assert (d_marv == 0).any() and (d_uav == 0).any() and (d_marv > 0).any()
+
+    def contacts(r):
+        obs = np.column_stack([pts, r, np.full(len(pts), 100.0)])[:, None, :]
+        return batch.contacts(X, bodies, obs)
+
+    assert not contacts(d_marv)[0].any() and contacts(np.nextafter(d_marv, np.inf))[0].all()
+    assert not contacts(d_uav)[1].any() and contacts(np.nextafter(d_uav, np.inf))[1].all()
+
+
 def _single_rows(sc, rnd, seed, actions):
     """Row i's episode in a single environment, autoreset on the next step like the batch."""
     env = MarvFormationEnv(sc, backend="kinematic", randomisation=rnd)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marv_mujoco.controllers.chain import rect_distances
 from marv_mujoco.controllers.params import BebopModel, MarvGeometry, PioneerModel
 
 from .kinematic import Bodies, chain_reach
@@ -224,7 +225,7 @@ class BatchKinematics:
             c, s = np.cos(psi[:, elem])[:, None, :], np.sin(psi[:, elem])[:, None, :]
             dx = ox[rows, :, None] - axles[:, None, elem, 0]
             dy = oy[rows, :, None] - axles[:, None, elem, 1]
-            d = _rect_distance(c * dx + s * dy, -s * dx + c * dy, fp)
+            d = rect_distances(c * dx + s * dy, -s * dx + c * dy, fp)
             marv[rows] = (d < r[rows, :, None]).any(axis=(1, 2))
         rows = np.nonzero(low)[0]
         if len(rows):
@@ -233,17 +234,7 @@ class BatchKinematics:
             cu, su = np.cos(Xr[:, k + 3])[:, None], np.sin(Xr[:, k + 3])[:, None]
             ux, uy = ox[rows] - Xr[:, k, None], oy[rows] - Xr[:, k + 1, None]
             under = Xr[:, k + 2, None] - bodies.uav_half_height < hgt[rows]
-            uav[rows] = (under & (_rect_distance(cu * ux + su * uy, -su * ux + cu * uy, ufp)
+            uav[rows] = (under & (rect_distances(cu * ux + su * uy, -su * ux + cu * uy, ufp)
                                   < r[rows])).any(axis=1)
         return marv, uav
 
-
-def _rect_distance(along: np.ndarray, across: np.ndarray, fp: np.ndarray) -> np.ndarray:
-    """Distance to (rear, front, half_width) rectangles on the last axis.
-
-    ``chain.footprint_distances``' arithmetic, on arrays of any leading shape.
-    """
-    centre, half_len = 0.5 * (fp[:, 0] + fp[:, 1]), 0.5 * (fp[:, 1] - fp[:, 0])
-    gx = np.maximum(np.abs(along - centre) - half_len, 0.0)
-    gy = np.maximum(np.abs(across) - fp[:, 2], 0.0)
-    return np.hypot(gx, gy)
