@@ -44,6 +44,33 @@ def geom_ids(rgb: np.ndarray, scn: mujoco.MjvScene) -> np.ndarray:
     return np.where((idx >= 0) & (idx < n), lut[np.clip(idx, 0, n)], -1)
 
 
+def offscreen_context(model: mujoco.MjModel, width: int, height: int,
+                      font_scale: mujoco.mjtFontScale
+                      ) -> tuple[mujoco.GLContext, mujoco.MjrContext]:
+    """A current GL context and an MjrContext drawing into its off-screen buffer.
+
+    The one home of the GL setup of the UAV camera and the video renderer. The GL
+    backend is whatever MUJOCO_GL chose when mujoco was imported.
+
+    Args:
+        model: the scene (its off-screen size must already cover width x height).
+        width: px.
+        height: px.
+        font_scale: the MjrContext's font size.
+
+    Returns:
+        The GL context and the MjrContext; free both when done.
+
+    Raises:
+        mujoco.FatalError, RuntimeError: off-screen OpenGL cannot start.
+    """
+    ctx = mujoco.GLContext(width, height)
+    ctx.make_current()
+    con = mujoco.MjrContext(model, font_scale)
+    mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, con)
+    return ctx, con
+
+
 class CameraRenderer:
     """Frames of one model camera at a fixed resolution.
 
@@ -65,15 +92,13 @@ class CameraRenderer:
         m.vis.quality.numquads = 1
         self.data = mujoco.MjData(m)
         try:
-            self.ctx = mujoco.GLContext(width, height)
-            self.ctx.make_current()
-            self.con = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_100)
+            self.ctx, self.con = offscreen_context(m, width, height,
+                                                   mujoco.mjtFontScale.mjFONTSCALE_100)
         except (mujoco.FatalError, RuntimeError) as exc:
             raise PerceptionSetupError(
                 f"the UAV camera needs off-screen OpenGL, which failed ({exc}): set "
                 "MUJOCO_GL=egl (or osmesa) before mujoco is imported; marv-sim does so "
                 "itself") from None
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
         self.scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 10)
         self.seg_scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 10)
         for s in (self.scn, self.seg_scn):

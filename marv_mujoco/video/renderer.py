@@ -17,7 +17,7 @@ import numpy as np
 
 from marv_mujoco.controllers.params import Obstacle
 from marv_mujoco.perception.clip import CameraPlanes, clip_planes
-from marv_mujoco.perception.render import geom_ids
+from marv_mujoco.perception.render import geom_ids, offscreen_context
 
 from .options import QUALITIES
 
@@ -122,10 +122,8 @@ class FrameRenderer:
             m.vis.quality.numslices, m.vis.quality.numstacks = 12, 6
             m.vis.quality.numquads = 1
         self.data = mujoco.MjData(m)
-        self.ctx = mujoco.GLContext(width, height)
-        self.ctx.make_current()
-        self.con = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
+        self.ctx, self.con = offscreen_context(m, width, height,
+                                               mujoco.mjtFontScale.mjFONTSCALE_150)
         self.scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 600)
         self.inset_scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 50)
         for s in (self.scn, self.inset_scn):
