@@ -23,6 +23,7 @@ import numpy as np
 from marv_mujoco import outdir
 from marv_mujoco import scenario as scn
 from marv_mujoco.backends import BACKENDS
+from marv_mujoco.identify import ROBOTS
 from marv_mujoco.log import LogError
 from marv_mujoco.perception import PerceptionSetupError
 from marv_mujoco.status import ExitCode, RunStatus, Terminated, exit_code, tally
@@ -146,7 +147,7 @@ def _build_parser() -> argparse.ArgumentParser:
     _force_arg(e)
 
     i = sub.add_parser("identify", help="identify the MuJoCo models' eq. (6)/(8) parameters")
-    i.add_argument("--robot", choices=("pioneer", "bebop", "all"), default="all")
+    i.add_argument("--robot", choices=ROBOTS, default="all")
     i.add_argument("--json", action="store_true", help="machine-readable output")
     i.add_argument("--seed", type=_SEED, default=0, help="seed of the excitation signals")
 

@@ -19,12 +19,19 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import mujoco
 import numpy as np
 
 from marv_mujoco import models
 from marv_mujoco.controllers.params import BebopModel, PioneerModel
+
+if TYPE_CHECKING:
+    import mujoco
+
+# What `marv-sim identify --robot` accepts (the CLI reads it here); mujoco is
+# imported only when identifying, so the CLI can read this without it.
+ROBOTS = ("pioneer", "bebop", "all")
 
 SAMPLE_PERIOD = 0.01  # s between samples
 SAMPLES_PER_HOLD = 10  # samples per 100 ms command hold
@@ -53,6 +60,8 @@ class IdentResult:
 
 
 def _scene(robot: str) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    import mujoco
+
     m = mujoco.MjModel.from_xml_path(str(models.model_dir() / robot / "scene.xml"))
     return m, mujoco.MjData(m)
 
@@ -71,6 +80,8 @@ def _simulate(m: mujoco.MjModel, d: mujoco.MjData, actuators: tuple[str, ...],
     Returns:
         (H * SAMPLES_PER_HOLD + 1, len(read(d))) samples, 10 ms apart, from t = 0.
     """
+    import mujoco
+
     mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
     mujoco.mj_forward(m, d)
     ids = [m.actuator(a).id for a in actuators]
@@ -242,8 +253,8 @@ def main_identify(robot: str, as_json: bool = False, seed: int = 0) -> int:
         ValueError: on an unknown robot.
     """
     runs = {"pioneer": identify_pioneer, "bebop": identify_bebop}
-    if robot not in (*runs, "all"):
-        raise ValueError(f"unknown robot {robot!r}: pioneer, bebop or all")
+    if robot not in ROBOTS:
+        raise ValueError(f"unknown robot {robot!r}: {', '.join(ROBOTS[:-1])} or {ROBOTS[-1]}")
     results = [f(seed) for name, f in runs.items() if robot in (name, "all")]
     if as_json:
         print(json.dumps({r.robot: _as_dict(r) for r in results}, indent=2))

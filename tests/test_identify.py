@@ -116,3 +116,17 @@ def test_cli_unknown_robot_exits_2():
     r = run_identify("--robot", "foo")
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and "invalid choice" in r.stderr
+
+
+def test_the_cli_offers_identifys_robots_and_loads_no_simulator_to_parse():
+    """identify.ROBOTS is the one list: the CLI's --robot choices are it, and reading it
+    (importing the CLI) does not import mujoco."""
+    from marv_mujoco.cli import _build_parser
+    from marv_mujoco.identify import ROBOTS
+    for robot in ROBOTS:
+        assert _build_parser().parse_args(["identify", "--robot", robot]).robot == robot
+    action = next(a for a in _build_parser()._subparsers._group_actions[0].choices["identify"]
+                  ._actions if "--robot" in a.option_strings)
+    assert tuple(action.choices) == ROBOTS
+    code = "import sys, marv_mujoco.cli; sys.exit('mujoco' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
