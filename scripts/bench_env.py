@@ -20,6 +20,7 @@ import statistics
 import time
 
 import numpy as np
+from _bench import pin_to_one_core
 
 from marv_mujoco import scenario as scn
 from marv_mujoco.envs import MarvFormationEnv, PaperPolicy
@@ -95,9 +96,7 @@ def main():
     ap.add_argument("--batches", default="1,64,256,1024")
     ap.add_argument("--no-async", action="store_true")
     args = ap.parse_args()
-    cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-    if cores:
-        os.sched_setaffinity(0, {cores[0]})
+    cores = pin_to_one_core()
 
     print("1. env.step against the runner's control step (paper-circle, PaperPolicy, 1 core)")
     print(f"{'backend':10} {'runner ms':>10} {'step ms':>9} {'+policy ms':>11} "

@@ -23,12 +23,12 @@ work disturbs less than wall time.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import time
 import timeit
 
 import numpy as np
+from _bench import pin_to_one_core
 
 from marv_mujoco import runner
 from marv_mujoco import scenario as scn
@@ -81,8 +81,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--duration", type=float, default=110.0)
     args = ap.parse_args()
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    pin_to_one_core()
     sc = scn.with_settings(scn.load("paper-circle"), {"run.backend": "kinematic",
                                                       "run.duration": args.duration}, "bench")
     walls = {True: [], False: []}

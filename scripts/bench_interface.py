@@ -15,11 +15,11 @@ free of the plant's timing noise. Pins itself to one core.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import time
 
 import numpy as np
+from _bench import pin_to_one_core
 
 from marv_mujoco import scenario as scn
 from marv_mujoco.controllers import ControllerMemory, stack
@@ -80,8 +80,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--duration", type=float, default=110.0)
     args = ap.parse_args()
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    pin_to_one_core()
     for backend in ("kinematic", "mujoco"):
         sc = scn.load("paper-circle")
         sc = scn.with_run(sc, "bench_interface", backend=backend, duration=args.duration)

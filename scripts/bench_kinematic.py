@@ -21,12 +21,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
 import statistics
 import time
 from pathlib import Path
 
 import bench_against
+from _bench import pin_to_one_core
 
 from marv_mujoco import scenario as scn
 from marv_mujoco.controllers import ControllerConfig, ControllerMemory, chain_avoidance, step
@@ -103,8 +103,7 @@ def main():
     if args.against is not None:
         bench_against.compare(args.against, args.pairs, args.scenario)
         return
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    pin_to_one_core()
     sc = scn.load(args.scenario)
     sc = scn.with_run(sc, "bench_kinematic", backend="kinematic")
     simulate(sc)  # warm-up

@@ -11,11 +11,11 @@ and reports the real-time factor and the ratio (a)/(b).
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import time
 
 import mujoco
+from _bench import pin_to_one_core
 
 from marv_mujoco import scenario as scn
 from marv_mujoco.runner import make_backend, simulate
@@ -43,8 +43,7 @@ def main():
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--scenario", default="paper-circle")
     args = ap.parse_args()
-    if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    pin_to_one_core()
     sc = scn.load(args.scenario)
     sc = scn.with_run(sc, "bench_mujoco", backend="mujoco")
     n_steps = round(sc.run.duration / sc.run.mujoco_timestep)
