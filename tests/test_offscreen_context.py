@@ -46,3 +46,17 @@ def test_a_gl_failure_is_a_perception_setup_error_naming_mujoco_gl(monkeypatch, 
     # The video renderer lets it through: video.gl picked the backend and reports it.
     with pytest.raises((RuntimeError, mujoco.FatalError)):
         FrameRenderer(_model(), 32, 24, inset_camera="")
+
+
+def test_the_camera_and_the_fast_video_draw_coarse_meshes_the_high_video_does_not():
+    def quality(m):
+        q = m.vis.quality
+        return q.numslices, q.numstacks, q.numquads
+    default = quality(_model())
+    for make, want in ((lambda m: CameraRenderer(m, "down", 32, 24), (12, 6, 1)),
+                       (lambda m: FrameRenderer(m, 32, 24, "fast", ""), (12, 6, 1)),
+                       (lambda m: FrameRenderer(m, 32, 24, "high", ""), default)):
+        m = _model()
+        make(m).close()
+        assert quality(m) == want
+    assert default != (12, 6, 1)

@@ -44,6 +44,20 @@ def geom_ids(rgb: np.ndarray, scn: mujoco.MjvScene) -> np.ndarray:
     return np.where((idx >= 0) & (idx < n), lut[np.clip(idx, 0, n)], -1)
 
 
+def coarse_meshes(model: mujoco.MjModel) -> None:
+    """Draw primitives with few facets (the fast look of a software renderer).
+
+    On llvmpipe the vertex work dominates: 12 x 6 facets instead of 28 x 16
+    doubles the video's frame rate (measured: 20 -> 46 fps with the inset).
+    Visual settings only; the physics is untouched.
+
+    Args:
+        model: changed in place.
+    """
+    model.vis.quality.numslices, model.vis.quality.numstacks = 12, 6
+    model.vis.quality.numquads = 1
+
+
 def offscreen_context(model: mujoco.MjModel, width: int, height: int,
                       font_scale: mujoco.mjtFontScale
                       ) -> tuple[mujoco.GLContext, mujoco.MjrContext]:
@@ -88,8 +102,7 @@ class CameraRenderer:
         m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
         m.vis.global_.offheight = max(m.vis.global_.offheight, height)
         m.vis.quality.offsamples = 0
-        m.vis.quality.numslices, m.vis.quality.numstacks = 12, 6
-        m.vis.quality.numquads = 1
+        coarse_meshes(m)
         self.data = mujoco.MjData(m)
         try:
             self.ctx, self.con = offscreen_context(m, width, height,

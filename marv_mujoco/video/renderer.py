@@ -17,7 +17,7 @@ import numpy as np
 
 from marv_mujoco.controllers.params import Obstacle
 from marv_mujoco.perception.clip import CameraPlanes, clip_planes
-from marv_mujoco.perception.render import geom_ids, offscreen_context
+from marv_mujoco.perception.render import coarse_meshes, geom_ids, offscreen_context
 
 from .options import QUALITIES
 
@@ -117,10 +117,7 @@ class FrameRenderer:
         m.vis.global_.offheight = max(height, 1)
         m.vis.quality.offsamples = 4 if quality == "high" else 0
         if quality == "fast":
-            # On llvmpipe the vertex work dominates: 12 x 6 facets instead of
-            # 28 x 16 doubles the frame rate (measured: 20 -> 46 fps with the inset).
-            m.vis.quality.numslices, m.vis.quality.numstacks = 12, 6
-            m.vis.quality.numquads = 1
+            coarse_meshes(m)
         self.data = mujoco.MjData(m)
         self.ctx, self.con = offscreen_context(m, width, height,
                                                mujoco.mjtFontScale.mjFONTSCALE_150)
