@@ -352,24 +352,28 @@ def forward_transmission(u0: float, w0: float, gamma,
     return u, w
 
 
-def heading_rates(u0: float, w0: float, psi, links) -> list[float]:
+def heading_rates(u0: float, w0: float, psi, links, *, cos=math.cos,
+                  sin=math.sin) -> list[float]:
     """Yaw rates of every element from the tractor's and the headings (corrected eq. (5)).
 
     ``forward_transmission``'s w, operation for operation, on the headings
     instead of the hitch angles (gamma_i = psi_{i-1} - psi_i, unwrapped): the
-    kinematic backend's RK4 evaluates it four times a step, on plain floats.
+    kinematic backend's RK4 evaluates it four times a step, on plain floats;
+    the batched backend on (B,) arrays, with numpy's cos and sin.
 
     Args:
-        u0: tractor forward speed, m/s.
-        w0: tractor yaw rate, rad/s.
-        psi: (N+1,) headings, rad, tractor first (a sequence of floats).
+        u0: tractor forward speed, m/s (a float, or a (B,) array).
+        w0: tractor yaw rate, rad/s (likewise).
+        psi: (N+1,) headings, rad, tractor first (a sequence of floats, or of
+            (B,) arrays).
         links: N (L_{i-1,0}, L_i) pairs, m (``MarvGeometry`` hitch_offsets and
             trailer_lengths, zipped).
+        cos: the cosine to use (``np.cos`` for arrays).
+        sin: the sine to use.
 
     Returns:
         w (N+1,), rad/s, tractor first.
     """
-    cos, sin = math.cos, math.sin
     out = [w0]
     up, wp = u0, w0
     it = iter(psi)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marv_mujoco.controllers.chain import rect_distances
+from marv_mujoco.controllers.chain import heading_rates, rect_distances
 from marv_mujoco.controllers.params import BebopModel, MarvGeometry, PioneerModel
 
 from .kinematic import Bodies, chain_reach
@@ -69,6 +69,7 @@ class BatchKinematics:
         self.layout = BatchLayout(geometry.n_trailers)
         self._th = pioneer.theta
         self._ku, self._kv = bebop.Ku, bebop.Kv
+        self._links = tuple(zip(geometry.hitch_offsets, geometry.trailer_lengths, strict=True))
 
     def rates(self, X: np.ndarray) -> np.ndarray:
         """(B, N+1) heading rates, corrected eq. (5) forward (``chain.forward_transmission``)."""
@@ -77,15 +78,8 @@ class BatchKinematics:
     def _rates(self, x: np.ndarray) -> list[np.ndarray]:
         # x is the transposed state (size, B): one contiguous row per variable.
         L = self.layout
-        up, wp = x[L.u0], x[L.u0 + 1]
-        out = [wp]
-        for i, (lp, li) in enumerate(zip(self.geom.hitch_offsets, self.geom.trailer_lengths,
-                                         strict=True)):
-            g = x[2 + i] - x[3 + i]
-            c, s = np.cos(g), np.sin(g)
-            up, wp = up * c + lp * wp * s, (up * s - lp * wp * c) / li
-            out.append(wp)
-        return out
+        return heading_rates(x[L.u0], x[L.u0 + 1], x[L.psi], self._links, cos=np.cos,
+                             sin=np.sin)
 
     def _inputs(self, Ct: np.ndarray) -> tuple[np.ndarray, ...]:
         """The command terms of the derivative, constant over a held period."""
