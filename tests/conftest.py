@@ -1,5 +1,6 @@
 import dataclasses
 import os
+import tomllib
 
 # Off-screen rendering in-process needs the GL backend fixed before mujoco is imported.
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -8,6 +9,7 @@ os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 import pytest  # noqa: E402
 
 from marv_mujoco import scenario as scn  # noqa: E402
+from marv_mujoco.perception.detect import Detection  # noqa: E402
 from marv_mujoco.runner import simulate  # noqa: E402
 
 _SLOW = "_marv_slow_fixture"
@@ -55,3 +57,26 @@ def paper_run_mujoco():
     """The paper scenario on the MuJoCo backend."""
     sc = on_backend(scn.load("paper-circle"), "mujoco")
     return sc, simulate(sc)
+
+
+def paper_doc(run: dict, **tables) -> dict:
+    """paper-circle's TOML document: `run` updates its [run] table, `tables` replace others."""
+    d = tomllib.loads(scn.scenario_path("paper-circle").read_text())
+    d["run"] = dict(d["run"], **run)
+    d.update(tables)
+    return d
+
+
+def detection(x, y, r=0.15, sigma=0.01):
+    """A detection of a disc at (x, y), m, seen by 500 pixels."""
+    return Detection(x, y, r, sigma, 500)
+
+
+def always(_x, _y):
+    """A visibility test that sees everywhere."""
+    return True
+
+
+def never(_x, _y):
+    """A visibility test that sees nowhere."""
+    return False

@@ -2,7 +2,6 @@
 
 import dataclasses
 import math
-import tomllib
 
 import mujoco
 import numpy as np
@@ -13,17 +12,14 @@ from marv_mujoco.backends.mujoco_backend import MujocoBackend
 from marv_mujoco.controllers.state import Commands
 from marv_mujoco.disturbances import GustProcess, WindSpec
 from marv_mujoco.runner import make_backend, simulate
-from tests.conftest import on_backend
+from tests.conftest import on_backend, paper_doc
 
 G = 9.81
 TS = 0.1
 
 
 def _doc(**tables) -> dict:
-    d = tomllib.loads(scn.scenario_path("paper-circle").read_text())
-    d["run"] = dict(d["run"], backend=tables.pop("backend", "mujoco"))
-    d.update(tables)
-    return d
+    return paper_doc({"backend": tables.pop("backend", "mujoco")}, **tables)
 
 
 def _backend(**tables) -> MujocoBackend:

@@ -9,6 +9,8 @@ from marv_mujoco import scenario as scn
 from marv_mujoco.runner import simulate
 from marv_mujoco.status import RunStatus
 
+from .conftest import paper_doc
+
 MOCAP = {"preset": "optitrack", "delay_steps": 1}
 EVERYTHING = {"sensing": {"preset": "optitrack", "delay_steps": 2, "drop_rate": 0.1,
                           "command_drop_rate": 0.05, "obstacle_position_std": 0.05},
@@ -19,10 +21,7 @@ MUJOCO_ONLY = {"wind": {"velocity": [0.3, -0.2], "gust_std": 0.2, "gust_time_con
 
 
 def _scenario(backend: str, seed: int = 0, **tables) -> scn.Scenario:
-    d = tomllib.loads(scn.scenario_path("paper-circle").read_text())
-    d["run"] = dict(d["run"], backend=backend, seed=seed)
-    d.update(tables)
-    return scn.parse(d)
+    return scn.parse(paper_doc({"backend": backend, "seed": seed}, **tables))
 
 
 def _assert_same_log(a: dict, b: dict) -> None:

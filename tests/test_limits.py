@@ -2,7 +2,6 @@
 
 import dataclasses
 import math
-import tomllib
 
 import numpy as np
 import pytest
@@ -15,15 +14,14 @@ from marv_mujoco.models import robots
 from marv_mujoco.runner import simulate
 from marv_mujoco.status import RunStatus
 
+from .conftest import paper_doc
+
 LIM = ActuatorLimits(enabled=True)
 TS = 0.1
 
 
 def _doc(**tables) -> dict:
-    d = tomllib.loads(scn.scenario_path("paper-circle").read_text())
-    d["run"] = dict(d["run"], backend=tables.pop("backend", "kinematic"))
-    d.update(tables)
-    return d
+    return paper_doc({"backend": tables.pop("backend", "kinematic")}, **tables)
 
 
 def _wheels(c, track=None):

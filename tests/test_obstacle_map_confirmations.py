@@ -9,21 +9,11 @@ import math
 
 import pytest
 
-from marv_mujoco.perception.detect import Detection
 from marv_mujoco.perception.obstacle_map import ObstacleMap, Track
 from marv_mujoco.scenario.perception import PerceptionSpec
 
-
-def det(x, y, r=0.15, sigma=0.01):
-    return Detection(x, y, r, sigma, 500)
-
-
-def always(_x, _y):
-    return True
-
-
-def never(_x, _y):
-    return False
+from .conftest import always, never
+from .conftest import detection as det
 
 
 def test_a_detection_exactly_at_the_gate_fuses_and_one_just_past_it_starts_a_track():

@@ -7,9 +7,11 @@ import pytest
 
 from marv_mujoco.models import robots
 from marv_mujoco.perception.camera import CameraPose, Intrinsics, project, to_plane
-from marv_mujoco.perception.detect import Detection
 from marv_mujoco.perception.obstacle_map import ObstacleMap
 from marv_mujoco.scenario.perception import PerceptionSpec
+
+from .conftest import always, never
+from .conftest import detection as _det
 
 INTR = Intrinsics(160, 120, robots.bebop().camera_fovy)
 
@@ -65,16 +67,6 @@ def test_the_mount_offset_turns_with_the_yaw():
     assert pose.position == pytest.approx((1.0, 2.1, 1.26))
 
 
-def _det(x, y, r=0.15, sigma=0.01):
-    return Detection(x, y, r, sigma, 500)
-
-
-def always(_x, _y):
-    return True
-
-
-def never(_x, _y):
-    return False
 
 
 def test_fusion_is_the_inverse_variance_mean():

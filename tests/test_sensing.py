@@ -1,7 +1,6 @@
 """The sensing layer: noise statistics, delay, drops, command drops, obstacle error."""
 
 import math
-import tomllib
 
 import numpy as np
 import pytest
@@ -12,6 +11,8 @@ from marv_mujoco.controllers.state import MarvState, SystemState, UavState
 from marv_mujoco.runner import simulate
 from marv_mujoco.sensing import PRESETS, SensingSpec, Sensor
 from marv_mujoco.status import RunStatus
+
+from .conftest import paper_doc
 
 N_SAMPLES = 4000
 
@@ -24,10 +25,7 @@ def _state(t: float = 0.0, x0: float = 1.0) -> SystemState:
 
 
 def _doc(**tables) -> dict:
-    d = tomllib.loads(scn.scenario_path("paper-circle").read_text())
-    d["run"] = dict(d["run"], backend=tables.pop("backend", "kinematic"))
-    d.update(tables)
-    return d
+    return paper_doc({"backend": tables.pop("backend", "kinematic")}, **tables)
 
 
 def _run(**tables):
