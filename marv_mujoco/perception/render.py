@@ -85,7 +85,19 @@ def offscreen_context(model: mujoco.MjModel, width: int, height: int,
     return ctx, con
 
 
-class CameraRenderer:
+class OffscreenGL:
+    """What owns an ``offscreen_context``: its GL context ``ctx`` and MjrContext ``con``."""
+
+    ctx: mujoco.GLContext
+    con: mujoco.MjrContext
+
+    def close(self) -> None:
+        """Free the GL resources."""
+        self.con.free()
+        self.ctx.free()
+
+
+class CameraRenderer(OffscreenGL):
     """Frames of one model camera at a fixed resolution.
 
     Args:
@@ -130,11 +142,6 @@ class CameraRenderer:
         self.rect = mujoco.MjrRect(0, 0, width, height)
         self.planes = CameraPlanes(m, self.cam.fixedcamid, width / height, self.opt.geomgroup)
         self._buf = np.empty((height, width, 3), np.uint8)
-
-    def close(self) -> None:
-        """Free the GL resources."""
-        self.con.free()
-        self.ctx.free()
 
     def _draw(self, qpos: np.ndarray, scn: mujoco.MjvScene) -> np.ndarray:
         m, d = self.model, self.data

@@ -17,7 +17,7 @@ import numpy as np
 
 from marv_mujoco.controllers.params import Obstacle
 from marv_mujoco.perception.clip import CameraPlanes, clip_planes
-from marv_mujoco.perception.render import coarse_meshes, geom_ids, offscreen_context
+from marv_mujoco.perception.render import OffscreenGL, coarse_meshes, geom_ids, offscreen_context
 
 from .options import QUALITIES
 
@@ -93,7 +93,7 @@ def _add_trail(scn, pts: np.ndarray, rgba, width_px: float) -> None:
                              np.asarray(b, float))
 
 
-class FrameRenderer:
+class FrameRenderer(OffscreenGL):
     """Renders frames of one model at a fixed resolution.
 
     Args:
@@ -144,11 +144,6 @@ class FrameRenderer:
             self.inset_planes = CameraPlanes(m, self.inset_cam.fixedcamid, width / height,
                                              self.inset_opt.geomgroup)
         self.rgb = np.empty((height, width, 3), np.uint8)
-
-    def close(self) -> None:
-        """Free the GL resources."""
-        self.con.free()
-        self.ctx.free()
 
     def _set_camera(self, view: View) -> None:
         c = self.cam
