@@ -54,6 +54,7 @@ def write(tmp_path, body, name="s.toml"):
     (HEAD + '[random]\n"obstacles[0].x" = { normal = [0.7, 0.1] }\n', "sweep.samples", ">= 1"),
     (HEAD + '[set]\n"control.path_speed" = -0.1\n[grid]\n"control.path_speed" = [-0.2]\n',
      "control.path_speed", "set more than once"),
+    (HEAD + '[grid]\n"marv.payload_mass" = [-1.0]\n', "grid.marv.payload_mass", "kg, >= 0"),
     (HEAD + 'compare_backends = 1\n', "sweep.compare_backends", "true or false"),
     (HEAD + 'compare_backends = true\n[grid]\n"backend" = ["mujoco", "kinematic"]\n',
      "backend", "do not sweep the backend"),
@@ -247,3 +248,10 @@ def test_a_key_missing_from_one_base_is_refused(tmp_path):
         """)
     with pytest.raises(SweepError, match=r"obstacles\[0\].x.*0 obstacles"):
         load(p)
+
+
+def test_payload_key_loads_every_trailer_after_the_resize(tmp_path):
+    p = write(tmp_path, HEAD + '[grid]\n"marv.payload_mass" = [4.5]\n"marv.n_trailers" = [3]\n')
+    (job,) = expand(load(p))
+    sc = scn.parse(job.doc, "t")
+    assert [t.payload_mass for t in sc.trailers] == [4.5, 4.5, 4.5]

@@ -19,7 +19,7 @@ import numpy as np
 from marv_mujoco import scenario as scn
 from marv_mujoco.controllers.params import MarvGeometry
 
-from .spec import BASE_KEY, N_TRAILERS_KEY, Distribution, SweepSpec, canonical
+from .spec import BASE_KEY, N_TRAILERS_KEY, PAYLOAD_KEY, Distribution, SweepSpec, canonical
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,12 @@ def apply(doc: dict, key: str, value: Any) -> None:
     """
     if key == N_TRAILERS_KEY:
         _resize(doc, int(value))
+        return
+    if key == PAYLOAD_KEY:
+        n = len(doc.get("marv", {}).get("hitch_offsets", MarvGeometry().hitch_offsets))
+        loads = list(doc.get("trailers", []))
+        loads = (loads + [{}] * n)[:n]
+        doc["trailers"] = [{**t, "payload_mass": float(value)} for t in loads]
         return
     scn.set_key(doc, canonical(key), value)
 

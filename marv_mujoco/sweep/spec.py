@@ -26,7 +26,8 @@ A sweep file (TOML)::
 Keys are dotted paths into the scenario file: ``table.key``,
 ``obstacles[i].key``, ``friction_patches[i].key``, and the derived
 ``marv.n_trailers`` (resizes the chain, repeating the last trailer's
-geometry). With both [grid] and [random], every grid point is run with every
+geometry) and ``marv.payload_mass`` (every trailer's ``[[trailers]]``
+payload_mass, kg). With both [grid] and [random], every grid point is run with every
 sample.
 """
 
@@ -43,6 +44,8 @@ from typing import Any
 from marv_mujoco import scenario as scn
 
 N_TRAILERS_KEY = "marv.n_trailers"
+PAYLOAD_KEY = "marv.payload_mass"  # every trailer's [[trailers]] payload_mass, kg
+DERIVED_KEYS = (N_TRAILERS_KEY, PAYLOAD_KEY)
 BASE_KEY = "sweep.base"  # the grid key of a list of base scenarios
 MAX_JOBS = 100_000  # runs of one sweep: every job is built before the first runs
 MAX_TRAILERS = 8
@@ -133,6 +136,8 @@ def key_type(src: str, where: str, key: str, base_doc: dict) -> str:
     """Validate a dotted key against the scenario schema; return its type string."""
     if key == N_TRAILERS_KEY:
         return "int"
+    if key == PAYLOAD_KEY:
+        return "float"
     key = canonical(key)
     m = ARRAY_KEY.match(key)
     if m:
@@ -162,12 +167,14 @@ def check_value(src: str, where: str, key: str, value: Any, type_str: str) -> An
     except scn.ScenarioError as exc:
         raise SweepError(str(exc)) from None
     m = PLAIN_KEY.match(canonical(key))
-    choices = scn.key_choices(m.group(1), m.group(2)) if m else None
+    choices = scn.key_choices(m.group(1), m.group(2)) if m and key not in DERIVED_KEYS else None
     # A list key (run.stop_on) takes any of its choices, each at most once.
     if choices and not (set(v) <= set(choices) if isinstance(v, tuple) else v in choices):
         raise _err(src, f"{where}.{key}", value, "allowed: " + ", ".join(choices))
     if key == N_TRAILERS_KEY and not 1 <= v <= MAX_TRAILERS:
         raise _err(src, f"{where}.{key}", value, f"must be an integer in 1..{MAX_TRAILERS}")
+    if key == PAYLOAD_KEY and not 0.0 <= v <= scn.MAX_MAGNITUDE:
+        raise _err(src, f"{where}.{key}", value, "must be a mass in kg, >= 0")
     return v
 
 
