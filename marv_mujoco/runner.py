@@ -16,6 +16,7 @@ from marv_mujoco import controller_kinds
 from marv_mujoco.actuation import Actuation, CommandChannel
 from marv_mujoco.backends import BackendDivergedError, KinematicBackend
 from marv_mujoco.backends.kinematic import Bodies
+from marv_mujoco.backends.kinematic_terrain import Stance
 from marv_mujoco.controllers import ControllerConfig, interface, maneuver
 from marv_mujoco.controllers.state import Commands, SystemState
 from marv_mujoco.guard import ControllerError, Guard, read_only
@@ -25,6 +26,7 @@ from marv_mujoco.perception import BlindCameraError
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
 from marv_mujoco.sensing import Sensor, believed_obstacles
 from marv_mujoco.status import RunStatus, Terminated
+from marv_mujoco.terrain import Surface
 
 from .log import LoopSignals, TrajectoryLog
 
@@ -48,8 +50,13 @@ class RunResult:
     backend: object = None
 
 
-def make_backend(sc: Scenario):
+def make_backend(sc: Scenario, surface: Surface | None = None):
     """Build the scenario's backend at its initial conditions.
+
+    Args:
+        sc: the scenario.
+        surface: the scenario's ``terrain.Surface`` where the caller has built it
+            (the kinematic backend drives on it); None builds it when there is a terrain.
 
     Raises:
         ScenarioError: disturbances the backend cannot simulate.
@@ -65,8 +72,13 @@ def make_backend(sc: Scenario):
         bodies = Bodies(sc.obstacles, robots.chain_hull(c.geometry.n_trailers),
                         (uav.footprint.rear, uav.footprint.front, uav.footprint.half_width),
                         uav.hull_half_height)
+        if surface is None and not sc.terrain.flat:
+            surface = Surface(sc.terrain)
+        p = robots.pioneer()
+        stance = Stance(p.track, 2.0 * robots.trailer().wheel_offset, p.caster)
         return KinematicBackend(c.geometry, c.pioneer, c.bebop, tractor, gamma, uav_pos,
-                                uav_yaw, dt=sc.run.dt, bodies=bodies)
+                                uav_yaw, dt=sc.run.dt, bodies=bodies, surface=surface,
+                                stance=stance)
     raise ValueError(f"unknown backend {sc.run.backend!r}")  # validated by the scenario
 
 

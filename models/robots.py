@@ -88,6 +88,8 @@ class Pioneer:
         top: m, the highest face of the tractor's boxes above the ground.
         ctrl_range: ((u low, w low), (u high, w high)): the drive's input range, the
             actuators' ctrlrange (m/s, rad/s of command).
+        caster: m, x of the caster's contact from the axle midpoint (negative: behind),
+            the tractor's third support.
     """
 
     wheel_radius: float
@@ -98,6 +100,7 @@ class Pioneer:
     servo_kv: tuple[float, float]
     top: float
     ctrl_range: tuple[tuple[float, ...], tuple[float, ...]]
+    caster: float
 
 
 @dataclass(frozen=True)
@@ -207,7 +210,8 @@ def pioneer() -> Pioneer:
         if g.get("type") == "box")
     return Pioneer(r, left - right, Footprint(rear, cx[0] + size[0], left + tyre_half),
                    rear, collision_hull(root, "tractor", "p3dx_collision", axle_x), kv, top,
-                   _ctrl_range(root, ("drive_u", "drive_w")))
+                   _ctrl_range(root, ("drive_u", "drive_w")),
+                   _floats(_named(root, "body", "caster"), "pos")[0] - axle_x)
 
 
 @functools.cache

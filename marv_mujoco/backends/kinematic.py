@@ -6,12 +6,18 @@ State (flat, for speed): tractor axle (x0, y0), headings psi_0..psi_N, tractor
 their heading: their axles follow from eq. (2) and their rates from the
 corrected eq. (5), so no axle can slip sideways. Integration is classical RK4
 with a fixed step under a zero-order-hold command.
+
+On a terrain (a ``terrain.Surface`` other than the flat floor) the same state
+moves on the surface as ``kinematic_terrain`` derives it (u0 along the
+surface, w0 about its normal, the chain planar in the ground plane), in
+Python; on the flat floor the kernels below run unchanged.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -19,8 +25,8 @@ from marv_mujoco.controllers import chain
 from marv_mujoco.controllers.params import BebopModel, MarvGeometry, Obstacle, PioneerModel
 from marv_mujoco.controllers.state import Commands, MarvState, SystemState, UavState
 
-from . import rk4_kernel
-from .base import BackendDivergedError, Contact
+from . import kinematic_terrain, rk4_kernel
+from .base import BackendDivergedError, Contact, Pose3D, flat_pose3d
 
 
 @dataclass(frozen=True)
@@ -69,15 +75,23 @@ class KinematicBackend:
         uav_yaw: initial UAV yaw, rad.
         dt: RK4 step, s (at most 0.01).
         bodies: the hull and obstacles of the contact check (none by default).
+        surface: the ground (a ``terrain.Surface``); None or a flat one: the floor z = 0.
+        stance: the wheels' track and the caster, for ``pose3d`` on a terrain
+            (``kinematic_terrain.Stance``; needed with a surface that is not flat).
     """
 
     name = "kinematic"
 
     def __init__(self, geometry: MarvGeometry, pioneer: PioneerModel, bebop: BebopModel,
                  tractor_pose, gamma, uav_pos, uav_yaw: float, dt: float = 0.01,
-                 bodies: Bodies = Bodies()):
+                 bodies: Bodies = Bodies(), surface=None,
+                 stance: kinematic_terrain.Stance | None = None):
         if not 0.0 < dt <= 0.01:
             raise ValueError(f"dt must be in (0, 0.01] s, got {dt}")
+        self.surface = None if surface is None or surface.spec.flat else surface
+        if self.surface is not None and stance is None:
+            raise ValueError("a kinematic backend on a terrain needs the stance (tracks, caster)")
+        self.stance = stance
         self.geom = geometry
         self.dt = dt
         self.bodies = bodies
@@ -99,6 +113,8 @@ class KinematicBackend:
     def _rates(self, x):
         """Heading rates of every element, corrected eq. (5) forward."""
         n = self._n
+        if self.surface is not None:
+            return kinematic_terrain.heading_rates(x, n, self._links, self.surface)
         return chain.heading_rates(x[n + 3], x[n + 4], x[2:3 + n], self._links)
 
     def _coefficients(self, cmd) -> tuple:
@@ -114,11 +130,16 @@ class KinematicBackend:
                *[float(v) for v in commands.uav])
         steps = max(1, round(duration / self.dt))
         k, h = self._coefficients(cmd), duration / steps
-        kernel = rk4_kernel.load(_rk4) if self._n < rk4_kernel.MAX_ELEMENTS else None
+        if self.surface is not None:
+            kernel = None
+            rk4 = partial(kinematic_terrain.rk4, surface=self.surface)
+        else:
+            kernel = rk4_kernel.load(_rk4) if self._n < rk4_kernel.MAX_ELEMENTS else None
+            rk4 = _rk4
         x = kernel(self.x, self._n, k, steps, h) if kernel is not None else None
         if x is None or not all(map(math.isfinite, x)):  # Python says how it blew up
             try:
-                x = _rk4(self.x, self._n, k, steps, h)
+                x = rk4(self.x, self._n, k, steps, h)
             except (ValueError, OverflowError):  # math.cos(inf) and the like
                 raise BackendDivergedError(f"state overflowed within t = {self.t:.2f} .. "
                                            f"{self.t + duration:.2f} s") from None
@@ -139,6 +160,14 @@ class KinematicBackend:
     def extra_log(self) -> dict[str, np.ndarray]:
         """The ideal backend has nothing beyond the common schema."""
         return {}
+
+    def pose3d(self) -> Pose3D:
+        """The chain standing on the surface (``kinematic_terrain.pose3d``); flat: all zero."""
+        if self.surface is None:
+            return flat_pose3d(self._n + 1)
+        x = self.x
+        return kinematic_terrain.pose3d(x[0], x[1], x[2:3 + self._n], self.geom, self.stance,
+                                        self.surface)
 
     def obstacle_contacts(self) -> tuple[Contact, ...]:
         """Hull rectangles overlapping an obstacle's disc (the UAV: below its top, too).

@@ -1,0 +1,104 @@
+"""The kinematic backend on a terrain surface (backends/kinematic_terrain.py) against analysis."""
+
+import math
+
+import numpy as np
+import pytest
+
+from marv_mujoco.backends import KinematicBackend
+from marv_mujoco.backends.base import flat_pose3d
+from marv_mujoco.backends.kinematic_terrain import Stance
+from marv_mujoco.controllers import chain
+from marv_mujoco.controllers.params import BebopModel, MarvGeometry, PioneerModel
+from marv_mujoco.controllers.state import Commands
+from marv_mujoco.models import robots
+from marv_mujoco.terrain import Surface, TerrainSpec
+
+THETA = math.radians(10.0)
+# 256 cells of 1/16 m: the float32 samples of a plane are exact (j / 256), so the
+# interpolated surface is the analytic plane to rounding.
+SLOPE = TerrainSpec(slope=THETA, center=(4.0, 0.0), size=(16.0, 16.0), resolution=0.0625)
+
+
+def stance() -> Stance:
+    p = robots.pioneer()
+    return Stance(p.track, 2.0 * robots.trailer().wheel_offset, p.caster)
+
+
+def backend(spec, psi0=0.0, gamma=(0.0, 0.0), start=(0.0, 0.0), dt=0.01):
+    surface = None if spec is None else Surface(spec)
+    return KinematicBackend(MarvGeometry(), PioneerModel(), BebopModel(), (*start, psi0),
+                            gamma, (0.0, 0.0, 1.0), 0.0, dt=dt, surface=surface,
+                            stance=stance())
+
+
+def drive(be, u_ref, w_ref=0.0, seconds=3.0):
+    for _ in range(int(round(seconds / 0.1))):
+        be.advance(Commands(np.array([u_ref, w_ref]), np.zeros(4)), 0.1)
+    return be
+
+
+def plane(x, y):
+    return math.tan(THETA) * x
+
+
+@pytest.mark.parametrize("u_ref", [0.2, -0.15], ids=["up", "down"])
+def test_a_straight_drive_up_the_fall_line_covers_its_surface_distance(u_ref):
+    flat, slope = drive(backend(None), u_ref), drive(backend(SLOPE), u_ref)
+    d_flat = flat.x[0]
+    assert abs(d_flat) > 0.3                                   # it drove
+    assert slope.x[0] == pytest.approx(d_flat * math.cos(THETA), abs=1e-9)
+    dz = plane(slope.x[0], 0.0) - plane(0.0, 0.0)
+    assert math.hypot(slope.x[0], dz) == pytest.approx(abs(d_flat), abs=1e-9)
+    assert slope.x[1] == flat.x[1] == 0.0                      # no sideways drift
+    assert slope.x[2:5] == flat.x[2:5]                         # the headings do not turn
+    assert slope.x[5:] == flat.x[5:]                           # u0, w0 and the UAV alike
+
+
+def test_a_straight_drive_across_the_slope_is_the_flat_one():
+    flat = drive(backend(None, psi0=math.pi / 2), 0.2)
+    slope = drive(backend(SLOPE, psi0=math.pi / 2), 0.2)
+    assert abs(flat.x[1]) > 0.3
+    np.testing.assert_allclose(slope.x, flat.x, rtol=0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("psi0, factor", [(0.0, 1.0 / math.cos(THETA)),
+                                          (math.pi / 2, math.cos(THETA)),
+                                          (math.pi / 4, None)])
+def test_the_yaw_rate_turns_about_the_surface_normal(psi0, factor):
+    """psi0' = w0 (1 + s^2) / sqrt(1 + |grad h|^2): 1/cos on the fall line, cos across."""
+    be = backend(SLOPE, psi0=psi0)
+    be.x[be._n + 4] = 0.3   # w0, rad/s, at rest
+    rate = be.observe().marv.psi_rate[0]
+    if factor is None:
+        s = math.tan(THETA) * math.cos(psi0)
+        factor = (1.0 + s * s) * math.cos(THETA)
+    assert rate == pytest.approx(0.3 * factor, rel=1e-12)
+
+
+def test_no_axle_slips_sideways_in_plan_on_a_rough_terrain():
+    spec = TerrainSpec(slope=math.radians(8.0), slope_direction=0.7, noise_amplitude=0.03,
+                       noise_wavelength=1.5, noise_seed=3, size=(8.0, 8.0))
+    geom = MarvGeometry()
+    be = backend(spec, gamma=(0.2, -0.1), dt=0.001)
+    poses = []
+    for k in range(400):
+        cmd = Commands(np.array([-0.15, 0.3 * math.sin(0.05 * k)]), np.zeros(4))
+        be.advance(cmd, 0.01)
+        st = be.observe()
+        axles = chain.axle_positions(st.marv.x0, st.marv.y0, st.marv.psi, geom)
+        poses.append(np.column_stack([axles, st.marv.psi]))
+    p = np.array(poses)
+    v = np.gradient(p[:, :, :2], 0.01, axis=0)[5:-5]
+    psi = p[5:-5, :, 2]
+    lateral = -v[..., 0] * np.sin(psi) + v[..., 1] * np.cos(psi)
+    forward = v[..., 0] * np.cos(psi) + v[..., 1] * np.sin(psi)
+    assert np.max(np.abs(forward)) > 0.05
+    assert np.max(np.abs(lateral)) < 1e-4, np.max(np.abs(lateral))
+
+
+def test_a_flat_surface_is_the_flat_backend_bit_for_bit():
+    ref = drive(backend(None, gamma=(0.2, -0.1)), -0.15, 0.2)
+    same = drive(backend(TerrainSpec(), gamma=(0.2, -0.1)), -0.15, 0.2)
+    assert same.surface is None
+    assert same.x == ref.x
