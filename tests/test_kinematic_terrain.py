@@ -102,3 +102,41 @@ def test_a_flat_surface_is_the_flat_backend_bit_for_bit():
     same = drive(backend(TerrainSpec(), gamma=(0.2, -0.1)), -0.15, 0.2)
     assert same.surface is None
     assert same.x == ref.x
+
+
+@pytest.mark.parametrize("psi0, roll, pitch", [(0.0, 0.0, -THETA), (math.pi, 0.0, THETA),
+                                               (math.pi / 2, -THETA, 0.0),
+                                               (-math.pi / 2, THETA, 0.0)],
+                         ids=["up", "down", "across-left-downhill", "across-left-uphill"])
+def test_the_pose_on_a_slope_is_the_plane_s(psi0, roll, pitch):
+    """Pose3D: pitch nose down +, roll left side up +; the slope rises along +x."""
+    be = backend(SLOPE, psi0=psi0, start=(1.0, 0.5))
+    pose = be.pose3d()
+    st = be.observe().marv
+    axles = chain.axle_positions(st.x0, st.y0, st.psi, be.geom)
+    np.testing.assert_allclose(pose.z, [plane(x, y) for x, y in axles], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(pose.roll, roll, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(pose.pitch, pitch, rtol=0, atol=1e-12)
+    assert pose.wheel_contact.all()
+
+
+def test_an_oblique_element_lies_in_the_plane():
+    """Heading alpha off the fall line: pitch -atan(tan theta cos alpha); up is the normal."""
+    psi = np.array([0.3, 0.9, 2.0])
+    be = backend(SLOPE, psi0=psi[0], gamma=-np.diff(psi), start=(1.0, 0.5))
+    pose = be.pose3d()
+    np.testing.assert_allclose(pose.pitch, -np.arctan(math.tan(THETA) * np.cos(psi)),
+                               rtol=0, atol=1e-12)
+    # The body's up axis is the plane's normal: its z is cos(theta) ...
+    np.testing.assert_allclose(np.cos(pose.pitch) * np.cos(pose.roll), math.cos(THETA),
+                               rtol=0, atol=1e-12)
+    # ... and a leftward axis pointing downhill (sin psi > 0 here) lowers the left side.
+    assert (pose.roll < 0).all()
+
+
+def test_on_the_flat_floor_the_pose_is_flat():
+    for spec in (None, TerrainSpec()):
+        pose, ref = backend(spec, psi0=0.4, gamma=(0.3, -0.2)).pose3d(), flat_pose3d(3)
+        for a, b in zip((pose.z, pose.roll, pose.pitch, pose.wheel_contact),
+                        (ref.z, ref.roll, ref.pitch, ref.wheel_contact), strict=True):
+            np.testing.assert_array_equal(a, b)
