@@ -34,6 +34,7 @@ MUJOCO = "MuJoCo backend"
 MUJOCO_WIND = "MuJoCo backend, with [wind]"
 CHAIN_TASK = 'with [avoidance] elements = "all"'
 PERCEPTION = "with [perception] enabled"
+TERRAIN = "with [terrain]"   # a terrain other than the flat floor (``backends.base.Pose3D``)
 CONTROLLER = "every run whose controller reports it"  # ``controllers.interface`` signals
 
 
@@ -135,7 +136,7 @@ class Key:
         unit: SI unit(s), rad for angles ("" for flags).
         meaning: what it holds.
         source: which runs write it (EVERY_RUN, CONTROLLER, STATIC, MUJOCO, MUJOCO_WIND,
-            CHAIN_TASK, PERCEPTION).
+            CHAIN_TASK, PERCEPTION, TERRAIN).
         dtype: "float" or "bool".
         value: the row's value, from the runner's signals (keys of every run only).
         signal: the controller output attribute it reads (``controllers.interface.SIGNALS``);
@@ -276,6 +277,14 @@ SCHEMA: tuple[Key, ...] = (
        dtype="bool", source=MUJOCO),
     _k("wind_velocity", (2,), "m/s", "wind held over the period, world x, y",
        source=MUJOCO_WIND),
+    _k("element_z", ("N+1",), "m", "height of each axle midpoint, tractor first",
+       source=TERRAIN),
+    _k("element_roll", ("N+1",), "rad", "roll of each element about its forward axis (left "
+       "side up +)", source=TERRAIN),
+    _k("element_pitch", ("N+1",), "rad", "pitch of each element about its left axis (nose "
+       "down +; z-y-x Euler angles after the heading psi)", source=TERRAIN),
+    _k("wheel_contact", ("N+1", 2), "", "each element's left and right wheel touches the "
+       "ground", dtype="bool", source=TERRAIN),
 )
 BY_NAME = {k.name: k for k in SCHEMA}
 
@@ -300,12 +309,12 @@ def row_bytes(n_trailers: int, n_obstacles: int, nq: int | None,
               widths: tuple[int, int] = (0, 0)) -> int:
     """Bytes of one row of the log, at most.
 
-    Every run's keys, the chain task's, the MuJoCo backend's when nq is given,
-    and perception's (widths (D, K); zero-width without perception).
+    Every run's keys, the chain task's, a terrain's, the MuJoCo backend's when nq
+    is given, and perception's (widths (D, K); zero-width without perception).
     """
     total = 0
     for k in SCHEMA:
-        if k.source in (EVERY_RUN, CONTROLLER, CHAIN_TASK, PERCEPTION) or (
+        if k.source in (EVERY_RUN, CONTROLLER, CHAIN_TASK, PERCEPTION, TERRAIN) or (
                 nq is not None and k.source in (MUJOCO, MUJOCO_WIND)):
             size = int(np.prod(row_shape(k, n_trailers, n_obstacles, nq, widths),
                                dtype=np.int64))
@@ -336,24 +345,34 @@ class LogError(ValueError):
     """A trajectory file that is not a log of this tool (the message says what is wrong)."""
 
 
-def row_sources(chain_task: bool = False, perception=None) -> frozenset[str]:
+def row_sources(chain_task: bool = False, perception=None,
+                terrain: bool = False) -> frozenset[str]:
     """The sources whose keys a run writes on every row (the controller's own aside).
 
     The one answer to "which keys does this run's log hold", for the writer
-    (``TrajectoryLog``) and the reader (``load``) alike.
+    (``TrajectoryLog``) and the reader (``load``) alike. The TERRAIN keys are
+    the backend's (``extra``, as the MuJoCo backend's), written by the runner.
 
     Args:
         chain_task: ``[avoidance] elements = "all"``.
         perception: the ``[perception]`` table, or None.
+        terrain: the run has a terrain other than the flat floor.
     """
     on = perception is not None and perception.enabled
     return frozenset({EVERY_RUN, CONTROLLER} | ({CHAIN_TASK} if chain_task else set())
-                     | ({PERCEPTION} if on else set()))
+                     | ({PERCEPTION} if on else set()) | ({TERRAIN} if terrain else set()))
 
 
 def scenario_sources(sc) -> frozenset[str]:
     """``row_sources`` of a scenario's run."""
-    return row_sources(sc.controller.avoidance.elements == "all", sc.perception)
+    return row_sources(sc.controller.avoidance.elements == "all", sc.perception,
+                       not sc.terrain.flat)
+
+
+def terrain_row(pose) -> dict[str, np.ndarray]:
+    """The TERRAIN keys of one instant from the backend's ``base.Pose3D``."""
+    return {"element_z": pose.z, "element_roll": pose.roll, "element_pitch": pose.pitch,
+            "wheel_contact": pose.wheel_contact}
 
 
 def validate(arrays: dict[str, np.ndarray], n_trailers: int, n_obstacles: int,

@@ -28,7 +28,7 @@ from marv_mujoco.sensing import Sensor, believed_obstacles
 from marv_mujoco.status import RunStatus, Terminated
 from marv_mujoco.terrain import Surface
 
-from .log import LoopSignals, TrajectoryLog
+from .log import LoopSignals, TrajectoryLog, terrain_row
 
 
 @dataclass
@@ -161,12 +161,14 @@ class Plant:
         truth: the true PoI's path progress.
         judge: the run's checks.
         sensing_faults: the measured state may differ from the true one.
+        terrain: the scenario has a terrain other than the flat floor.
         true_state, measured, fresh: the last :meth:`sense` (None before it).
         path_s, path_error, contacts: what the last :meth:`check` judged on
             (m, m, the backend's contacts).
     """
 
     def __init__(self, sc: Scenario, backend=None, controller=None):
+        self.terrain = not sc.terrain.flat
         self.backend = make_backend(sc) if backend is None else backend
         seed = sc.run.seed
         self.believed = believed_obstacles(sc.sensing, sc.obstacles, seed)
@@ -235,6 +237,13 @@ class Plant:
         return self.judge.check(self.true_state, self.path_s, self.path_error, commands,
                                 self.contacts)
 
+    def extra_log(self) -> dict:
+        """The backend's own per-instant signals, and on a terrain its 3D pose (``log.TERRAIN``)."""
+        extra = self.backend.extra_log()
+        if self.terrain:
+            extra = {**extra, **terrain_row(self.backend.pose3d())}
+        return extra
+
     def final(self) -> tuple[RunStatus, str]:
         """Status and reason of a run or episode that lasted its whole duration."""
         return self.judge.final(f"ran the full {self.n_steps * self.sample_time:g} s")
@@ -253,7 +262,7 @@ def _record(log: TrajectoryLog, plant: Plant, perceived: bool, reports_s: bool, 
         prow: the instant's ``perception.PerceptionRow``, or None.
         act: what the robots executed.
     """
-    log.record(plant.true_state, out, plant.backend.extra_log(),
+    log.record(plant.true_state, out, plant.extra_log(),
                LoopSignals(plant.measured, plant.fresh, act, plant.path_error, prow, perceived,
                            out.path_s if reports_s else plant.path_s))
 
