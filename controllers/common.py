@@ -165,6 +165,8 @@ class StepStart:
         poi: (x, y) of the PoI, m, world, eqs. (1)-(2).
         closest: the path's closest point to the law's reference element (the
             PoI, or the tractor's axle midpoint), from the last period's hint.
+        ground: m, world: the terrain's height under that reference element
+            (``MarvState.poi_z`` or ``z0``), the formation's z_f.
     """
 
     speed: float
@@ -173,6 +175,7 @@ class StepStart:
     gamma: np.ndarray
     poi: tuple[float, float]
     closest: object
+    ground: float = 0.0
 
 
 def start_step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
@@ -197,7 +200,8 @@ def start_step(state: SystemState, memory: ControllerMemory, cfg: ControllerConf
     poi = chain.poi_of(m.x0, m.y0, psi, cfg.params.geometry)
     x, y = (m.x0, m.y0) if from_axle else poi
     return StepStart(cfg.params.path_speed if speed is None else speed, m, psi,
-                     chain.hitch_angles(psi), poi, path.closest(x, y, memory.path_s))
+                     chain.hitch_angles(psi), poi, path.closest(x, y, memory.path_s),
+                     m.z0 if from_axle else m.poi_z)
 
 
 def capped(v, cap: float) -> np.ndarray:

@@ -27,7 +27,7 @@ def wrap_angle(a):
 
 
 def desired_formation(x_fd: float, y_fd: float, phi: float, path_speed: float,
-                      shape) -> np.ndarray:
+                      shape, z_f: float = 0.0) -> np.ndarray:
     """q_d of eq. (10): the virtual robot on the path point, the UAV at its shape.
 
     The azimuth follows the direction of travel: the path tangent, turned by
@@ -39,16 +39,18 @@ def desired_formation(x_fd: float, y_fd: float, phi: float, path_speed: float,
         phi: path tangent angle at that point (direction of increasing s), rad.
         path_speed: V_e, m/s (only its sign is used).
         shape: a ``params.FormationShape`` (rho, alpha_offset, beta).
+        z_f: the virtual robot's height, m, world: the ground's under the formation
+            point, so that the UAV keeps its shape's height above the terrain.
 
     Returns:
         (6,) q_d (m, m, m, m, rad, rad); alpha is not wrapped.
     """
     travel = phi + (math.pi if path_speed < 0 else 0.0)
-    return np.array([x_fd, y_fd, 0.0, shape.rho, travel + shape.alpha_offset, shape.beta])
+    return np.array([x_fd, y_fd, z_f, shape.rho, travel + shape.alpha_offset, shape.beta])
 
 
 def errors(point, speed: float, x_f: float, y_f: float, uav_pos,
-           shape) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+           shape, z_f: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """q_d, its rate, q and q~ of a formation point steered to a path point, eq. (10).
 
     Args:
@@ -58,14 +60,18 @@ def errors(point, speed: float, x_f: float, y_f: float, uav_pos,
         y_f: its y, m, world.
         uav_pos: (3,) UAV position, m, world.
         shape: a ``params.FormationShape``.
+        z_f: the formation point's height, m, world: the terrain's under it (0 on the
+            flat floor). It is both q's and q_d's z_f, so the UAV holds its height
+            above the ground under the formation point (no feed-forward of its rate:
+            on a slope the UAV's height lags by that rate over K_1f's z gain).
 
     Returns:
         q_d (6,), q_d_dot (6,), q (6,) and q~ = q_d - q with the angles wrapped (6,).
     """
-    q_d = desired_formation(point.x, point.y, point.phi, speed, shape)
+    q_d = desired_formation(point.x, point.y, point.phi, speed, shape, z_f)
     qd_dot = np.array([speed * math.cos(point.phi), speed * math.sin(point.phi), 0.0, 0.0,
                        point.kappa * speed, 0.0])
-    q = _forward(float(x_f), float(y_f), 0.0, *np.asarray(uav_pos, float).tolist())
+    q = _forward(float(x_f), float(y_f), float(z_f), *np.asarray(uav_pos, float).tolist())
     q_t = q_d - q
     q_t[4:] = wrap_angle(q_t[4:])
     return q_d, qd_dot, q, q_t

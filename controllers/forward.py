@@ -129,7 +129,8 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig, pa
     tractor_cmd = tractor_command(u0r, w0r, memory, m, P.pioneer_gains.ku, P.pioneer_gains.kw, P)
 
     # The formation point is the leading element: the tractor's axle midpoint.
-    q_d, qd_dot, q, q_t = formation.errors(cp, V, m.x0, m.y0, state.uav.pos, P.shape)
+    q_d, qd_dot, q, q_t = formation.errors(cp, V, m.x0, m.y0, state.uav.pos, P.shape,
+                                           start.ground)
     K1f = np.asarray(P.formation.K1f, float)
     q_ref_dot = formation.formation_law(q_t, qd_dot, K1f, np.asarray(P.formation.K2f, float))
     axle_v = (u0r * math.cos(psi[0]), u0r * math.sin(psi[0]))

@@ -265,7 +265,8 @@ def reverse_step(state: SystemState, memory: ControllerMemory, cfg: ControllerCo
 
     u, w = chain.forward_transmission(u0r, w0r, gamma, geom)
     poi_v = np.array(chain.poi_velocity(u[-1], w[-1], psi[-1], geom.poi_offset))
-    q_d, qd_dot, q, q_t = formation.errors(cp, Ve, px, py, state.uav.pos, P.shape)
+    q_d, qd_dot, q, q_t = formation.errors(cp, Ve, px, py, state.uav.pos, P.shape,
+                                           start.ground)
     q_ref_dot = formation.formation_law(q_t, qd_dot, np.asarray(P.formation.K1f, float),
                                         np.asarray(P.formation.K2f, float))
     uav_world, uk, uav_cmd = uav_command(state, poi_v, q, q_ref_dot, psi[-1], m.psi_rate[-1],

@@ -83,7 +83,8 @@ def step(state: SystemState, memory: ControllerMemory, cfg: ControllerConfig,
     # 1-2. Chain, PoI and path point, eqs. (1)-(3); q_d and q, eq. (10) and q = f(x).
     start = start_step(state, memory, cfg, path, speed)
     (px, py), Ve, m, psi, cp = start.poi, start.speed, start.marv, start.psi, start.closest
-    q_d, qd_dot, q, q_t = formation.errors(cp, Ve, px, py, state.uav.pos, P.shape)
+    q_d, qd_dot, q, q_t = formation.errors(cp, Ve, px, py, state.uav.pos, P.shape,
+                                           start.ground)
 
     # 3. Gain adjustment, eqs. (31)-(33).
     g, K1f_used, K2f = _formation_gains(P, memory, m.psi_rate)

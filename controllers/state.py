@@ -18,6 +18,11 @@ class MarvState:
         u0: tractor forward speed, m/s.
         w0: tractor yaw rate, rad/s.
         psi_rate: (N+1,) measured heading rates, rad/s.
+        z0: height of the ground under the tractor's axle midpoint, m, world (0 on
+            the flat floor): the formation's z_f driving forward.
+        poi_z: height of the ground under the PoI, m, world (0 on the flat floor):
+            the formation's z_f reversing. Both are sensed from the true pose and
+            the terrain (``runner.Plant``), not corrupted by ``[sensing]``.
     """
 
     x0: float
@@ -26,6 +31,8 @@ class MarvState:
     u0: float
     w0: float
     psi_rate: np.ndarray
+    z0: float = 0.0
+    poi_z: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -170,8 +170,10 @@ SCHEMA: tuple[Key, ...] = (
     _k("trailer_poses", ("N", 3), "m, m, rad", "x, y, psi of each trailer's axle midpoint",
        lambda r: [v for (x, y), p in zip(r.axles[1:], r.psi[1:], strict=True)
                   for v in (x, y, p)]),
-    _k("poi", (3,), "m", "PoI, the rear of the last trailer (z = 0)",
-       lambda r: (*chain.poi_position(*r.axles[-1], r.psi[-1], r.geom.poi_offset), 0.0)),
+    _k("poi", (3,), "m", "PoI, the rear of the last trailer (z: the ground's height under "
+       "it, 0 on the flat floor)",
+       lambda r: (*chain.poi_position(*r.axles[-1], r.psi[-1], r.geom.poi_offset),
+                  r.state.marv.poi_z)),
     _k("gamma", ("N",), "rad", "hitch angles psi_{i-1} - psi_i",
        lambda r: r.gamma),
     _k("psi_rate", ("N+1",), "rad/s", "heading rate of every element, tractor first",

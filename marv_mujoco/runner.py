@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
+
+import numpy as np
 
 from marv_mujoco import controller_kinds
 from marv_mujoco.actuation import Actuation, CommandChannel
 from marv_mujoco.backends import BackendDivergedError, KinematicBackend
 from marv_mujoco.backends.kinematic import Bodies
 from marv_mujoco.backends.kinematic_terrain import Stance
-from marv_mujoco.controllers import ControllerConfig, interface, maneuver
+from marv_mujoco.controllers import ControllerConfig, chain, interface, maneuver
 from marv_mujoco.controllers.state import Commands, SystemState
 from marv_mujoco.guard import ControllerError, Guard, read_only
 from marv_mujoco.judge import Judge
@@ -162,6 +164,7 @@ class Plant:
         judge: the run's checks.
         sensing_faults: the measured state may differ from the true one.
         terrain: the scenario has a terrain other than the flat floor.
+        surface: its ``terrain.Surface`` (None on the flat floor).
         true_state, measured, fresh: the last :meth:`sense` (None before it).
         path_s, path_error, contacts: what the last :meth:`check` judged on
             (m, m, the backend's contacts).
@@ -169,7 +172,8 @@ class Plant:
 
     def __init__(self, sc: Scenario, backend=None, controller=None):
         self.terrain = not sc.terrain.flat
-        self.backend = make_backend(sc) if backend is None else backend
+        self.surface = Surface(sc.terrain) if self.terrain else None
+        self.backend = make_backend(sc, self.surface) if backend is None else backend
         seed = sc.run.seed
         self.believed = believed_obstacles(sc.sensing, sc.obstacles, seed)
         self.controller = controller_kinds.load(sc.controller_spec.kind) if controller is None \
@@ -178,6 +182,7 @@ class Plant:
                                        robots.chain_hull(sc.controller.geometry.n_trailers),
                                        sc.initial.path_s)
         self.sample_time = sc.controller.sample_time
+        self.geometry = sc.controller.geometry
         self.n_steps = int(round(sc.run.duration / self.sample_time))
         self.sensor = Sensor(sc.sensing, seed)
         self.channel = CommandChannel(sc.sensing.command_drop_rate, sc.limits,
@@ -196,10 +201,22 @@ class Plant:
         Both states are read-only (``guard.read_only``): whoever is handed one, a
         controller or an agent's code, cannot rewrite the plant, the judge or the log.
         """
-        self.true_state = read_only(self.backend.observe())
+        state = self.backend.observe()
+        self.true_state = read_only(state if self.surface is None else self._on_ground(state))
         measured, self.fresh = self.sensor.measure(self.true_state)
         self.measured = measured if measured is self.true_state else read_only(measured)
         return self.true_state, self.measured, self.fresh
+
+    def _on_ground(self, state: SystemState) -> SystemState:
+        """`state` with the ground's heights under the tractor's axle and the PoI filled in.
+
+        The controllers' formation z_f (``MarvState.z0``, ``poi_z``): what a terrain
+        map and the tracked pose give, read here so that controllers never see the terrain.
+        """
+        m = state.marv
+        px, py = chain.poi_of(m.x0, m.y0, np.asarray(m.psi, float), self.geometry)
+        z0, poi_z = (float(z) for z in self.surface.height([m.x0, px], [m.y0, py]))
+        return replace(state, marv=replace(m, z0=z0, poi_z=poi_z))
 
     def step(self, commands: Commands, record=None, advance: bool = True) -> Actuation:
         """One control period: transmit `commands`, record, advance T_s, sense.

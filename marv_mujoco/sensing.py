@@ -169,7 +169,7 @@ class Sensor:
             m.x0 + float(pos[0]), m.y0 + float(pos[1]),
             np.asarray(m.psi, float) + sp.heading_bias + sp.heading_std * z_psi,
             m.u0 + sp.velocity_bias + sp.velocity_std * float(z_u0),
-            float(rate[0]), rate)  # w_0 is the tractor's heading rate: one sensor
+            float(rate[0]), rate, m.z0, m.poi_z)  # w_0: the tractor's heading rate, one sensor
         uav = UavState(
             np.asarray(u.pos, float) + sp.position_bias + sp.position_std * z_pos,
             np.asarray(u.vel, float) + sp.velocity_bias + sp.velocity_std * z_vel,

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from marv_mujoco import log as trajectory_log
-from marv_mujoco.controllers import chain
+from marv_mujoco.controllers import chain, formation, paths
 from marv_mujoco.runner import simulate
 from marv_mujoco.scenario import load
 from marv_mujoco.scenario.io import with_run
@@ -56,3 +56,29 @@ def test_a_flat_run_logs_no_terrain_key(runs, flat):
     a = res.log.arrays()
     assert not set(TERRAIN_KEYS) & set(a)
     assert trajectory_log.TERRAIN not in trajectory_log.scenario_sources(flat)
+
+
+def test_the_uav_holds_its_formation_height_above_the_ground_under_the_poi(runs):
+    flat, res, sc = runs
+    a, f = res.log.arrays(), flat.log.arrays()
+    surface = Surface(SLOPE)
+    ground = surface.height(a["poi"][:, 0], a["poi"][:, 1])
+    np.testing.assert_array_equal(a["poi"][:, 2], ground)      # the log's PoI stands on it
+    assert np.ptp(ground) > 0.01 and np.all(np.abs(ground) > 0.01)  # and it rises
+    assert not f["poi"][:, 2].any()
+    for k in (0, 10, 20, len(a["t"]) - 1):
+        want = formation.inverse_transform(f["q_desired"][k])[5] + ground[k]
+        assert formation.inverse_transform(a["q_desired"][k])[5] == pytest.approx(want, abs=1e-9)
+        assert a["q"][k, 2] == ground[k]                       # the measured z_f too
+
+
+def test_the_formation_error_ignores_a_ground_height_the_uav_holds():
+    point = paths.PathPoint(0.0, 1.0, 2.0, 0.3, 0.0)
+    shape = load("paper-circle").controller.shape
+    uav = formation.inverse_transform(formation.desired_formation(1.0, 2.0, 0.3, -0.1,
+                                                                  shape))[3:]
+    lifted = uav + np.array([0.0, 0.0, 0.7])
+    _, _, _, flat = formation.errors(point, -0.1, 1.0, 2.0, uav, shape)
+    _, _, q, raised = formation.errors(point, -0.1, 1.0, 2.0, lifted, shape, z_f=0.7)
+    np.testing.assert_allclose(raised, flat, rtol=0, atol=1e-12)
+    assert q[2] == 0.7
