@@ -124,6 +124,43 @@ def to_plane(intr: Intrinsics, pose: CameraPose, cols, rows, z: float) -> np.nda
     return np.asarray(pose.position[:2], float) + t * d[..., :2]
 
 
+def to_surface(intr: Intrinsics, pose: CameraPose, cols, rows, ground, offset: float = 0.0,
+               tol: float = 1e-10, max_iter: int = 100) -> np.ndarray:
+    """Where the rays through pixels meet the surface z = ground(x, y) + offset.
+
+    A ray's depth below the camera t (its direction has d_z = -1) solves
+    t = z_cam - offset - ground(p_xy + t d_xy); the fixed-point iteration
+    contracts by |grad ground . d_xy| per step (at most about 0.2 for a 15 deg
+    slope seen at this camera's widest angle), from the flat guess ground = 0.
+
+    Args:
+        intr: the image.
+        pose: the camera's pose.
+        cols: (K,) px.
+        rows: (K,) px.
+        ground: (x, y) -> z, m, arrays broadcast (a ``terrain.Surface.height``).
+        offset: m, above the ground (an obstacle's top height).
+        tol: m, the depth's last change at which the iteration stops.
+        max_iter: at most this many iterations (a ray grazing a steep face may not
+            settle; its last iterate is returned).
+
+    Returns:
+        (K, 3) world x, y, z, m.
+    """
+    d = intr.rays(cols, rows) @ pose.rotation.T
+    xy, z_cam = np.asarray(pose.position[:2], float), float(pose.position[2])
+    t = np.full(d.shape[:-1], z_cam - offset)
+    for _ in range(max_iter):
+        p = xy + t[..., None] * d[..., :2]
+        new = z_cam - offset - np.asarray(ground(p[..., 0], p[..., 1]), float)
+        done = np.all(np.abs(new - t) <= tol)
+        t = new
+        if done:
+            break
+    p = xy + t[..., None] * d[..., :2]
+    return np.concatenate([p, (z_cam - t)[..., None]], axis=-1)
+
+
 def project(intr: Intrinsics, pose: CameraPose, points: np.ndarray):
     """Pixel coordinates of world points.
 

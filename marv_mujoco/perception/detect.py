@@ -31,7 +31,7 @@ from marv_mujoco.controllers import chain
 from marv_mujoco.models import robots
 from marv_mujoco.scenario.perception import PerceptionSpec
 
-from .camera import CameraPose, Intrinsics, footprint, to_plane
+from .camera import CameraPose, Intrinsics, footprint, to_plane, to_surface
 
 _EIGHT = np.ones((3, 3), bool)
 _FOUR = ndimage.generate_binary_structure(2, 1)
@@ -227,9 +227,20 @@ def _fit_top(pts: np.ndarray, edge: np.ndarray, nadir: np.ndarray, fp: float):
     return centre, r + 0.5 * fp, rms  # rim pixels' centres lie half a pixel inside the edge
 
 
+def _top_plane(intr: Intrinsics, pose: CameraPose, cc, rr, h: float, ground):
+    """A blob's top plane on a terrain: (height, m; one pixel's footprint there, m).
+
+    The obstacle's top is level, `h` above the ground under it: the plane's height
+    is where the ray through the blob's mean pixel (the mean of its rays, which
+    are affine in the pixel) meets ground + h (``camera.to_surface``).
+    """
+    z = float(to_surface(intr, pose, [cc.mean() + 0.5], [rr.mean() + 0.5], ground, h)[0, 2])
+    return z, footprint(intr, pose, z)
+
+
 def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: PerceptionSpec,
-           self_mask: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
-           ) -> FrameResult:
+           self_mask: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+           ground: Callable | None = None) -> FrameResult:
     """The obstacles in one frame.
 
     Args:
@@ -239,6 +250,10 @@ def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: Perception
         spec: the detector's thresholds.
         self_mask: (cols, rows) -> bool, whether those pixel centres show the
             MARV's own bodies (``SelfMask.masked`` with its pose), or None.
+        ground: (x, y) -> z, m: the terrain's height (``terrain.Surface.height``, a
+            map the detector knows), None on the flat floor. Each blob is then
+            back-projected to the plane of its top, `obstacle_height` above the
+            ground under it, instead of the one plane z = obstacle_height.
 
     Returns:
         Detections and rejections, in the order of the blobs' first pixel.
@@ -269,7 +284,11 @@ def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: Perception
         blob = labels[sl] == lab
         rr, cc = np.nonzero(blob)
         rr, cc = rr + sl[0].start, cc + sl[1].start
-        pts = to_plane(intr, pose, cc + 0.5, rr + 0.5, h)
+        top, fp_top, min_top = h, fp, min_px
+        if ground is not None:
+            top, fp_top = _top_plane(intr, pose, cc, rr, h, ground)
+            min_top = max(6, int(0.25 * math.pi * (spec.min_radius / fp_top) ** 2))
+        pts = to_plane(intr, pose, cc + 0.5, rr + 0.5, top)
         centroid = pts.mean(axis=0)
         size = len(rr)
 
@@ -283,13 +302,13 @@ def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: Perception
         if near_self[sl][blob].any():
             reject(Reason.SELF)
             continue
-        if len(rr) < min_px:
+        if len(rr) < min_top:
             reject(Reason.SIZE)
             continue
         rim = blob & ~ndimage.binary_erosion(blob, _FOUR, border_value=0)
         er, ec = np.nonzero(rim)
-        edge = to_plane(intr, pose, ec + sl[1].start + 0.5, er + sl[0].start + 0.5, h)
-        fit = _fit_top(pts, edge, nadir, fp)
+        edge = to_plane(intr, pose, ec + sl[1].start + 0.5, er + sl[0].start + 0.5, top)
+        fit = _fit_top(pts, edge, nadir, fp_top)
         if fit is None:
             reject(Reason.SIZE)
             continue
@@ -300,5 +319,6 @@ def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: Perception
         if rms > spec.roundness * r:
             reject(Reason.SHAPE)
             continue
-        dets.append(Detection(float(centre[0]), float(centre[1]), float(r), float(fp), len(rr)))
+        dets.append(Detection(float(centre[0]), float(centre[1]), float(r), float(fp_top),
+                              len(rr)))
     return FrameResult(tuple(dets), tuple(rejs))

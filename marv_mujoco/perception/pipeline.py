@@ -19,6 +19,7 @@ from marv_mujoco.backends.scene_pose import qpos_of_state, scene_layout
 from marv_mujoco.controllers.params import Obstacle
 from marv_mujoco.controllers.state import SystemState
 from marv_mujoco.models import robots
+from marv_mujoco.terrain import Surface
 
 from . import BlindCameraError
 from .camera import CameraPose, Intrinsics, project
@@ -86,10 +87,19 @@ class Perception:
         self._noise = streams.stream(sc.run.seed, streams.PIXEL_NOISE)
         self._drop = streams.stream(sc.run.seed, streams.FRAME_DROP)
         ang = np.linspace(0.0, 2.0 * math.pi, RIM_POINTS, endpoint=False)
+        # On a terrain an obstacle's top is its height above the ground under its centre,
+        # and the detector back-projects onto that (``detect``'s ground).
+        self._ground = None if sc.terrain.flat else Surface(sc.terrain).height
+        base = [self._ground_at(o.x, o.y) for o in sc.obstacles]
         self._rims = np.array([[[o.x + o.radius * math.cos(a), o.y + o.radius * math.sin(a),
-                                 o.height] for a in ang] for o in sc.obstacles]).reshape(-1, 3)
+                                 o.height + b] for a in ang]
+                               for o, b in zip(sc.obstacles, base, strict=True)]).reshape(-1, 3)
         self._n_true = len(sc.obstacles)
         self._none = FrameResult((), ())
+
+    def _ground_at(self, x: float, y: float) -> float:
+        """The terrain's height at (x, y), m (0.0 on the flat floor)."""
+        return 0.0 if self._ground is None else float(self._ground(x, y))
 
     def close(self) -> None:
         """Free the GL context."""
@@ -165,10 +175,11 @@ class Perception:
                 f"the UAV camera is blind at t = {true.t:.1f} s: the mask of the MARV's own "
                 f"bodies (perception.self_mask_margin = {sp.self_mask_margin:g} m) covers "
                 "the whole frame")
-        result = detect(rgb, self.intr, pose, sp, masked)
+        result = detect(rgb, self.intr, pose, sp, masked, self._ground)
 
         def visible(x: float, y: float) -> bool:
-            c, r, front = project(self.intr, pose, np.array([[x, y, sp.obstacle_height]]))
+            top = sp.obstacle_height + self._ground_at(x, y)
+            c, r, front = project(self.intr, pose, np.array([[x, y, top]]))
             return bool(self._inside(c, r, front)[0] and not masked(c, r)[0])
 
         self.map.update(result.detections, true.t, visible)
