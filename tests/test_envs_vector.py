@@ -244,3 +244,24 @@ def test_the_batch_judge_diverges_a_non_finite_command_as_the_judge_does():
                                np.zeros(2, bool))
     assert single.status.value == "diverged" and "non-finite command" in single.reason
     assert code.tolist() == [DIVERGED, -1] and status.tolist() == [DIVERGED, -1]
+
+
+def test_the_batch_refuses_a_terrain_and_the_single_env_drives_on_it(monkeypatch):
+    import dataclasses
+
+    from marv_mujoco.envs import formation_env
+    from marv_mujoco.terrain import TerrainSpec
+
+    # The scenario's document does not carry [terrain] yet: keep it across with_run.
+    real = formation_env.with_run
+    monkeypatch.setattr(formation_env, "with_run", lambda sc, origin, **kw: dataclasses.replace(
+        real(sc, origin, **kw), terrain=sc.terrain))
+    sloped = dataclasses.replace(load("paper-circle"),
+                                 terrain=TerrainSpec(slope=math.radians(5.0), size=(12.0, 12.0),
+                                                     center=(2.0, 0.0)))
+    with pytest.raises(ValueError, match=r"flat floor only: drop the scenario's \[terrain\]"):
+        MarvFormationVectorEnv(2, sloped)
+    env = MarvFormationEnv(sloped, backend="kinematic")
+    env.reset(seed=0)
+    env.step(np.zeros(env.action_space.shape, env.action_space.dtype))
+    assert env.plant.backend.surface is not None      # the single env drives on the terrain

@@ -66,7 +66,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
 
     Raises:
         ValueError: num_envs outside [1, MAX_NUM_ENVS], or a scenario or randomisation the batch
-            cannot simulate (sensing faults, command drops, actuator limits).
+            cannot simulate (sensing faults, command drops, actuator limits, a terrain).
     """
 
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -100,6 +100,11 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                              "drop [sensing] faults (obstacle errors included), command "
                              "drops, [limits] and their "
                              "randomisation, or vectorise MarvFormationEnv with "
+                             "gymnasium.vector.SyncVectorEnv")
+        if not sc.terrain.flat:
+            raise ValueError("the batched environment simulates the flat floor only: drop the "
+                             "scenario's [terrain] table, or vectorise MarvFormationEnv (which "
+                             "drives the kinematic backend on the terrain) with "
                              "gymnasium.vector.SyncVectorEnv")
         self.num_envs = B = num_envs
         self.render_mode = None
