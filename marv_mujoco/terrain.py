@@ -263,3 +263,22 @@ class Surface:
     def height(self, x, y) -> np.ndarray:
         """Height of what a wheel stands on at (x, y), m: the ground or a kerb's top."""
         return np.maximum(self.ground_height(x, y), self.kerb_top(x, y))
+
+    def gradient_at(self, x: float, y: float) -> tuple[float, float]:
+        """``gradient`` at one point, as plain floats: the same values, cheaper.
+
+        The kinematic backend reads it four times an RK4 step.
+        """
+        g = self.grid
+        if g is None:
+            return 0.0, 0.0
+        nrow, ncol = g.data.shape
+        fx = min(max((float(x) - g.x0) / g.dx, 0.0), ncol - 1.0)
+        fy = min(max((float(y) - g.y0) / g.dy, 0.0), nrow - 1.0)
+        j, i = min(int(fx), ncol - 2), min(int(fy), nrow - 2)
+        item = self._z.item
+        if fx - j >= fy - i:   # the triangle (0,0), (1,0), (1,1) of the cell
+            b = item(i, j + 1)
+            return (b - item(i, j)) / g.dx, (item(i + 1, j + 1) - b) / g.dy
+        c = item(i + 1, j)
+        return (item(i + 1, j + 1) - c) / g.dx, (c - item(i, j)) / g.dy

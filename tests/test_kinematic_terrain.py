@@ -140,3 +140,15 @@ def test_on_the_flat_floor_the_pose_is_flat():
         for a, b in zip((pose.z, pose.roll, pose.pitch, pose.wheel_contact),
                         (ref.z, ref.roll, ref.pitch, ref.wheel_contact), strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+def test_the_scalar_gradient_is_the_surfaces():
+    s = Surface(TerrainSpec(slope=0.2, noise_amplitude=0.03, bumps=((1.0, 1.0, 0.5, 0.1),),
+                            size=(6.0, 5.0), center=(0.5, 0.2)))
+    g = s.grid
+    pts = np.vstack([np.random.default_rng(0).uniform(-4.0, 4.0, (500, 2)),
+                     [[g.x0, g.y0], [g.x0 + 3 * g.dx, g.y0 + 3 * g.dy]]])   # off grid, on nodes
+    gx, gy = s.gradient(pts[:, 0], pts[:, 1])
+    got = np.array([s.gradient_at(x, y) for x, y in pts])
+    np.testing.assert_array_equal(got, np.column_stack([gx, gy]))
+    assert Surface(TerrainSpec()).gradient_at(0.3, 0.4) == (0.0, 0.0)

@@ -78,7 +78,7 @@ def _planar(x: list, n: int, links: tuple, surface) -> list:
     """x0', y0' and psi_0'..psi_N' of the state x on the surface (m/s, rad/s)."""
     psi = x[2:3 + n]
     u, w = x[n + 3], x[n + 4]
-    gx, gy = (float(g) for g in surface.gradient(x[0], x[1]))
+    gx, gy = surface.gradient_at(x[0], x[1])
     c, s = math.cos(psi[0]), math.sin(psi[0])
     rise = gx * c + gy * s
     q = 1.0 + rise * rise
@@ -127,18 +127,22 @@ def rk4(x: list, n: int, k: tuple, steps: int, h: float, surface) -> list:
     return x
 
 
-def _attitude(forward: np.ndarray, across: np.ndarray) -> tuple[float, float]:
+def _attitude(forward, across) -> tuple[float, float]:
     """(roll, pitch), rad, of a body with this forward axis and left-pointing wheel vector.
 
     The z-y-x Euler angles after the heading (``base.Pose3D``): pitch nose down +,
     roll left side up +. The left axis is the wheel vector made normal to the
-    forward axis.
+    forward axis; the up axis is forward x left. Plain floats (three-vectors).
     """
-    f = forward / np.linalg.norm(forward)
-    left = across - (across @ f) * f
-    left /= np.linalg.norm(left)
-    up = np.cross(f, left)
-    return math.atan2(left[2], up[2]), -math.asin(max(-1.0, min(1.0, f[2])))
+    fx, fy, fz = forward
+    norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+    fx, fy, fz = fx / norm, fy / norm, fz / norm
+    ax, ay, az = across
+    dot = ax * fx + ay * fy + az * fz
+    lx, ly, lz = ax - dot * fx, ay - dot * fy, az - dot * fz
+    # Both angles are ratios: the left axis need not be normalised.
+    up_z = fx * ly - fy * lx
+    return math.atan2(lz, up_z), -math.asin(max(-1.0, min(1.0, fz)))
 
 
 def pose3d(x0: float, y0: float, psi, geom: MarvGeometry, stance: Stance, surface) -> Pose3D:
@@ -158,23 +162,25 @@ def pose3d(x0: float, y0: float, psi, geom: MarvGeometry, stance: Stance, surfac
     psi = [float(p) for p in psi]
     axles = chain.axle_list(x0, y0, psi, geom)
     n = len(psi)
-    z, roll, pitch = np.zeros(n), np.zeros(n), np.zeros(n)
+    # Every point the pose stands on, heights in one call: axle, left and right
+    # wheels, and the tractor's caster.
+    c, s = np.cos(psi), np.sin(psi)
+    half = 0.5 * np.array([stance.tractor_track] + [stance.trailer_track] * (n - 1))
+    ax, ay = np.array(axles).T
+    px = np.concatenate([ax, ax - half * s, ax + half * s, [ax[0] + stance.caster * c[0]]])
+    py = np.concatenate([ay, ay + half * c, ay - half * c, [ay[0] + stance.caster * s[0]]])
+    za, zl, zr, (zc,) = np.split(np.asarray(surface.height(px, py), float), [n, 2 * n, 3 * n])
+    roll, pitch = np.zeros(n), np.zeros(n)
     parent_slope = 0.0  # the parent's forward rise per metre of plan
-    for i, ((ax, ay), p) in enumerate(zip(axles, psi, strict=True)):
-        c, s = math.cos(p), math.sin(p)
-        half = 0.5 * (stance.tractor_track if i == 0 else stance.trailer_track)
-        za = float(surface.height(ax, ay))
-        zl = float(surface.height(ax - half * s, ay + half * c))
-        zr = float(surface.height(ax + half * s, ay - half * c))
+    for i in range(n):
         if i == 0:  # the caster behind the axle
-            d = stance.caster
-            zs = float(surface.height(ax + d * c, ay + d * s))
+            d, zs = stance.caster, zc
         else:  # the hitch on the parent, L_{i-1,0} behind the parent's axle, on its axis
             d = geom.trailer_lengths[i - 1]
-            zs = z[i - 1] - geom.hitch_offsets[i - 1] * parent_slope
-        forward = np.array([d * c, d * s, zs - za]) * math.copysign(1.0, d)
-        across = np.array([-2.0 * half * s, 2.0 * half * c, zl - zr])
+            zs = za[i - 1] - geom.hitch_offsets[i - 1] * parent_slope
+        sign = math.copysign(1.0, d)
+        forward = (sign * d * c[i], sign * d * s[i], sign * (zs - za[i]))
+        across = (-2.0 * half[i] * s[i], 2.0 * half[i] * c[i], zl[i] - zr[i])
         roll[i], pitch[i] = _attitude(forward, across)
-        z[i] = za
         parent_slope = -math.tan(pitch[i])
-    return Pose3D(z, roll, pitch, np.ones((n, 2), bool))
+    return Pose3D(za, roll, pitch, np.ones((n, 2), bool))
