@@ -9,14 +9,17 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
+
+import numpy as np
 
 from marv_mujoco import controller_kinds
 from marv_mujoco.actuation import Actuation, CommandChannel
 from marv_mujoco.backends import BackendDivergedError, KinematicBackend
 from marv_mujoco.backends.kinematic import Bodies
-from marv_mujoco.controllers import ControllerConfig, interface, maneuver
+from marv_mujoco.backends.kinematic_terrain import Stance
+from marv_mujoco.controllers import ControllerConfig, chain, interface, maneuver
 from marv_mujoco.controllers.state import Commands, SystemState
 from marv_mujoco.guard import ControllerError, Guard, read_only
 from marv_mujoco.judge import Judge
@@ -25,8 +28,9 @@ from marv_mujoco.perception import BlindCameraError
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
 from marv_mujoco.sensing import Sensor, believed_obstacles
 from marv_mujoco.status import RunStatus, Terminated
+from marv_mujoco.terrain import Surface
 
-from .log import LoopSignals, TrajectoryLog
+from .log import LoopSignals, TrajectoryLog, terrain_row
 
 
 @dataclass
@@ -48,8 +52,13 @@ class RunResult:
     backend: object = None
 
 
-def make_backend(sc: Scenario):
+def make_backend(sc: Scenario, surface: Surface | None = None):
     """Build the scenario's backend at its initial conditions.
+
+    Args:
+        sc: the scenario.
+        surface: the scenario's ``terrain.Surface`` where the caller has built it
+            (the kinematic backend drives on it); None builds it when there is a terrain.
 
     Raises:
         ScenarioError: disturbances the backend cannot simulate.
@@ -65,8 +74,13 @@ def make_backend(sc: Scenario):
         bodies = Bodies(sc.obstacles, robots.chain_hull(c.geometry.n_trailers),
                         (uav.footprint.rear, uav.footprint.front, uav.footprint.half_width),
                         uav.hull_half_height)
+        if surface is None and not sc.terrain.flat:
+            surface = Surface(sc.terrain)
+        p = robots.pioneer()
+        stance = Stance(p.track, 2.0 * robots.trailer().wheel_offset, p.caster)
         return KinematicBackend(c.geometry, c.pioneer, c.bebop, tractor, gamma, uav_pos,
-                                uav_yaw, dt=sc.run.dt, bodies=bodies)
+                                uav_yaw, dt=sc.run.dt, bodies=bodies, surface=surface,
+                                stance=stance)
     raise ValueError(f"unknown backend {sc.run.backend!r}")  # validated by the scenario
 
 
@@ -149,13 +163,17 @@ class Plant:
         truth: the true PoI's path progress.
         judge: the run's checks.
         sensing_faults: the measured state may differ from the true one.
+        terrain: the scenario has a terrain other than the flat floor.
+        surface: its ``terrain.Surface`` (None on the flat floor).
         true_state, measured, fresh: the last :meth:`sense` (None before it).
         path_s, path_error, contacts: what the last :meth:`check` judged on
             (m, m, the backend's contacts).
     """
 
     def __init__(self, sc: Scenario, backend=None, controller=None):
-        self.backend = make_backend(sc) if backend is None else backend
+        self.terrain = not sc.terrain.flat
+        self.surface = Surface(sc.terrain) if self.terrain else None
+        self.backend = make_backend(sc, self.surface) if backend is None else backend
         seed = sc.run.seed
         self.believed = believed_obstacles(sc.sensing, sc.obstacles, seed)
         self.controller = controller_kinds.load(sc.controller_spec.kind) if controller is None \
@@ -164,6 +182,7 @@ class Plant:
                                        robots.chain_hull(sc.controller.geometry.n_trailers),
                                        sc.initial.path_s)
         self.sample_time = sc.controller.sample_time
+        self.geometry = sc.controller.geometry
         self.n_steps = int(round(sc.run.duration / self.sample_time))
         self.sensor = Sensor(sc.sensing, seed)
         self.channel = CommandChannel(sc.sensing.command_drop_rate, sc.limits,
@@ -182,10 +201,22 @@ class Plant:
         Both states are read-only (``guard.read_only``): whoever is handed one, a
         controller or an agent's code, cannot rewrite the plant, the judge or the log.
         """
-        self.true_state = read_only(self.backend.observe())
+        state = self.backend.observe()
+        self.true_state = read_only(state if self.surface is None else self._on_ground(state))
         measured, self.fresh = self.sensor.measure(self.true_state)
         self.measured = measured if measured is self.true_state else read_only(measured)
         return self.true_state, self.measured, self.fresh
+
+    def _on_ground(self, state: SystemState) -> SystemState:
+        """`state` with the ground's heights under the tractor's axle and the PoI filled in.
+
+        The controllers' formation z_f (``MarvState.z0``, ``poi_z``): what a terrain
+        map and the tracked pose give, read here so that controllers never see the terrain.
+        """
+        m = state.marv
+        px, py = chain.poi_of(m.x0, m.y0, np.asarray(m.psi, float), self.geometry)
+        z0, poi_z = (float(z) for z in self.surface.height([m.x0, px], [m.y0, py]))
+        return replace(state, marv=replace(m, z0=z0, poi_z=poi_z))
 
     def step(self, commands: Commands, record=None, advance: bool = True) -> Actuation:
         """One control period: transmit `commands`, record, advance T_s, sense.
@@ -223,6 +254,13 @@ class Plant:
         return self.judge.check(self.true_state, self.path_s, self.path_error, commands,
                                 self.contacts)
 
+    def extra_log(self) -> dict:
+        """The backend's own per-instant signals, and on a terrain its 3D pose (``log.TERRAIN``)."""
+        extra = self.backend.extra_log()
+        if self.terrain:
+            extra = {**extra, **terrain_row(self.backend.pose3d())}
+        return extra
+
     def final(self) -> tuple[RunStatus, str]:
         """Status and reason of a run or episode that lasted its whole duration."""
         return self.judge.final(f"ran the full {self.n_steps * self.sample_time:g} s")
@@ -241,7 +279,7 @@ def _record(log: TrajectoryLog, plant: Plant, perceived: bool, reports_s: bool, 
         prow: the instant's ``perception.PerceptionRow``, or None.
         act: what the robots executed.
     """
-    log.record(plant.true_state, out, plant.backend.extra_log(),
+    log.record(plant.true_state, out, plant.extra_log(),
                LoopSignals(plant.measured, plant.fresh, act, plant.path_error, prow, perceived,
                            out.path_s if reports_s else plant.path_s))
 
