@@ -9,6 +9,7 @@ each obstacle's influence region. Every length comes from the scenario.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass
@@ -19,9 +20,11 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 from dm_control import mjcf  # noqa: E402
 
+from marv_mujoco import terrain_scene
 from marv_mujoco.controllers import avoidance, paths
 from marv_mujoco.models import model_dir, robots
 from marv_mujoco.scenario import OBSTACLE_RGB, Scenario, ScenarioError
+from marv_mujoco.terrain import Surface
 
 PATCH_THICKNESS = 0.002      # m, friction patches are sheets this thick on the floor
 MARKER_LIFT = 0.003          # m, markers float this high: above the patches, no z-fighting
@@ -53,6 +56,8 @@ class SceneNames:
         trailer_wheel_joints: (N,) (left, right) hinges of each trailer's wheels.
         uav_body: the quadrotor's body (where wind acts).
         patch_geoms: (P,) friction patches.
+        kerb_geoms: (K,) kerbs (``[[terrain.kerbs]]``).
+        trailer_bodies: (N,) the trailers' bodies (where a payload sits).
     """
 
     tractor_joint: str
@@ -70,6 +75,13 @@ class SceneNames:
     trailer_wheel_joints: tuple[tuple[str, str], ...] = ()
     uav_body: str = ""
     patch_geoms: tuple[str, ...] = ()
+    kerb_geoms: tuple[str, ...] = ()
+    trailer_bodies: tuple[str, ...] = ()
+
+    @property
+    def ground_geoms(self) -> tuple[str, ...]:
+        """Everything a wheel stands on: the floor (plane or heightfield), patches, kerbs."""
+        return ("floor", *self.patch_geoms, *self.kerb_geoms)
 
 
 def _check_lengths(sc: Scenario) -> None:
@@ -103,8 +115,17 @@ def _configure_pioneer(p: mjcf.RootElement, sc: Scenario) -> None:
         a.biasprm = [0.0, 0.0, -act.kv]
 
 
-def _configure_trailer(t: mjcf.RootElement, length: float, rear: float, is_last: bool) -> None:
-    """Move the trailer's parts for hitch-to-axle `length` and axle-to-rear `rear`."""
+def _configure_trailer(t: mjcf.RootElement, length: float, rear: float, is_last: bool,
+                       load=None) -> None:
+    """Move the trailer's parts for hitch-to-axle `length` and axle-to-rear `rear`.
+
+    Args:
+        t: the trailer's MJCF root.
+        length: m, hitch to axle.
+        rear: m, axle to the next hitch (or to the PoI, last trailer).
+        is_last: the chain's last trailer (no rear hitch).
+        load: its ``scenario.TrailerLoad``, or None (no payload).
+    """
     dims = robots.trailer()
     ax = -length
     wz = dims.wheel_radius - dims.hitch_height
@@ -119,11 +140,26 @@ def _configure_trailer(t: mjcf.RootElement, length: float, rear: float, is_last:
     for side, y in (("left_wheel", dims.wheel_offset), ("right_wheel", -dims.wheel_offset)):
         t.find("body", side).pos = [ax, y, wz]
     t.find("body", "body").inertial.pos = [ax, 0.0, 0.0]
+    if load is not None and load.payload_mass > 0.0:
+        _add_payload(t.find("body", "body"), load, (ax + load.payload_com[0], 0.0,
+                                                    wz + load.payload_com[1]))
     if is_last:
         t.find("geom", "rear_bar").remove()
         t.find("site", "hitch").remove()
     else:
         t.find("site", "poi").remove()
+
+
+def _add_payload(body, load, pos) -> None:
+    """A solid crate of the load's mass at `pos` (body frame): inertial joined, and drawn."""
+    inertial = body.inertial
+    mass, com, full = terrain_scene.payload_inertial(
+        float(inertial.mass), inertial.pos, inertial.diaginertia, load.payload_mass, pos)
+    inertial.mass, inertial.pos, inertial.fullinertia = mass, com, full
+    inertial.diaginertia = None
+    body.add("geom", name="payload", type="box", size=list(terrain_scene.PAYLOAD_HALF),
+             pos=list(pos), contype=0, conaffinity=0, group=2, density=0,
+             rgba=list(terrain_scene.PAYLOAD_RGBA))
 
 
 def _configure_bebop(b: mjcf.RootElement, sc: Scenario, world_ref) -> None:
@@ -140,55 +176,92 @@ def _configure_bebop(b: mjcf.RootElement, sc: Scenario, world_ref) -> None:
     b.find("site", "world_ref").remove()
 
 
-def _add_markers(arena: mjcf.RootElement, sc: Scenario) -> None:
+def _add_markers(arena: mjcf.RootElement, sc: Scenario, surface: Surface | None) -> None:
+    """Path dashes, obstacles and influence discs; on terrain, lying on the ground."""
     wb = arena.worldbody
     pts = paths.path_polyline(sc.path_geometry, samples=181)
     for k, (a, b) in enumerate(zip(pts[:-1], pts[1:], strict=True)):
         if k % 2 == 0:  # dashed; flat boxes cost a software renderer far less than capsules
             mid, seg = 0.5 * (a + b), b - a
+            yaw = float(np.arctan2(seg[1], seg[0]))
+            pose = dict(pos=[mid[0], mid[1], MARKER_LIFT + 0.002], euler=[0, 0, yaw]) \
+                if surface is None else _on_ground(surface, mid, yaw, MARKER_LIFT + 0.002)
             wb.add("geom", name=f"path_{k}", type="box",
-                   size=[0.5 * float(np.hypot(*seg)), 0.008, 0.002],
-                   pos=[mid[0], mid[1], MARKER_LIFT + 0.002],
-                   euler=[0, 0, float(np.arctan2(seg[1], seg[0]))],
+                   size=[0.5 * float(np.hypot(*seg)), 0.008, 0.002], **pose,
                    contype=0, conaffinity=0, group=1, rgba=[0.2, 0.35, 0.9, 0.8])
     r_inf = avoidance.influence_radius(sc.controller.potential)
     for i, o in enumerate(sc.obstacles):
-        body = wb.add("body", name=f"obstacle{i}", pos=[o.x, o.y, o.height / 2])
-        body.add("geom", name=f"obstacle{i}", type="cylinder", size=[o.radius, o.height / 2],
+        if surface is None:
+            body = wb.add("body", name=f"obstacle{i}", pos=[o.x, o.y, o.height / 2])
+            size = [o.radius, o.height / 2]
+        else:
+            # Standing on the ground at its centre, reaching below it under its disc.
+            z0 = float(surface.height(o.x, o.y))
+            ring = np.linspace(0.0, 2 * np.pi, 13)
+            low = float(np.min(surface.height(o.x + o.radius * np.cos(ring),
+                                              o.y + o.radius * np.sin(ring)))) - 0.01
+            low = min(low, z0)
+            body = wb.add("body", name=f"obstacle{i}", pos=[o.x, o.y, 0.5 * (low + z0 + o.height)])
+            size = [o.radius, 0.5 * (z0 + o.height - low)]
+        body.add("geom", name=f"obstacle{i}", type="cylinder", size=size,
                  rgba=[*OBSTACLE_RGB, 1], friction=[0.8, 0.005, 0.0001])
         # A thin disc held clear of the floor: a face on z = 0 z-fights with it.
-        wb.add("geom", name=f"influence{i}", type="cylinder", pos=[o.x, o.y, MARKER_LIFT + 0.0005],
+        pose = dict(pos=[o.x, o.y, MARKER_LIFT + 0.0005]) if surface is None \
+            else _on_ground(surface, (o.x, o.y), 0.0, MARKER_LIFT + 0.0005)
+        wb.add("geom", name=f"influence{i}", type="cylinder", **pose,
                size=[r_inf, 0.0005], contype=0, conaffinity=0, group=1,
                rgba=[0.9, 0.3, 0.2, 0.18])
 
 
-def _add_decoys(arena: mjcf.RootElement, sc: Scenario) -> None:
+def _on_ground(surface: Surface, xy, yaw: float, lift: float) -> dict:
+    """The pos and quat of a flat marker lying on the terrain at `xy`, `lift` m above it."""
+    pos, quat = terrain_scene.ground_pose(surface, float(xy[0]), float(xy[1]), yaw, lift)
+    return dict(pos=pos, quat=quat)
+
+
+def _add_decoys(arena: mjcf.RootElement, sc: Scenario, surface: Surface | None) -> None:
     """[[decoys]]: flat patches that only a camera sees (no contact, not markers)."""
     for i, p in enumerate(sc.decoys):
+        pose = dict(pos=[p.center[0], p.center[1], DECOY_THICKNESS / 2], euler=[0, 0, p.yaw]) \
+            if surface is None else _on_ground(surface, p.center, p.yaw, DECOY_THICKNESS / 2)
         arena.worldbody.add(
             "geom", name=f"decoy{i}", type="box",
-            size=[p.size[0] / 2, p.size[1] / 2, DECOY_THICKNESS / 2],
-            pos=[p.center[0], p.center[1], DECOY_THICKNESS / 2], euler=[0, 0, p.yaw],
+            size=[p.size[0] / 2, p.size[1] / 2, DECOY_THICKNESS / 2], **pose,
             contype=0, conaffinity=0, group=0, rgba=[*p.rgb, 1.0])
 
 
-def _add_ground(arena: mjcf.RootElement, sc: Scenario) -> tuple[str, ...]:
-    """Floor friction from [ground] and the [[friction_patches]] sheets on it."""
+def _add_ground(arena: mjcf.RootElement, sc: Scenario,
+                surface: Surface | None) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Floor friction from [ground], the terrain, its kerbs and the [[friction_patches]].
+
+    Returns:
+        The friction patches' and the kerbs' geom names.
+    """
     floor = arena.find("geom", "floor")
     floor.friction = [sc.ground.friction, *floor.friction[1:]]
+    kerbs: tuple[str, ...] = ()
+    if surface is not None:
+        if surface.grid is not None:
+            terrain_scene.add_ground(arena, surface)
+        kerbs = terrain_scene.add_kerbs(arena, surface, floor.friction, GROUND_PRIORITY)
     names = []
     for i, p in enumerate(sc.friction_patches):
         name = f"friction_patch{i}"
+        sheet = dict(condim=3, friction=[p.friction, *floor.friction[1:]],
+                     priority=GROUND_PRIORITY, rgba=[0.35, 0.65, 0.85, 0.6])
+        if surface is not None and surface.grid is not None:
+            terrain_scene.add_patch(arena, name, terrain_scene.patch_grid(
+                surface.grid, p.center, p.size, PATCH_THICKNESS), PATCH_THICKNESS, **sheet)
+            names.append(name)
+            continue
         # Top face PATCH_THICKNESS above the floor: wheels on the patch touch
         # only the patch (world geoms do not collide with each other).
         arena.worldbody.add(
             "geom", name=name, type="box",
             size=[p.size[0] / 2, p.size[1] / 2, PATCH_THICKNESS / 2],
-            pos=[p.center[0], p.center[1], PATCH_THICKNESS / 2], condim=3,
-            friction=[p.friction, *floor.friction[1:]], priority=GROUND_PRIORITY,
-            rgba=[0.35, 0.65, 0.85, 0.6])
+            pos=[p.center[0], p.center[1], PATCH_THICKNESS / 2], **sheet)
         names.append(name)
-    return tuple(names)
+    return tuple(names), kerbs
 
 
 def _attach_pioneer(arena: mjcf.RootElement, sc: Scenario):
@@ -223,7 +296,8 @@ def _attach_trailers(pio: mjcf.RootElement, sc: Scenario):
         t.model = f"trailer{i + 1}"
         last = i == n - 1
         rear = geom.poi_offset if last else geom.hitch_offsets[i + 1]
-        _configure_trailer(t, geom.trailer_lengths[i], rear, last)
+        _configure_trailer(t, geom.trailer_lengths[i], rear, last,
+                           sc.trailers[i] if sc.trailers else None)
         t.keyframe.remove()  # a per-robot key has the wrong size in the composed scene
         t.find("body", "body").pos = [0.0, 0.0, 0.0]  # its origin (the hitch) on the site
         parent.find("site", "hitch").attach(t)
@@ -250,7 +324,7 @@ def _attach_bebop(arena: mjcf.RootElement, sc: Scenario):
     return beb, bf.add("freejoint", name="uav_root")
 
 
-def _fit_camera(arena: mjcf.RootElement, sc: Scenario) -> None:
+def _fit_camera(arena: mjcf.RootElement, sc: Scenario, surface: Surface | None) -> None:
     """Place the overview camera over the path's first 20 m and the obstacles."""
     path = sc.path_geometry
     path_pts = np.array([(p.x, p.y) for p in (
@@ -260,7 +334,10 @@ def _fit_camera(arena: mjcf.RootElement, sc: Scenario) -> None:
     span = float(np.max(allp.max(0) - allp.min(0))) + 1.5
     cam = arena.find("camera", "overview")
     # Fit the span in the 45 deg vertical field of view, with 5 % margin.
-    cam.pos = [c[0], c[1], 1.05 * (span / 2) / math.tan(math.radians(22.5))]
+    height = 1.05 * (span / 2) / math.tan(math.radians(22.5))
+    if surface is not None:  # above the highest ground under the path
+        height += float(np.max(surface.height(path_pts[:, 0], path_pts[:, 1])))
+    cam.pos = [c[0], c[1], height]
 
 
 def _scene_names(sc: Scenario, joints: tuple, pio: mjcf.RootElement, trailers: list,
@@ -299,6 +376,7 @@ def _scene_names(sc: Scenario, joints: tuple, pio: mjcf.RootElement, trailers: l
                                    for t in trailers),
         uav_body=beb.find("body", "bebop").full_identifier,
         patch_geoms=patches,
+        trailer_bodies=tuple(t.find("body", "body").full_identifier for t in trailers),
     )
 
 
@@ -321,13 +399,14 @@ def compose(sc: Scenario) -> tuple[mjcf.RootElement, SceneNames]:
     pio, tractor_joint = _attach_pioneer(arena, sc)
     trailers, yaw_joints = _attach_trailers(pio, sc)
     beb, uav_joint = _attach_bebop(arena, sc)
-    _add_markers(arena, sc)
-    patches = _add_ground(arena, sc)
-    _add_decoys(arena, sc)
-    _fit_camera(arena, sc)
+    surface = None if sc.terrain.flat else Surface(sc.terrain)
+    _add_markers(arena, sc, surface)
+    patches, kerbs = _add_ground(arena, sc, surface)
+    _add_decoys(arena, sc, surface)
+    _fit_camera(arena, sc, surface)
     arena.option.timestep = sc.run.mujoco_timestep
-    return arena, _scene_names(sc, (tractor_joint, uav_joint), pio, trailers, yaw_joints,
-                               beb, patches)
+    names = _scene_names(sc, (tractor_joint, uav_joint), pio, trailers, yaw_joints, beb, patches)
+    return arena, dataclasses.replace(names, kerb_geoms=kerbs)
 
 
 def to_xml(root: mjcf.RootElement) -> tuple[str, dict]:
