@@ -34,6 +34,7 @@ COLLISION_GROUP = 3
 # Contact priorities: the caster (frictionless, 2) over everything; the floor and
 # the patches (1) over wheels and bodies (0), so their friction decides contacts.
 GROUND_PRIORITY = 1
+HITCH_ROLL_RANGE = 0.35      # rad, a trailer's roll about its hitch, as its pitch's range
 
 
 @dataclass(frozen=True)
@@ -148,6 +149,19 @@ def _configure_trailer(t: mjcf.RootElement, length: float, rear: float, is_last:
         t.find("site", "hitch").remove()
     else:
         t.find("site", "poi").remove()
+
+
+def _add_hitch_roll(t: mjcf.RootElement) -> None:
+    """A roll hinge after the hitch's yaw and pitch (terrain only): a ball hitch's third axis.
+
+    On a plane the chain needs no roll between its elements; on rough ground or
+    a kerb a trailer without it would stand on one wheel.
+    """
+    body = t.find("body", "body")
+    pitch = t.find("joint", "hitch_pitch")
+    at = body.all_children().index(pitch) + 1
+    body.insert("joint", at, name="hitch_roll", type="hinge", axis=[1, 0, 0],
+                range=[-HITCH_ROLL_RANGE, HITCH_ROLL_RANGE], damping=0.01)
 
 
 def _add_payload(body, load, pos) -> None:
@@ -301,6 +315,8 @@ def _attach_trailers(pio: mjcf.RootElement, sc: Scenario):
         t.keyframe.remove()  # a per-robot key has the wrong size in the composed scene
         t.find("body", "body").pos = [0.0, 0.0, 0.0]  # its origin (the hitch) on the site
         parent.find("site", "hitch").attach(t)
+        if not sc.terrain.flat:
+            _add_hitch_roll(t)
         yaw_joints.append(t.find("joint", "hitch_yaw"))
         trailers.append(t)
         parent = t

@@ -203,3 +203,28 @@ def test_drive_step_reaches_63_percent_at_the_identified_time_constant(act, axis
     k = int(np.argmax(ys >= (1 - math.exp(-1)) * final))
     t63 = (k + 1) * m.opt.timestep
     assert t63 == pytest.approx(want, rel=0.02), (tau, t63, want)
+
+
+def test_terrain_scene_steps_without_warnings():
+    """A rough field with ruts, a bump, both kinds of kerb, a patch and loaded trailers."""
+    import tomllib
+
+    from marv_mujoco.backends.mujoco_backend import MujocoBackend
+
+    doc = tomllib.loads(scn.scenario_path("paper-circle").read_text())
+    doc.pop("obstacles", None)
+    doc["terrain"] = {"slope_deg": 6.0, "noise_amplitude": 0.02, "noise_wavelength": 0.8,
+                      "rut_depth": 0.02, "rut_direction_deg": 30.0, "bumps": [[0.0, 1.5, 0.4, 0.05]],
+                      "kerbs": [{"center": [0.0, -2.6], "size": [0.5, 1.0], "height": 0.03},
+                                {"center": [-2.6, 0.0], "size": [1.0, 0.6], "height": 0.04,
+                                 "shape": "ramp", "yaw_deg": 90.0}]}
+    doc["friction_patches"] = [{"center": [-1.5, -1.5], "size": [1.0, 1.0], "friction": 0.3}]
+    doc["trailers"] = [{"payload_mass": 3.0, "payload_com": [0.0, 0.1]},
+                       {"payload_mass": 8.0, "payload_com": [0.05, 0.12]}]
+    sc = scn.parse(doc, "terrain-scene")
+    be = MujocoBackend(sc, *scn.initial_conditions(sc))  # settled on the surface
+    m, d = be.model, be.data
+    assert m.nhfield == 2 and m.nmesh >= 1
+    warnings = quasi_random_steps(m, d, 10.0)
+    assert sum(warnings) == 0, warnings
+    assert np.all(np.isfinite(d.qpos))

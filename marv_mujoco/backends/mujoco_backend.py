@@ -23,8 +23,10 @@ from marv_mujoco.controllers import chain
 from marv_mujoco.controllers.state import Commands, MarvState, SystemState, UavState
 from marv_mujoco.disturbances import GustProcess
 from marv_mujoco.models import robots
+from marv_mujoco.terrain import Surface
 
-from .base import BackendDivergedError, Contact
+from . import mujoco_terrain
+from .base import BackendDivergedError, Contact, Pose3D
 
 SETTLE_TIME = 0.2     # s of physics with zero commands before t = 0, to seat the contacts
 # Physics steps per native call: a long control period returns to Python this often,
@@ -85,7 +87,31 @@ class MujocoBackend:
             if sc.wind.active else None
         self._steps = round(sc.controller.sample_time / m.opt.timestep)
         self._dt = m.opt.timestep
+        self._terrain_addresses(names)
         self._set_initial(tractor_pose, gamma, uav_pos, uav_yaw)
+
+    def _terrain_addresses(self, names: SceneNames) -> None:
+        """Ids the 3-D pose and the start on terrain read (None surface: the flat floor)."""
+        m = self.model
+        self._surface = None if self._scenario.terrain.flat else Surface(self._scenario.terrain)
+        self._bodies = np.array([m.body(b).id for b in (names.tractor_body,
+                                                        *names.trailer_bodies)])
+        self._hinges_q = tuple(tuple(int(m.joint(j.replace("hitch_yaw", f"hitch_{h}")).qposadr[0])
+                                     for h in ("yaw", "pitch", "roll"))
+                               for j in names.hitch_yaw_joints) if self._surface else ()
+        self._trailer_wheel_bodies = np.array([[m.jnt_bodyid[m.joint(j).id] for j in pair]
+                                               for pair in names.trailer_wheel_joints])
+        pio, trl = robots.pioneer(), robots.trailer()
+        self._radii = np.array([pio.wheel_radius] + [trl.wheel_radius] * len(names.trailer_bodies))
+        pairs = (names.drive_wheel_joints, *names.trailer_wheel_joints)
+        self._wheel_geoms = np.empty((len(pairs), 2), object)
+        for i, pair in enumerate(pairs):
+            for k, j in enumerate(pair):
+                body = m.jnt_bodyid[m.joint(j).id]
+                self._wheel_geoms[i, k] = np.nonzero((m.geom_bodyid == body)
+                                                     & (m.geom_group == COLLISION_GROUP))[0]
+        self._ground_geoms = np.array([m.geom(g).id for g in names.ground_geoms])
+        self._caster_x = float(m.body(names.tractor_body.rsplit("/", 1)[0] + "/caster").pos[0])
 
     def _collision_geoms(self, root_body: str) -> np.ndarray:
         """Ids of the collision geoms (group 3) of the kinematic tree rooted at a body."""
@@ -99,9 +125,12 @@ class MujocoBackend:
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         a = self._tractor_q
-        d.qpos[a:a + 3] = [tractor_pose[0], tractor_pose[1], robots.pioneer().wheel_radius]
-        d.qpos[a + 3:a + 7] = _quat_yaw(float(tractor_pose[2]))
-        d.qpos[self._hitch_q] = np.asarray(gamma, float)
+        if self._surface is None:
+            d.qpos[a:a + 3] = [tractor_pose[0], tractor_pose[1], robots.pioneer().wheel_radius]
+            d.qpos[a + 3:a + 7] = _quat_yaw(float(tractor_pose[2]))
+            d.qpos[self._hitch_q] = np.asarray(gamma, float)
+        else:
+            self._place_on_terrain(tractor_pose, gamma)
         b = self._uav_q
         d.qpos[b:b + 3] = uav_pos
         d.qpos[b + 3:b + 7] = _quat_yaw(float(uav_yaw))
@@ -112,6 +141,20 @@ class MujocoBackend:
         mujoco.mj_forward(m, d)
         self.initial_qpos = d.qpos.copy()
         self._warnings = d.warning.number.copy()
+
+    def _place_on_terrain(self, tractor_pose, gamma) -> None:
+        """Stand the chain on the surface (``mujoco_terrain``): no gap, no penetration."""
+        m, d = self.model, self.data
+        a = self._tractor_q
+        psi = chain.headings(float(tractor_pose[2]), np.asarray(gamma, float))
+        pos, quat = mujoco_terrain.place_tractor(
+            self._surface, float(tractor_pose[0]), float(tractor_pose[1]), float(psi[0]),
+            0.5 * robots.pioneer().track, self._caster_x, float(self._radii[0]))
+        d.qpos[a:a + 3], d.qpos[a + 3:a + 7] = pos, quat
+        d.qpos[self._hitch_q] = np.asarray(gamma, float)
+        mujoco_terrain.place_trailers(m, d, self._surface, psi, self._hinges_q,
+                                      self._bodies[1:], self._trailer_wheel_bodies,
+                                      float(self._radii[1]))
 
     def _check(self, when: str) -> None:
         d = self.data
@@ -150,9 +193,17 @@ class MujocoBackend:
         d = self.data
         # The tractor's heading from its frame, the rest from the hitch joints, so
         # that psi stays continuous along the chain.
-        psi = chain.headings(_yaw_from_xmat(d.site_xmat[self._axle_sites[0]]),
-                             d.qpos[self._hitch_q])
-        p0 = d.site_xpos[self._axle_sites[0]]
+        psi0 = _yaw_from_xmat(d.site_xmat[self._axle_sites[0]])
+        if self._surface is None:
+            psi = chain.headings(psi0, d.qpos[self._hitch_q])
+            p0 = d.site_xpos[self._axle_sites[0]]
+        else:
+            # On a tilted body the hinges' angles are not ground-plane angles: each
+            # element's heading is its x axis projected on the ground plane, and its
+            # position the axle's ground point.
+            psi = mujoco_terrain.ground_headings(d, self._bodies, psi0)
+            p0 = mujoco_terrain.ground_points(d, self._axle_sites[:1], self._bodies[:1],
+                                              self._radii[:1])[0]
         sd = d.sensordata
         marv = MarvState(float(p0[0]), float(p0[1]), psi, float(sd[self._vel_adr[0]]),
                          float(sd[self._gyro_adr[0] + 2]), sd[self._gyro_adr + 2].copy())
@@ -161,6 +212,15 @@ class MujocoBackend:
         yaw = math.atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] ** 2 + q[3] ** 2))
         uav = UavState(d.qpos[b:b + 3].copy(), d.qvel[v:v + 3].copy(), yaw, float(d.qvel[v + 5]))
         return SystemState(float(d.time), marv, uav)
+
+    def pose3d(self) -> Pose3D:
+        """Axle ground-point heights, roll and pitch of each body, and wheel contacts now."""
+        d = self.data
+        z = mujoco_terrain.ground_points(d, self._axle_sites, self._bodies, self._radii)[:, 2]
+        angles = np.array([mujoco_terrain.euler_zyx(d.xmat[b]) for b in self._bodies])
+        contact = mujoco_terrain.wheel_contacts(self.model, d, self._wheel_geoms,
+                                                self._ground_geoms)
+        return Pose3D(z, angles[:, 2].copy(), angles[:, 1].copy(), contact)
 
     def __getstate__(self) -> dict:
         """Everything but the MJCF tree, which does not unpickle (dm_control's recursion).

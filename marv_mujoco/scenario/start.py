@@ -10,6 +10,7 @@ from marv_mujoco.controllers import chain, formation, maneuver
 from marv_mujoco.controllers.params import (
     ControllerParams,
 )
+from marv_mujoco.terrain import Surface
 
 from .tables import (
     InitialSpec,
@@ -17,8 +18,13 @@ from .tables import (
 )
 
 
-def _initial_chain(path, init: InitialSpec, ctrl: ControllerParams):
-    """Tractor pose, gammas and UAV start for the scenario's initial conditions."""
+def _initial_chain(path, init: InitialSpec, ctrl: ControllerParams, surface=None):
+    """Tractor pose, gammas and UAV start for the scenario's initial conditions.
+
+    With a ``terrain.Surface``, the UAV's formation height is above the ground
+    under the formation's reference element (the PoI reversing), as the
+    formation's z is relative to the terrain.
+    """
     geom = ctrl.geometry
     pt = path.at(init.path_s)
     nx, ny = -math.sin(pt.phi), math.cos(pt.phi)
@@ -37,11 +43,18 @@ def _initial_chain(path, init: InitialSpec, ctrl: ControllerParams):
         yaw = heading
     q = formation.desired_formation(ref[0], ref[1], pt.phi, travel, ctrl.shape)
     uav_pos = formation.inverse_transform(q)[3:]  # the UAV on its formation point
+    if surface is not None:
+        uav_pos[2] += float(surface.height(ref[0], ref[1]))
     return np.array([p[0], p[1], psi[0]]), gamma, uav_pos, yaw
 
 
 def initial_conditions(sc: Scenario):
-    """(tractor_pose (3,), gamma (N,), uav_pos (3,), uav_yaw) of a scenario."""
-    return _initial_chain(sc.path_geometry, sc.initial, sc.controller)
+    """(tractor_pose (3,), gamma (N,), uav_pos (3,), uav_yaw) of a scenario.
+
+    On terrain the UAV's z is its formation height plus the ground's height
+    under the formation's reference element (the PoI when reversing).
+    """
+    surface = None if sc.terrain.flat else Surface(sc.terrain)
+    return _initial_chain(sc.path_geometry, sc.initial, sc.controller, surface)
 
 
