@@ -130,3 +130,42 @@ def test_wheel_contact_reads_mujocos_contacts():
     mujoco.mj_forward(m, d)
     contact = be.pose3d().wheel_contact
     assert not contact[0].any()
+
+
+def test_export_model_of_a_terrain_scene_carries_the_heightfield(tmp_path):
+    """marv-sim export-model: one self-contained file that MuJoCo loads, the hfield inside."""
+    import subprocess
+    import sys
+
+    import tomli_w
+
+    np.save(tmp_path / "field.npy", np.add.outer(np.linspace(0, 1, 40), np.sin(np.arange(50.0))))
+    doc = tomllib.loads(scn.scenario_path("paper-circle").read_text())
+    doc.pop("obstacles", None)
+    doc["terrain"] = {"file": "field.npy", "file_height_range": [0.0, 0.06], "slope_deg": 4.0,
+                      "kerbs": [{"center": [-2.8, 0.0], "size": [0.6, 0.6], "height": 0.03,
+                                 "shape": "ramp"}]}
+    doc["friction_patches"] = [{"center": [1.0, 1.0], "size": [1.0, 1.0], "friction": 0.3}]
+    src = tmp_path / "field.toml"
+    src.write_text(tomli_w.dumps(doc))
+    out = tmp_path / "export" / "scene.xml"
+    out.parent.mkdir()
+    r = subprocess.run([sys.executable, "-m", "marv_mujoco.cli", "export-model", str(src), "-o",
+                        str(out)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.parent.iterdir()) == ["scene.xml"]  # nothing beside it
+    m = mujoco.MjModel.from_xml_path(str(out))
+    sc = scn.load(str(src))
+    grid = Surface(sc.terrain).grid
+    hf = m.geom("floor").dataid[0]
+    n = grid.data.size
+    start = m.hfield_adr[hf]
+    assert (m.hfield_nrow[hf], m.hfield_ncol[hf]) == grid.data.shape
+    assert np.array_equal(m.hfield_data[start:start + n], grid.data.ravel())
+    assert np.allclose(m.hfield_size[hf], [*grid.half_size, grid.span, m.hfield_size[hf][3]])
+    # Its keyframe is the settled start on the terrain.
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("initial").id)
+    mujoco.mj_forward(m, d)
+    be = MujocoBackend(sc, *scn.initial_conditions(sc))
+    assert np.allclose(d.qpos, be.data.qpos, atol=1e-12)
