@@ -56,6 +56,11 @@ def test_default_grid_covers_the_path_and_the_chains_reach(tmp_path):
     assert np.all(pts.min(0) - reach - 1.0 >= lo) and np.all(pts.max(0) + reach + 1.0 <= hi)
     given = load(tmp_path, terrain={"slope_deg": 5.0, "size": [12.0, 11.0]}).terrain
     assert given.size == (12.0, 11.0) and given.center == t.center
+    # An endless line: as far as the run can drive, both ways from the start.
+    line = load(tmp_path, terrain={"slope_deg": 5.0},
+                path={"kind": "line", "start": [0.0, 0.0], "heading": 0.0},
+                run={"backend": "kinematic", "duration": 400.0}).terrain
+    assert line.size[0] >= 2 * 0.15 * 400.0 and line.center[0] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_height_map_file_is_relative_to_the_scenario(tmp_path):

@@ -102,7 +102,7 @@ def _with_terrain(source: str, data: dict, sc: Scenario) -> Scenario:
     if "terrain" in data:
         terrain, given = terrain_table.build_terrain(source, data["terrain"])
         terrain = terrain_table.with_default_grid(terrain, given, sc.path_geometry,
-                                                  sc.controller, sc.initial)
+                                                  sc.controller, sc.initial, sc.run.duration)
         terrain_table.check_grid(source, terrain)
     trailers = terrain_table.build_trailers(source, data.get("trailers", []),
                                             sc.controller.geometry.n_trailers)

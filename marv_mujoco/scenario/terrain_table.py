@@ -170,11 +170,12 @@ def _check_file(src: str, path: str) -> None:
         raise _err(src, "terrain.file", path, "holds non-finite heights (nan or inf)")
 
 
-def with_default_grid(spec: TerrainSpec, given: set[str], path, ctrl, init) -> TerrainSpec:
+def with_default_grid(spec: TerrainSpec, given: set[str], path, ctrl, init,
+                      duration: float) -> TerrainSpec:
     """The grid's centre and size, where not given: the path's box, the chain's reach, a margin.
 
     The box covers the path (an endless line: the distance the run can drive,
-    |V_e| duration, from the start, both ways), widened on every side by the
+    |V_e| duration, from the start, both ways, and 20 m at least), widened on every side by the
     chain's reach (the tractor's front to the PoI) plus GRID_MARGIN, so the
     chain never leaves the grid while it follows the path.
 
@@ -184,10 +185,12 @@ def with_default_grid(spec: TerrainSpec, given: set[str], path, ctrl, init) -> T
         path: the built path.
         ctrl: the ControllerParams (the chain's lengths).
         init: the InitialSpec (its start and lateral offset).
+        duration: s, the run's length (how far along an endless line it drives).
     """
     if not spec.has_grid or {"center", "size"} <= given:
         return spec
-    pts = paths.path_polyline(path, samples=721, span=2 * abs(init.path_s) + 40.0)
+    drive = max(abs(ctrl.path_speed) * duration, 20.0)
+    pts = paths.path_polyline(path, samples=721, span=2 * (abs(init.path_s) + drive))
     geom = ctrl.geometry
     reach = (sum(geom.hitch_offsets) + sum(geom.trailer_lengths) + geom.poi_offset
              + robots.pioneer().footprint.front + abs(init.lateral_offset) + GRID_MARGIN)
