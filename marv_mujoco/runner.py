@@ -215,8 +215,9 @@ class Plant:
         """
         m = state.marv
         px, py = chain.poi_of(m.x0, m.y0, np.asarray(m.psi, float), self.geometry)
-        z0, poi_z = (float(z) for z in self.surface.height([m.x0, px], [m.y0, py]))
-        return replace(state, marv=replace(m, z0=z0, poi_z=poi_z))
+        marv = replace(m, z0=self.surface.height_at(m.x0, m.y0),
+                       poi_z=self.surface.height_at(px, py))
+        return replace(state, marv=marv)
 
     def step(self, commands: Commands, record=None, advance: bool = True) -> Actuation:
         """One control period: transmit `commands`, record, advance T_s, sense.

@@ -264,6 +264,14 @@ class Surface:
         """Height of what a wheel stands on at (x, y), m: the ground or a kerb's top."""
         return np.maximum(self.ground_height(x, y), self.kerb_top(x, y))
 
+    @property
+    def heights(self) -> np.ndarray:
+        """The grid's sample heights, m: (nrow, ncol) float64, as the interpolation reads them.
+
+        C-contiguous, read only; only with a grid.
+        """
+        return self._z
+
     def gradient_at(self, x: float, y: float) -> tuple[float, float]:
         """``gradient`` at one point, as plain floats: the same values, cheaper.
 
@@ -282,3 +290,34 @@ class Surface:
             return (b - item(i, j)) / g.dx, (item(i + 1, j + 1) - b) / g.dy
         c = item(i + 1, j)
         return (item(i + 1, j + 1) - c) / g.dx, (c - item(i, j)) / g.dy
+
+    def height_at(self, x: float, y: float) -> float:
+        """``height`` at one point, as a plain float: the same value, cheaper.
+
+        The kinematic backend's pose reads it at every wheel, every instant.
+        """
+        x, y = float(x), float(y)
+        z = 0.0
+        g = self.grid
+        if g is not None:
+            nrow, ncol = g.data.shape
+            fx = min(max((x - g.x0) / g.dx, 0.0), ncol - 1.0)
+            fy = min(max((y - g.y0) / g.dy, 0.0), nrow - 1.0)
+            j, i = min(int(fx), ncol - 2), min(int(fy), nrow - 2)
+            u, v = fx - j, fy - i
+            item = self._z.item
+            a, e = item(i, j), item(i + 1, j + 1)
+            if u >= v:
+                b = item(i, j + 1)
+                z = a + u * (b - a) + v * (e - b)
+            else:
+                c = item(i + 1, j)
+                z = a + v * (c - a) + u * (e - c)
+        for k in self.spec.kerbs:
+            cx, cy = k.center
+            lx = (x - cx) * math.cos(k.yaw) + (y - cy) * math.sin(k.yaw)
+            ly = -(x - cx) * math.sin(k.yaw) + (y - cy) * math.cos(k.yaw)
+            if abs(lx) <= 0.5 * k.size[0] and abs(ly) <= 0.5 * k.size[1]:
+                rise = k.height if k.shape == "box" else k.height * (lx / k.size[0] + 0.5)
+                z = max(z, self.kerb_base(k) + rise)
+        return z

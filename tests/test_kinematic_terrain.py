@@ -12,7 +12,7 @@ from marv_mujoco.controllers import chain
 from marv_mujoco.controllers.params import BebopModel, MarvGeometry, PioneerModel
 from marv_mujoco.controllers.state import Commands
 from marv_mujoco.models import robots
-from marv_mujoco.terrain import Surface, TerrainSpec
+from marv_mujoco.terrain import Kerb, Surface, TerrainSpec
 
 THETA = math.radians(10.0)
 # 256 cells of 1/16 m: the float32 samples of a plane are exact (j / 256), so the
@@ -152,3 +152,17 @@ def test_the_scalar_gradient_is_the_surfaces():
     got = np.array([s.gradient_at(x, y) for x, y in pts])
     np.testing.assert_array_equal(got, np.column_stack([gx, gy]))
     assert Surface(TerrainSpec()).gradient_at(0.3, 0.4) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("with_grid", [True, False], ids=["grid-and-kerbs", "kerbs-only"])
+def test_the_scalar_height_is_the_surfaces(with_grid):
+    kerbs = (Kerb((0.5, 0.5), (1.0, 0.6), 0.4, 0.08, "ramp"), Kerb((-1.0, 0.0), (0.5, 0.5)))
+    spec = TerrainSpec(slope=0.2, noise_amplitude=0.03, bumps=((1.0, 1.0, 0.5, 0.1),),
+                       kerbs=kerbs, size=(6.0, 5.0), center=(0.5, 0.2)) if with_grid \
+        else TerrainSpec(kerbs=kerbs)
+    s = Surface(spec)
+    pts = np.random.default_rng(1).uniform(-4.0, 4.0, (1500, 2))
+    pts[:800] *= 0.4    # many on the kerbs
+    got = np.array([s.height_at(x, y) for x, y in pts])
+    np.testing.assert_array_equal(got, s.height(pts[:, 0], pts[:, 1]))
+    assert (got > 0.0).sum() > 50

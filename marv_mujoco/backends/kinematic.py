@@ -130,11 +130,13 @@ class KinematicBackend:
                *[float(v) for v in commands.uav])
         steps = max(1, round(duration / self.dt))
         k, h = self._coefficients(cmd), duration / steps
+        small = self._n < rk4_kernel.MAX_ELEMENTS
         if self.surface is not None:
-            kernel = None
+            c_rk4 = rk4_kernel.load_terrain(kinematic_terrain.rk4) if small else None
+            kernel = None if c_rk4 is None else partial(c_rk4, surface=self.surface)
             rk4 = partial(kinematic_terrain.rk4, surface=self.surface)
         else:
-            kernel = rk4_kernel.load(_rk4) if self._n < rk4_kernel.MAX_ELEMENTS else None
+            kernel = rk4_kernel.load(_rk4) if small else None
             rk4 = _rk4
         x = kernel(self.x, self._n, k, steps, h) if kernel is not None else None
         if x is None or not all(map(math.isfinite, x)):  # Python says how it blew up

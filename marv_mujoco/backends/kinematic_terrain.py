@@ -162,14 +162,13 @@ def pose3d(x0: float, y0: float, psi, geom: MarvGeometry, stance: Stance, surfac
     psi = [float(p) for p in psi]
     axles = chain.axle_list(x0, y0, psi, geom)
     n = len(psi)
-    # Every point the pose stands on, heights in one call: axle, left and right
-    # wheels, and the tractor's caster.
-    c, s = np.cos(psi), np.sin(psi)
-    half = 0.5 * np.array([stance.tractor_track] + [stance.trailer_track] * (n - 1))
-    ax, ay = np.array(axles).T
-    px = np.concatenate([ax, ax - half * s, ax + half * s, [ax[0] + stance.caster * c[0]]])
-    py = np.concatenate([ay, ay + half * c, ay - half * c, [ay[0] + stance.caster * s[0]]])
-    za, zl, zr, (zc,) = np.split(np.asarray(surface.height(px, py), float), [n, 2 * n, 3 * n])
+    c, s = [math.cos(p) for p in psi], [math.sin(p) for p in psi]
+    half = [0.5 * stance.tractor_track] + [0.5 * stance.trailer_track] * (n - 1)
+    at = surface.height_at
+    za = [at(x, y) for x, y in axles]
+    zl = [at(x - r * si, y + r * co) for (x, y), r, co, si in zip(axles, half, c, s, strict=True)]
+    zr = [at(x + r * si, y - r * co) for (x, y), r, co, si in zip(axles, half, c, s, strict=True)]
+    zc = at(axles[0][0] + stance.caster * c[0], axles[0][1] + stance.caster * s[0])
     roll, pitch = np.zeros(n), np.zeros(n)
     parent_slope = 0.0  # the parent's forward rise per metre of plan
     for i in range(n):
@@ -183,4 +182,4 @@ def pose3d(x0: float, y0: float, psi, geom: MarvGeometry, stance: Stance, surfac
         across = (-2.0 * half[i] * s[i], 2.0 * half[i] * c[i], zl[i] - zr[i])
         roll[i], pitch[i] = _attitude(forward, across)
         parent_slope = -math.tan(pitch[i])
-    return Pose3D(za, roll, pitch, np.ones((n, 2), bool))
+    return Pose3D(np.array(za), roll, pitch, np.ones((n, 2), bool))
