@@ -227,15 +227,27 @@ def _fit_top(pts: np.ndarray, edge: np.ndarray, nadir: np.ndarray, fp: float):
     return centre, r + 0.5 * fp, rms  # rim pixels' centres lie half a pixel inside the edge
 
 
-def _top_plane(intr: Intrinsics, pose: CameraPose, cc, rr, h: float, ground):
-    """A blob's top plane on a terrain: (height, m; one pixel's footprint there, m).
+def _min_pixels(spec: PerceptionSpec, fp: float) -> int:
+    """The fewest pixels of a top disc of ``min_radius`` at a footprint of fp m."""
+    return max(6, int(0.25 * math.pi * (spec.min_radius / fp) ** 2))
 
-    The obstacle's top is level, `h` above the ground under it: the plane's height
-    is where the ray through the blob's mean pixel (the mean of its rays, which
-    are affine in the pixel) meets ground + h (``camera.to_surface``).
+
+def _top_plane(intr: Intrinsics, pose: CameraPose, cc, rr, spec: PerceptionSpec, ground,
+               flat: tuple[float, float, int]) -> tuple[float, float, int]:
+    """A blob's top plane: (height, m; one pixel's footprint there, m; fewest pixels).
+
+    On the flat floor (`ground` None) it is `flat`, the plane z = obstacle_height's.
+    On a terrain the obstacle's top is level, obstacle_height above the ground
+    under it: the plane's height is where the ray through the blob's mean pixel
+    (the mean of its rays, which are affine in the pixel) meets that surface
+    (``camera.to_surface``).
     """
-    z = float(to_surface(intr, pose, [cc.mean() + 0.5], [rr.mean() + 0.5], ground, h)[0, 2])
-    return z, footprint(intr, pose, z)
+    if ground is None:
+        return flat
+    z = float(to_surface(intr, pose, [cc.mean() + 0.5], [rr.mean() + 0.5], ground,
+                         spec.obstacle_height)[0, 2])
+    fp = footprint(intr, pose, z)
+    return z, fp, _min_pixels(spec, fp)
 
 
 def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: PerceptionSpec,
@@ -276,7 +288,7 @@ def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: Perception
         near_self = ndimage.binary_dilation(mask, _EIGHT)
     labels, _ = ndimage.label(colour, _EIGHT)
     nadir = np.asarray(pose.position[:2], float)  # where the camera looks straight down
-    min_px = max(6, int(0.25 * math.pi * (spec.min_radius / fp) ** 2))
+    flat = (h, fp, _min_pixels(spec, fp))
     dets: list[Detection] = []
     rejs: list[Rejection] = []
     b = spec.border
@@ -284,10 +296,7 @@ def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: Perception
         blob = labels[sl] == lab
         rr, cc = np.nonzero(blob)
         rr, cc = rr + sl[0].start, cc + sl[1].start
-        top, fp_top, min_top = h, fp, min_px
-        if ground is not None:
-            top, fp_top = _top_plane(intr, pose, cc, rr, h, ground)
-            min_top = max(6, int(0.25 * math.pi * (spec.min_radius / fp_top) ** 2))
+        top, fp_top, min_top = _top_plane(intr, pose, cc, rr, spec, ground, flat)
         pts = to_plane(intr, pose, cc + 0.5, rr + 0.5, top)
         centroid = pts.mean(axis=0)
         size = len(rr)
@@ -319,6 +328,5 @@ def detect(rgb: np.ndarray, intr: Intrinsics, pose: CameraPose, spec: Perception
         if rms > spec.roundness * r:
             reject(Reason.SHAPE)
             continue
-        dets.append(Detection(float(centre[0]), float(centre[1]), float(r), float(fp_top),
-                              len(rr)))
+        dets.append(Detection(*map(float, (*centre, r, fp_top)), len(rr)))
     return FrameResult(tuple(dets), tuple(rejs))
