@@ -260,10 +260,26 @@ def footprint_distances(axles: np.ndarray, psi: np.ndarray, footprints,
     fp = np.asarray(footprints, float).reshape(-1, 3)
     d = np.asarray(point, float) - axles
     c, s = np.cos(psi), np.sin(psi)
-    along, across = c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]
-    centre, half_len = 0.5 * (fp[:, 0] + fp[:, 1]), 0.5 * (fp[:, 1] - fp[:, 0])
+    return rect_distances(c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1], fp)
+
+
+def rect_distances(along: np.ndarray, across: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """Distance from points to rectangles given in each rectangle's own frame (0 inside), m.
+
+    The one home of the rectangle gap: ``footprint_distances`` and the batched
+    kinematic backend's contact check both call it.
+
+    Args:
+        along: (..., K) each point's coordinate along its rectangle's x axis, m.
+        across: (..., K) the coordinate across it (y), m.
+        rects: (K, 3) (rear, front, half_width) rectangles, m.
+
+    Returns:
+        (..., K) distances, m.
+    """
+    centre, half_len = 0.5 * (rects[:, 0] + rects[:, 1]), 0.5 * (rects[:, 1] - rects[:, 0])
     gx = np.maximum(np.abs(along - centre) - half_len, 0.0)
-    gy = np.maximum(np.abs(across) - fp[:, 2], 0.0)
+    gy = np.maximum(np.abs(across) - rects[:, 2], 0.0)
     return np.hypot(gx, gy)
 
 
@@ -336,24 +352,28 @@ def forward_transmission(u0: float, w0: float, gamma,
     return u, w
 
 
-def heading_rates(u0: float, w0: float, psi, links) -> list[float]:
+def heading_rates(u0: float, w0: float, psi, links, *, cos=math.cos,
+                  sin=math.sin) -> list[float]:
     """Yaw rates of every element from the tractor's and the headings (corrected eq. (5)).
 
     ``forward_transmission``'s w, operation for operation, on the headings
     instead of the hitch angles (gamma_i = psi_{i-1} - psi_i, unwrapped): the
-    kinematic backend's RK4 evaluates it four times a step, on plain floats.
+    kinematic backend's RK4 evaluates it four times a step, on plain floats;
+    the batched backend on (B,) arrays, with numpy's cos and sin.
 
     Args:
-        u0: tractor forward speed, m/s.
-        w0: tractor yaw rate, rad/s.
-        psi: (N+1,) headings, rad, tractor first (a sequence of floats).
+        u0: tractor forward speed, m/s (a float, or a (B,) array).
+        w0: tractor yaw rate, rad/s (likewise).
+        psi: (N+1,) headings, rad, tractor first (a sequence of floats, or of
+            (B,) arrays).
         links: N (L_{i-1,0}, L_i) pairs, m (``MarvGeometry`` hitch_offsets and
             trailer_lengths, zipped).
+        cos: the cosine to use (``np.cos`` for arrays).
+        sin: the sine to use.
 
     Returns:
         w (N+1,), rad/s, tractor first.
     """
-    cos, sin = math.cos, math.sin
     out = [w0]
     up, wp = u0, w0
     it = iter(psi)

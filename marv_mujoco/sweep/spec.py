@@ -10,6 +10,7 @@ A sweep file (TOML)::
     seed = 0                    # seed of the random samples and of the first repetition
     samples = 8                 # random draws of [random] (needs [random])
     keep_outputs = false        # write each run's folder under OUT/runs/
+    compare_backends = false    # run each job on both backends, one row per pair
 
     [set]                       # fixed overrides of every run
     "run.duration" = 40.0
@@ -25,7 +26,8 @@ A sweep file (TOML)::
 Keys are dotted paths into the scenario file: ``table.key``,
 ``obstacles[i].key``, ``friction_patches[i].key``, and the derived
 ``marv.n_trailers`` (resizes the chain, repeating the last trailer's
-geometry). With both [grid] and [random], every grid point is run with every
+geometry) and ``marv.payload_mass`` (every trailer's ``[[trailers]]``
+payload_mass, kg). With both [grid] and [random], every grid point is run with every
 sample.
 """
 
@@ -42,6 +44,8 @@ from typing import Any
 from marv_mujoco import scenario as scn
 
 N_TRAILERS_KEY = "marv.n_trailers"
+PAYLOAD_KEY = "marv.payload_mass"  # every trailer's [[trailers]] payload_mass, kg
+DERIVED_KEYS = (N_TRAILERS_KEY, PAYLOAD_KEY)
 BASE_KEY = "sweep.base"  # the grid key of a list of base scenarios
 MAX_JOBS = 100_000  # runs of one sweep: every job is built before the first runs
 MAX_TRAILERS = 8
@@ -97,6 +101,8 @@ class SweepSpec:
         repetitions: runs per point.
         seed: seed of the draws; repetition r runs with run.seed = seed + r.
         keep_outputs: write each run's own folder.
+        compare_backends: run each job on both backends (``paired``); then
+            ``run.backend`` may not be swept.
         source: the sweep file's path, for messages.
         base_docs: every base by its name in the file (one entry unless
             ``base`` is a list, which is then the grid key ``sweep.base``).
@@ -114,6 +120,7 @@ class SweepSpec:
     keep_outputs: bool
     source: str
     base_docs: MappingProxyType = field(default_factory=lambda: MappingProxyType({}))
+    compare_backends: bool = False
 
     @property
     def swept_keys(self) -> tuple[str, ...]:
@@ -129,6 +136,8 @@ def key_type(src: str, where: str, key: str, base_doc: dict) -> str:
     """Validate a dotted key against the scenario schema; return its type string."""
     if key == N_TRAILERS_KEY:
         return "int"
+    if key == PAYLOAD_KEY:
+        return "float"
     key = canonical(key)
     m = ARRAY_KEY.match(key)
     if m:
@@ -158,12 +167,14 @@ def check_value(src: str, where: str, key: str, value: Any, type_str: str) -> An
     except scn.ScenarioError as exc:
         raise SweepError(str(exc)) from None
     m = PLAIN_KEY.match(canonical(key))
-    choices = scn.key_choices(m.group(1), m.group(2)) if m else None
+    choices = scn.key_choices(m.group(1), m.group(2)) if m and key not in DERIVED_KEYS else None
     # A list key (run.stop_on) takes any of its choices, each at most once.
     if choices and not (set(v) <= set(choices) if isinstance(v, tuple) else v in choices):
         raise _err(src, f"{where}.{key}", value, "allowed: " + ", ".join(choices))
     if key == N_TRAILERS_KEY and not 1 <= v <= MAX_TRAILERS:
         raise _err(src, f"{where}.{key}", value, f"must be an integer in 1..{MAX_TRAILERS}")
+    if key == PAYLOAD_KEY and not 0.0 <= v <= scn.MAX_MAGNITUDE:
+        raise _err(src, f"{where}.{key}", value, "must be a mass in kg, >= 0")
     return v
 
 
@@ -220,7 +231,7 @@ def _head(doc: dict, source: str) -> dict:
         if k not in allowed_tables:
             raise _err(source, k, v, "unknown table; allowed: " + ", ".join(allowed_tables))
     head = _table(source, doc, "sweep")
-    known = {"name", "base", "repetitions", "seed", "samples", "keep_outputs"}
+    known = {"name", "base", "repetitions", "seed", "samples", "keep_outputs", "compare_backends"}
     for k, v in head.items():
         if k not in known:
             raise _err(source, f"sweep.{k}", v, "unknown key; allowed: " + ", ".join(sorted(known)))
@@ -318,9 +329,10 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
     reps = _int(source, "sweep.repetitions", head.get("repetitions", 1), 1)
     seed = _int(source, "sweep.seed", head.get("seed", 0), 0)
     samples = _int(source, "sweep.samples", head.get("samples", 0), 0)
-    keep = head.get("keep_outputs", False)
-    if not isinstance(keep, bool):
-        raise _err(source, "sweep.keep_outputs", keep, "expected true or false")
+    keep, paired = (head.get(k, False) for k in ("keep_outputs", "compare_backends"))
+    for k, v in (("keep_outputs", keep), ("compare_backends", paired)):
+        if not isinstance(v, bool):
+            raise _err(source, f"sweep.{k}", v, "expected true or false")
     name = head.get("name", Path(source).stem)
     if not isinstance(name, str) or not re.fullmatch(r"[\w.-]+", name):
         raise _err(source, "sweep.name", name, "expected letters, digits, '.', '_' or '-'")
@@ -334,7 +346,11 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
         raise _err(source, "sweep.samples", samples, "needs a [random] table to draw from")
     spec = SweepSpec(name, base, base_doc, tuple(fixed), tuple(grid), tuple(rand), samples,
                      reps, seed, keep, source,
-                     MappingProxyType({k: d for k, (_b, d) in bases.items()}))
+                     MappingProxyType({k: d for k, (_b, d) in bases.items()}), paired)
+    swept_backend = [k for k in spec.swept_keys if canonical(k) == BACKEND_KEY]
+    if paired and swept_backend:
+        raise _err(source, swept_backend[0], dict(spec.grid).get(swept_backend[0], "[random]"),
+                   "compare_backends runs both backends: do not sweep the backend")
     _check_size(spec, "sweep")
     return spec
 

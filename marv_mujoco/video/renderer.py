@@ -17,7 +17,7 @@ import numpy as np
 
 from marv_mujoco.controllers.params import Obstacle
 from marv_mujoco.perception.clip import CameraPlanes, clip_planes
-from marv_mujoco.perception.render import geom_ids
+from marv_mujoco.perception.render import OffscreenGL, coarse_meshes, geom_ids, offscreen_context
 
 from .options import QUALITIES
 
@@ -93,7 +93,7 @@ def _add_trail(scn, pts: np.ndarray, rgba, width_px: float) -> None:
                              np.asarray(b, float))
 
 
-class FrameRenderer:
+class FrameRenderer(OffscreenGL):
     """Renders frames of one model at a fixed resolution.
 
     Args:
@@ -117,15 +117,10 @@ class FrameRenderer:
         m.vis.global_.offheight = max(height, 1)
         m.vis.quality.offsamples = 4 if quality == "high" else 0
         if quality == "fast":
-            # On llvmpipe the vertex work dominates: 12 x 6 facets instead of
-            # 28 x 16 doubles the frame rate (measured: 20 -> 46 fps with the inset).
-            m.vis.quality.numslices, m.vis.quality.numstacks = 12, 6
-            m.vis.quality.numquads = 1
+            coarse_meshes(m)
         self.data = mujoco.MjData(m)
-        self.ctx = mujoco.GLContext(width, height)
-        self.ctx.make_current()
-        self.con = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
+        self.ctx, self.con = offscreen_context(m, width, height,
+                                               mujoco.mjtFontScale.mjFONTSCALE_150)
         self.scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 600)
         self.inset_scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 50)
         for s in (self.scn, self.inset_scn):
@@ -149,11 +144,6 @@ class FrameRenderer:
             self.inset_planes = CameraPlanes(m, self.inset_cam.fixedcamid, width / height,
                                              self.inset_opt.geomgroup)
         self.rgb = np.empty((height, width, 3), np.uint8)
-
-    def close(self) -> None:
-        """Free the GL resources."""
-        self.con.free()
-        self.ctx.free()
 
     def _set_camera(self, view: View) -> None:
         c = self.cam
