@@ -275,16 +275,11 @@ def test_the_batch_judge_diverges_a_non_finite_command_as_the_judge_does():
     assert code.tolist() == [DIVERGED, -1] and status.tolist() == [DIVERGED, -1]
 
 
-def test_the_batch_refuses_a_terrain_and_the_single_env_drives_on_it(monkeypatch):
+def test_the_batch_refuses_a_terrain_and_the_single_env_drives_on_it():
     import dataclasses
 
-    from marv_mujoco.envs import formation_env
     from marv_mujoco.terrain import TerrainSpec
 
-    # The scenario's document does not carry [terrain] yet: keep it across with_run.
-    real = formation_env.with_run
-    monkeypatch.setattr(formation_env, "with_run", lambda sc, origin, **kw: dataclasses.replace(
-        real(sc, origin, **kw), terrain=sc.terrain))
     sloped = dataclasses.replace(load("paper-circle"),
                                  terrain=TerrainSpec(slope=math.radians(5.0), size=(12.0, 12.0),
                                                      center=(2.0, 0.0)))
