@@ -82,3 +82,17 @@ def test_the_formation_error_ignores_a_ground_height_the_uav_holds():
     _, _, q, raised = formation.errors(point, -0.1, 1.0, 2.0, lifted, shape, z_f=0.7)
     np.testing.assert_allclose(raised, flat, rtol=0, atol=1e-12)
     assert q[2] == 0.7
+
+
+@pytest.mark.parametrize("from_axle, ground", [(False, 0.7), (True, 0.3)],
+                         ids=["reversing-poi", "forward-axle"])
+def test_the_formation_point_s_ground_is_the_law_s_z_f(flat, from_axle, ground):
+    from marv_mujoco.controllers import ControllerConfig
+    from marv_mujoco.controllers.common import ControllerMemory, start_step
+    from marv_mujoco.controllers.state import MarvState, SystemState, UavState
+
+    cfg = ControllerConfig(flat.controller, flat.path_geometry)
+    marv = MarvState(2.0, 1.69, np.array([1.57, 1.57, 1.57]), 0.0, 0.0, np.zeros(3),
+                     z0=0.3, poi_z=0.7)
+    state = SystemState(0.0, marv, UavState(np.array([2.0, 0.0, 2.0]), np.zeros(3), 0.0, 0.0))
+    assert start_step(state, ControllerMemory(), cfg, from_axle=from_axle).ground == ground
