@@ -20,6 +20,7 @@ class RunStatus(Enum):
     JACKKNIFE = "jackknife"
     DIVERGED = "diverged"
     COLLISION = "collision"
+    TIPPED = "tipped"
     STALLED = "stalled"
     MISSED_GOAL = "missed_goal"
     INVALID = "invalid"
@@ -40,7 +41,7 @@ class RunStatus(Enum):
     def failed(self) -> bool:
         """The run failed: every status but completed and interrupted.
 
-        Jackknife, divergence, collision, stall and a missed goal are failures of
+        Jackknife, divergence, collision, tipping, stall and a missed goal are failures of
         the vehicles; invalid and error are runs that could not be judged.
         """
         return self not in (RunStatus.COMPLETED, RunStatus.INTERRUPTED)
@@ -57,8 +58,12 @@ MEANINGS = MappingProxyType({
     RunStatus.JACKKNIFE: "a hitch angle passed run.jackknife_limit; the run stopped there",
     RunStatus.DIVERGED: "the PoI left the path by more than run.divergence_path_error, a "
                         "command or the state stopped being finite, or MuJoCo warned",
-    RunStatus.COLLISION: "a vehicle touched an obstacle (the reason names the first contact, "
+    RunStatus.COLLISION: "a vehicle touched an obstacle, or the UAV's hull came closer to the "
+                         "ground than run.uav_clearance (the reason names the first contact, "
                          "its time and bodies); the run stops there if run.stop_on has it",
+    RunStatus.TIPPED: "a body's roll or pitch passed run.tip_angle, or one of its wheels was "
+                      "off the ground for longer than run.wheel_off_time (the reason names the "
+                      "body, the angle or the wheel, and the time); the run stopped there",
     RunStatus.STALLED: "the PoI advanced less than run.stall_fraction of |V_e| run.stall_time "
                        "along the path in run.stall_time s; the run stops there if "
                        "run.stop_on has it",
@@ -110,9 +115,9 @@ class ExitCode(IntEnum):
 
 EXIT_MEANINGS = MappingProxyType({
     ExitCode.OK: "done; a run completed",
-    ExitCode.RUN_FAILED: "a run failed: jackknife, divergence, collision, stall or a missed "
-                         "goal (all its "
-                         "files are written; status and reason say what happened and when)",
+    ExitCode.RUN_FAILED: "a run failed: jackknife, divergence, collision, tipping, stall or a "
+                         "missed goal (all its files are written; status and reason say what "
+                         "happened and when)",
     ExitCode.BAD_INPUT: "bad input: one line names the file, the key or flag, the value and "
                         "what is allowed; nothing was written",
     ExitCode.RUN_ERROR: "a run stopped on an error (status error): its controller raised or "

@@ -17,6 +17,7 @@ def test_every_status_and_exit_code_has_a_meaning():
 
 @pytest.mark.parametrize("status,code", [
     (RunStatus.COMPLETED, 0), (RunStatus.JACKKNIFE, 1), (RunStatus.DIVERGED, 1),
+    (RunStatus.TIPPED, 1),
     (RunStatus.INVALID, 2), (RunStatus.INTERRUPTED, 130)])
 def test_exit_code_of_a_status(status, code):
     assert exit_code(status) == code

@@ -66,6 +66,19 @@ def hitch_angles(run, avoidance) -> Problem | None:
     return None
 
 
+def tip_angle(run) -> Problem | None:
+    """run.tip_angle below 90 deg: the z-y-x pitch never exceeds it, so no body could pass it.
+
+    Args:
+        run: the ``RunSpec``.
+    """
+    if run.tip_angle >= MAX_HITCH / 2:
+        return ("run.tip_angle_deg", _in_deg(run.tip_angle),
+                "must be within 0..90 deg (exclusive): a body's pitch (z-y-x Euler angle) "
+                "never exceeds 90 deg, so a larger limit could not judge it")
+    return None
+
+
 def goal(run, path_spec, path) -> Problem | None:
     """A goal needs a path with an end; a goal heading needs a goal.
 

@@ -81,7 +81,7 @@ _CONTROL_KEYS = {"path_speed": float, "sample_time": float}
 # Fields that must be > 0, by table. Everything else only has to be finite.
 _POSITIVE = {
     "run": {"duration", "dt", "mujoco_timestep", "jackknife_limit", "divergence_path_error",
-            "stall_time", "goal_tolerance", "goal_heading_tolerance"},
+            "stall_time", "goal_tolerance", "goal_heading_tolerance", "tip_angle"},
     "path": {"radius", "half_width"},
     "marv": {"hitch_offsets", "trailer_lengths", "poi_offset"},
     "pioneer": set(),
@@ -109,7 +109,7 @@ _POSITIVE = {
                    "max_tracks", "max_detections"},
     "decoys": {"size"},
 }
-_NON_NEGATIVE = {"run": {"stall_fraction"},
+_NON_NEGATIVE = {"run": {"stall_fraction", "wheel_off_time", "uav_clearance"},
                  "gain_adjustment": {"lambda_K1f", "lambda_ku", "lambda_kw"},
                  "avoidance": {"min_tangential_speed"},
                  "sensing": {"position_std", "heading_std", "velocity_std", "rate_std",

@@ -181,6 +181,16 @@ class RunSpec:
             heading is not judged, only the position).
         goal_tolerance: m: the PoI's final distance from the goal that reaches it.
         goal_heading_tolerance: rad: the final heading error that reaches it.
+        tip_angle: rad: a body (tractor or trailer) whose |roll| or |pitch| passes it
+            has tipped, and the run stops (TOML ``tip_angle_deg``; 30 deg, a
+            conventional limit below the least stable body's static tip-over angle:
+            the Pioneer's sideways, atan(half track / centre-of-mass height) =
+            atan(0.165 / 0.136) = 50.5 deg; an unloaded trailer's is 61.7 deg).
+        wheel_off_time: s: a wheel off the ground for longer than this has tipped
+            its body, and the run stops (0.5 s: 7.5 cm of travel at 0.15 m/s, longer
+            than a hop off a bump's crest).
+        uav_clearance: m: the least height of the UAV hull's bottom above the terrain
+            under its centre; lower is a collision with the ground (0.05 m).
     """
 
     name: str = "scenario"
@@ -198,6 +208,9 @@ class RunSpec:
     goal_heading: float | None = None
     goal_tolerance: float = 0.15
     goal_heading_tolerance: float = 0.1
+    tip_angle: float = 30.0 * DEG
+    wheel_off_time: float = 0.5
+    uav_clearance: float = 0.05
 
 
 @dataclass(frozen=True)
