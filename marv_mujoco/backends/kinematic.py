@@ -20,7 +20,7 @@ from marv_mujoco.controllers.params import BebopModel, MarvGeometry, Obstacle, P
 from marv_mujoco.controllers.state import Commands, MarvState, SystemState, UavState
 
 from . import rk4_kernel
-from .base import BackendDivergedError, Contact
+from .base import BackendDivergedError, Contact, Pose3D, flat_pose3d
 
 
 @dataclass(frozen=True)
@@ -176,6 +176,10 @@ class KinematicBackend:
                                          (o.x, o.y))[0] < o.radius:
                 out.append(Contact(j, "uav", "uav"))
         return tuple(sorted(out, key=lambda c: c.obstacle))
+
+    def pose3d(self) -> Pose3D:
+        """The flat floor's pose (placeholder until this backend follows the terrain)."""
+        return flat_pose3d(self._n + 1)
 
 
 def _stage_rates(u: float, psi: list, d: list, a: float, w: float, links: tuple,

@@ -24,7 +24,7 @@ from marv_mujoco.controllers.state import Commands, MarvState, SystemState, UavS
 from marv_mujoco.disturbances import GustProcess
 from marv_mujoco.models import robots
 
-from .base import BackendDivergedError, Contact
+from .base import BackendDivergedError, Contact, Pose3D, flat_pose3d
 
 SETTLE_TIME = 0.2     # s of physics with zero commands before t = 0, to seat the contacts
 # Physics steps per native call: a long control period returns to Python this often,
@@ -218,6 +218,10 @@ class MujocoBackend:
                     if c not in out:
                         out.append(c)
         return tuple(out)
+
+    def pose3d(self) -> Pose3D:
+        """The flat floor's pose (placeholder until this backend measures its bodies)."""
+        return flat_pose3d(len(self._axle_sites))
 
     def wheel_slip(self) -> np.ndarray:
         """(2,) longitudinal slip of the left and right drive wheels, m/s.
