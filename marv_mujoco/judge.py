@@ -1,10 +1,11 @@
 """How a run ended: the checks the runner makes at every control instant.
 
 Each instant is judged on the true plant, never on what the controller
-measured. Jackknife, divergence and a non-finite command end a run at once.
-A collision and a stall fail the run too; they end it where ``run.stop_on``
-names them, and otherwise the run goes on and its status is the first of
-them. A PoI that reaches the end of an open path completes the run there.
+measured. Jackknife, divergence, a non-finite command and a tipped body end a
+run at once. A collision (with an obstacle, or the UAV with the ground) and a
+stall fail the run too; they end it where ``run.stop_on`` names them, and
+otherwise the run goes on and its status is the first of them. A PoI that
+reaches the end of an open path completes the run there.
 """
 
 from __future__ import annotations
@@ -14,11 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marv_mujoco.backends.base import Contact
+from marv_mujoco import terrain
+from marv_mujoco.backends.base import Contact, Pose3D
 from marv_mujoco.controllers import chain, maneuver
 from marv_mujoco.controllers.chain import hitch_list
 from marv_mujoco.controllers.paths import END_TOLERANCE
 from marv_mujoco.controllers.state import Commands, SystemState
+from marv_mujoco.models import robots
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
 
@@ -86,6 +89,12 @@ class Judge:
         self.k = 0
         self.end = maneuver.end_progress(self.path, self.speed)
         self.short = False  # the last instant's progress was short of the end (on its leg)
+        # The ground under the UAV: the plane z = 0 unless the scenario has a [terrain].
+        self.surface = None if sc.terrain.flat else terrain.Surface(sc.terrain)
+        self.uav_half_height = robots.bebop().hull_half_height
+        self.names = ("tractor", *(f"trailer {i}"
+                                   for i in range(1, self.geometry.n_trailers + 1)))
+        self.off_since: np.ndarray | None = None  # (N+1, 2) s, when a wheel left; nan: down
 
     def _advance(self, s: float) -> None:
         """Add the step's progress along the path in the direction of V_e, m."""
@@ -105,7 +114,8 @@ class Judge:
         return self.progress[self.k - 1] if self.k else 0.0
 
     def check(self, state: SystemState, path_s: float, path_error: float,
-              commands: Commands, contacts: tuple[Contact, ...]) -> Verdict | None:
+              commands: Commands, contacts: tuple[Contact, ...],
+              pose: Pose3D | None = None) -> Verdict | None:
         """Judge one control instant; returns the verdict that ends the run, if any.
 
         Args:
@@ -114,13 +124,15 @@ class Judge:
             path_error: the true PoI's distance to the path, m.
             commands: what the controller asked for.
             contacts: the vehicles' contacts with obstacles.
+            pose: the chain's roll, pitch and wheel contacts (``Backend.pose3d``);
+                None where they cannot tip it (the ideal chain on the flat floor).
 
         Returns:
             None while the run goes on.
         """
         self._advance(path_s)
         arrived = self._arrives(path_s)
-        verdict = self._failure(state, path_error, commands, contacts)
+        verdict = self._failure(state, path_error, commands, contacts, pose)
         self.k += 1
         if verdict is not None and not verdict.stops:
             self.first = self.first or verdict
@@ -136,7 +148,7 @@ class Judge:
         return verdict
 
     def _failure(self, state: SystemState, path_error: float, commands: Commands,
-                 contacts: tuple[Contact, ...]) -> Verdict | None:
+                 contacts: tuple[Contact, ...], pose: Pose3D | None) -> Verdict | None:
         run, t = self.run, state.t
         size = [abs(g) for g in hitch_list(state.marv.psi)]  # plain floats: every instant
         worst = _argmax(size)
@@ -154,6 +166,9 @@ class Judge:
         if not all(map(math.isfinite, sent)):
             return Verdict(RunStatus.DIVERGED, f"diverged: non-finite command at t = {t:.1f} s",
                            True)
+        tipped = None if pose is None else self._tipped(t, pose)
+        if tipped is not None:
+            return tipped
         # Once a failure is on record, only one that ends the run still matters.
         stop_collision = RunStatus.COLLISION.value in run.stop_on
         stop_stall = RunStatus.STALLED.value in run.stop_on
@@ -162,6 +177,13 @@ class Judge:
             more = f" (and {len(contacts) - 1} more)" if len(contacts) > 1 else ""
             return Verdict(RunStatus.COLLISION, f"collision: {c.body} touched obstacle "
                            f"{c.obstacle} at t = {t:.1f} s{more}", stop_collision)
+        if self.first is None or stop_collision:
+            gap = self.uav_ground_gap(state)
+            if gap < run.uav_clearance:
+                where = f"{gap:.3f} m above" if gap >= 0 else f"{-gap:.3f} m into"
+                return Verdict(RunStatus.COLLISION, f"collision: the UAV's hull was {where} "
+                               f"the ground at t = {t:.1f} s, closer than run.uav_clearance = "
+                               f"{run.uav_clearance:g} m", stop_collision)
         k, w = self.k, self.window
         if k >= w and (self.first is None or stop_stall):
             done = self.progress[k] - self.progress[k - w]
@@ -172,6 +194,47 @@ class Judge:
                                f"{run.stall_time:g} s to t = {t:.1f} s (less than "
                                f"{need:.2f} m)", stop_stall)
         return None
+
+    def uav_ground_gap(self, state: SystemState) -> float:
+        """m, the UAV hull's bottom above the terrain under the UAV's centre (nan: non-finite)."""
+        x, y, z = (float(v) for v in state.uav.pos)
+        ground = 0.0 if self.surface is None else float(self.surface.height(x, y))
+        return z - self.uav_half_height - ground
+
+    def _tipped(self, t: float, pose: Pose3D) -> Verdict | None:
+        """A body's |roll| or |pitch| past run.tip_angle, or a wheel off too long.
+
+        A wheel's time off the ground runs from the first instant it was seen off
+        (instants T_s apart), so it tips on the first instant more than
+        run.wheel_off_time after that.
+        """
+        run = self.run
+        roll, pitch = np.abs(pose.roll), np.abs(pose.pitch)
+        worst = np.fmax(roll, pitch)
+        i = int(np.nanargmax(worst)) if np.any(worst > run.tip_angle) else -1
+        if i >= 0:
+            if roll[i] >= pitch[i]:
+                what = f"rolled {math.degrees(roll[i]):.1f} deg (" + \
+                    ("left" if pose.roll[i] > 0 else "right") + " side up)"
+            else:
+                what = f"pitched {math.degrees(pitch[i]):.1f} deg (nose " + \
+                    ("down" if pose.pitch[i] > 0 else "up") + ")"
+            return Verdict(RunStatus.TIPPED, f"tipped: {self.names[i]} {what} at t = {t:.1f} s "
+                           f"(run.tip_angle {math.degrees(run.tip_angle):g} deg)", True)
+        off = ~np.asarray(pose.wheel_contact, bool)
+        since = np.full(off.shape, np.nan) if self.off_since is None else self.off_since
+        since = np.where(off, np.where(np.isnan(since), t, since), np.nan)
+        self.off_since = since
+        if not off.any():
+            return None
+        time_off = np.where(off, t - since, -np.inf)
+        e, side = np.unravel_index(int(np.argmax(time_off)), off.shape)
+        if time_off[e, side] <= run.wheel_off_time + 1e-9:  # the instants' float rounding
+            return None
+        return Verdict(RunStatus.TIPPED, f"tipped: {self.names[e]}'s "
+                       f"{('left', 'right')[side]} wheel was off the ground for "
+                       f"{time_off[e, side]:.2f} s at t = {t:.1f} s (run.wheel_off_time "
+                       f"{run.wheel_off_time:g} s)", True)
 
     def _goal(self, state: SystemState) -> Verdict:
         """The verdict at the end of a path with a goal: reached or missed."""

@@ -152,6 +152,8 @@ class Plant:
         true_state, measured, fresh: the last :meth:`sense` (None before it).
         path_s, path_error, contacts: what the last :meth:`check` judged on
             (m, m, the backend's contacts).
+        judges_pose: whether :meth:`check` reads the backend's ``pose3d`` for the
+            judge's tipping checks (not for the kinematic backend on the flat floor).
     """
 
     def __init__(self, sc: Scenario, backend=None, controller=None):
@@ -175,6 +177,9 @@ class Plant:
         self.true_state = self.measured = self.fresh = None
         self.path_s = self.path_error = math.nan
         self.contacts = ()
+        # The ideal chain on the flat floor never tips: its pose is not read (flat runs'
+        # cost and results stay as they were).
+        self.judges_pose = not (sc.terrain.flat and self.backend.name == "kinematic")
 
     def sense(self) -> tuple[SystemState, SystemState, bool]:
         """Observe the backend and measure it: (true state, measured state, fresh).
@@ -220,8 +225,9 @@ class Plant:
         """
         self.path_s, self.path_error = self.truth(self.true_state) if path is None else path
         self.contacts = self.backend.obstacle_contacts()
+        pose = self.backend.pose3d() if self.judges_pose else None
         return self.judge.check(self.true_state, self.path_s, self.path_error, commands,
-                                self.contacts)
+                                self.contacts, pose)
 
     def final(self) -> tuple[RunStatus, str]:
         """Status and reason of a run or episode that lasted its whole duration."""

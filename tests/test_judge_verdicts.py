@@ -25,11 +25,12 @@ LIMIT = math.radians(95.0)
 TOUCH = (Contact(1, "trailer 2"),)
 
 
-def state(t=1.0, psi=(0.0, 0.0, 0.0), x0=0.0, y0=0.0):
+def state(t=1.0, psi=(0.0, 0.0, 0.0), x0=0.0, y0=0.0, uav_z=1.3):
+    """The chain at an instant; the UAV still, uav_z m above the origin (its formation height)."""
     z = np.zeros(3)
     psi = np.array(psi, float)
     return SystemState(t, MarvState(x0, y0, psi, 0.0, 0.0, np.zeros(len(psi))),
-                       UavState(z, z, 0.0, 0.0))
+                       UavState(np.array([0.0, 0.0, uav_z]), z, 0.0, 0.0))
 
 
 def circle(**settings):

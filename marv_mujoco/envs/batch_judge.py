@@ -20,6 +20,7 @@ from marv_mujoco.controllers import maneuver
 from marv_mujoco.controllers.chain import hitch_angles_batch
 from marv_mujoco.controllers.paths import END_TOLERANCE
 from marv_mujoco.judge import goal_met
+from marv_mujoco.models import robots
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
 
@@ -56,6 +57,7 @@ class BatchJudge:
         self.stop_collision = RunStatus.COLLISION.value in sc.run.stop_on
         self.stop_stall = RunStatus.STALLED.value in sc.run.stop_on
         self._need = sc.run.stall_fraction * abs(self.speed) * sc.run.stall_time
+        self._uav_half_height = robots.bebop().hull_half_height
 
     def reset_rows(self, rows: np.ndarray, path_s: np.ndarray) -> None:
         """Start the given rows' records afresh, their PoIs at arc lengths path_s."""
@@ -71,8 +73,8 @@ class BatchJudge:
         return np.where(k > 0, self.progress[rows, (k - 1) % self.progress.shape[1]], 0.0)
 
     def check(self, rows: np.ndarray, psi: np.ndarray, poi: np.ndarray, path_s: np.ndarray,
-              path_error: np.ndarray, commands: np.ndarray,
-              contact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+              path_error: np.ndarray, commands: np.ndarray, contact: np.ndarray,
+              uav_z: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``Judge.check`` for the given rows.
 
         Args:
@@ -84,6 +86,9 @@ class BatchJudge:
             commands: (R, C) what the rows' controllers asked for (a non-finite
                 one diverges the row).
             contact: (R,) a vehicle touches an obstacle.
+            uav_z: (R,) the UAVs' heights, m (a hull closer to the flat floor than
+                run.uav_clearance is a collision, as ``Judge.uav_ground_gap``); None:
+                not judged.
 
         Returns:
             ((R,) code of the verdict that ends the row, NONE if it goes on;
@@ -105,6 +110,8 @@ class BatchJudge:
         gamma = np.abs(hitch_angles_batch(psi))
         jk = gamma.max(axis=1) > run.jackknife_limit
         dv = (path_error > run.divergence_path_error) | ~np.isfinite(commands).all(axis=1)
+        if uav_z is not None:
+            contact = contact | (uav_z - self._uav_half_height < run.uav_clearance)
         col = contact & ((first == NONE) | self.stop_collision)
         w = self.window
         back = self.progress[rows, np.maximum(k - w, 0) % ring]

@@ -101,6 +101,9 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                              "drops, [limits] and their "
                              "randomisation, or vectorise MarvFormationEnv with "
                              "gymnasium.vector.SyncVectorEnv")
+        if not sc.terrain.flat:
+            raise ValueError("the batched environment drives on the flat floor: drop [terrain], "
+                             "or vectorise MarvFormationEnv with gymnasium.vector.SyncVectorEnv")
         self.num_envs = B = num_envs
         self.render_mode = None
         self.single_observation_space = self.template.observation_space
@@ -180,7 +183,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         self.obs[sel], self.hint[sel] = obs, s
         path_s, err = self._truth(sel, st)
         marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[sel], axles)
-        code, final = self.judge.check(rows, st.psi, st.poi, path_s, err, commands, marv | uav)
+        code, final = self.judge.check(rows, st.psi, st.poi, path_s, err, commands, marv | uav,
+                                       st.uav_pos[:, 2])
         return st, obs, path_s, err, marv, uav, code, final
 
     def _begin(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
