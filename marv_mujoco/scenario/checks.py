@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from marv_mujoco import terrain
 from marv_mujoco.controllers import chain, maneuver
 from marv_mujoco.models import robots
 
@@ -173,3 +174,25 @@ def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
                         f"centre, inside the radius; move it at least {o.radius - gap:.3f} m "
                         f"away, or make it lower than {bottom:.3f} m")
     return None
+
+
+def uav_start_clear(run, terrain_spec, uav_pos) -> Problem | None:
+    """The UAV's hull must start at least run.uav_clearance above the terrain under it.
+
+    The judge's test (``judge.Judge.uav_ground_gap``) at t = 0, so a run never
+    starts in a collision with the ground that the loader let through.
+
+    Args:
+        run: the ``RunSpec``.
+        terrain_spec: the ``terrain.TerrainSpec``.
+        uav_pos: (3,) the UAV's start (its formation point), m, world.
+    """
+    x, y, z = (float(v) for v in uav_pos)
+    ground = 0.0 if terrain_spec.flat else float(terrain.Surface(terrain_spec).height(x, y))
+    gap = z - robots.bebop().hull_half_height - ground
+    if gap >= run.uav_clearance:
+        return None
+    return ("run.uav_clearance", run.uav_clearance,
+            f"the UAV starts on its formation point ({x:.3f}, {y:.3f}, {z:.3f}) m with its "
+            f"hull's bottom {gap:.3f} m above the ground, closer than this clearance, a "
+            "collision at t = 0: raise shape.beta or shape.rho, or lower the clearance")

@@ -255,10 +255,12 @@ def _check_start(source: str, sc: Scenario) -> None:
         raise _err(source, "sensing.obstacle_offsets", [list(o) for o in offsets],
                    f"needs one [dx, dy] per obstacle ({len(obstacles)})")
     check_backend_support(sc)
+    start = _initial_chain(sc.path_geometry, init, ctrl)
     problem = checks.hitch_angles(run, ctrl.avoidance) or checks.tip_angle(run) \
         or checks.goal(run, path, sc.path_geometry) \
         or checks.cusp_switch(ctrl.cusp, sc.path_geometry) \
-        or checks.start_clear(obstacles, *_initial_chain(sc.path_geometry, init, ctrl), geom)
+        or checks.start_clear(obstacles, *start, geom) \
+        or checks.uav_start_clear(run, sc.terrain, start[2])
     if problem:
         raise _err(source, *problem)
 
