@@ -94,7 +94,8 @@ class Judge:
         self.uav_half_height = robots.bebop().hull_half_height
         self.names = ("tractor", *(f"trailer {i}"
                                    for i in range(1, self.geometry.n_trailers + 1)))
-        self.off_since: np.ndarray | None = None  # (N+1, 2) s, when a wheel left; nan: down
+        # (N+1, 2) s, when each wheel left the ground (nan: down); None: every wheel down.
+        self.off_since: np.ndarray | None = None
 
     def _advance(self, s: float) -> None:
         """Add the step's progress along the path in the direction of V_e, m."""
@@ -211,8 +212,8 @@ class Judge:
         run = self.run
         roll, pitch = np.abs(pose.roll), np.abs(pose.pitch)
         worst = np.fmax(roll, pitch)
-        i = int(np.nanargmax(worst)) if np.any(worst > run.tip_angle) else -1
-        if i >= 0:
+        if (worst > run.tip_angle).any():
+            i = int(np.nanargmax(worst))
             if roll[i] >= pitch[i]:
                 what = f"rolled {math.degrees(roll[i]):.1f} deg (" + \
                     ("left" if pose.roll[i] > 0 else "right") + " side up)"
@@ -222,11 +223,12 @@ class Judge:
             return Verdict(RunStatus.TIPPED, f"tipped: {self.names[i]} {what} at t = {t:.1f} s "
                            f"(run.tip_angle {math.degrees(run.tip_angle):g} deg)", True)
         off = ~np.asarray(pose.wheel_contact, bool)
+        if not off.any():  # the common case: every wheel down, no clock runs
+            self.off_since = None
+            return None
         since = np.full(off.shape, np.nan) if self.off_since is None else self.off_since
         since = np.where(off, np.where(np.isnan(since), t, since), np.nan)
         self.off_since = since
-        if not off.any():
-            return None
         time_off = np.where(off, t - since, -np.inf)
         e, side = np.unravel_index(int(np.argmax(time_off)), off.shape)
         if time_off[e, side] <= run.wheel_off_time + 1e-9:  # the instants' float rounding
