@@ -66,7 +66,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
 
     Raises:
         ValueError: num_envs outside [1, MAX_NUM_ENVS], or a scenario or randomisation the batch
-            cannot simulate (sensing faults, command drops, actuator limits).
+            cannot simulate (sensing faults, command drops, actuator limits, a
+            [terrain]).
     """
 
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP, "render_modes": []}
