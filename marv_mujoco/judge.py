@@ -198,9 +198,9 @@ class Judge:
 
     def uav_ground_gap(self, state: SystemState) -> float:
         """m, the UAV hull's bottom above the terrain under the UAV's centre (nan: non-finite)."""
-        x, y, z = (float(v) for v in state.uav.pos)
-        ground = 0.0 if self.surface is None else float(self.surface.height(x, y))
-        return z - self.uav_half_height - ground
+        pos = state.uav.pos
+        ground = 0.0 if self.surface is None else float(self.surface.height(pos[0], pos[1]))
+        return float(pos[2]) - self.uav_half_height - ground
 
     def _tipped(self, t: float, pose: Pose3D) -> Verdict | None:
         """A body's |roll| or |pitch| past run.tip_angle, or a wheel off too long.
