@@ -75,9 +75,11 @@ class Judge:
     Args:
         sc: the scenario.
         steps: control periods of the run.
+        surface: the scenario's ``terrain.Surface`` where the caller has built it;
+            None builds it where the scenario has a terrain.
     """
 
-    def __init__(self, sc: Scenario, steps: int):
+    def __init__(self, sc: Scenario, steps: int, surface: terrain.Surface | None = None):
         self.run = sc.run
         self.geometry = sc.controller.geometry
         self.speed = sc.controller.path_speed
@@ -90,7 +92,7 @@ class Judge:
         self.end = maneuver.end_progress(self.path, self.speed)
         self.short = False  # the last instant's progress was short of the end (on its leg)
         # The ground under the UAV: the plane z = 0 unless the scenario has a [terrain].
-        self.surface = None if sc.terrain.flat else terrain.Surface(sc.terrain)
+        self.surface = None if sc.terrain.flat else surface or terrain.Surface(sc.terrain)
         self.uav_half_height = robots.bebop().hull_half_height
         self.names = ("tractor", *(f"trailer {i}"
                                    for i in range(1, self.geometry.n_trailers + 1)))

@@ -66,8 +66,7 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
 
     Raises:
         ValueError: num_envs outside [1, MAX_NUM_ENVS], or a scenario or randomisation the batch
-            cannot simulate (sensing faults, command drops, actuator limits, a
-            [terrain]).
+            cannot simulate (sensing faults, command drops, actuator limits, a terrain).
     """
 
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -103,8 +102,10 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
                              "randomisation, or vectorise MarvFormationEnv with "
                              "gymnasium.vector.SyncVectorEnv")
         if not sc.terrain.flat:
-            raise ValueError("the batched environment drives on the flat floor: drop [terrain], "
-                             "or vectorise MarvFormationEnv with gymnasium.vector.SyncVectorEnv")
+            raise ValueError("the batched environment simulates the flat floor only: drop the "
+                             "scenario's [terrain] table, or vectorise MarvFormationEnv (which "
+                             "drives the kinematic backend on the terrain) with "
+                             "gymnasium.vector.SyncVectorEnv")
         self.num_envs = B = num_envs
         self.render_mode = None
         self.single_observation_space = self.template.observation_space

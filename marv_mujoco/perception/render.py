@@ -44,7 +44,60 @@ def geom_ids(rgb: np.ndarray, scn: mujoco.MjvScene) -> np.ndarray:
     return np.where((idx >= 0) & (idx < n), lut[np.clip(idx, 0, n)], -1)
 
 
-class CameraRenderer:
+def coarse_meshes(model: mujoco.MjModel) -> None:
+    """Draw primitives with few facets (the fast look of a software renderer).
+
+    On llvmpipe the vertex work dominates: 12 x 6 facets instead of 28 x 16
+    doubles the video's frame rate (measured: 20 -> 46 fps with the inset).
+    Visual settings only; the physics is untouched.
+
+    Args:
+        model: changed in place.
+    """
+    model.vis.quality.numslices, model.vis.quality.numstacks = 12, 6
+    model.vis.quality.numquads = 1
+
+
+def offscreen_context(model: mujoco.MjModel, width: int, height: int,
+                      font_scale: mujoco.mjtFontScale
+                      ) -> tuple[mujoco.GLContext, mujoco.MjrContext]:
+    """A current GL context and an MjrContext drawing into its off-screen buffer.
+
+    The one home of the GL setup of the UAV camera and the video renderer. The GL
+    backend is whatever MUJOCO_GL chose when mujoco was imported.
+
+    Args:
+        model: the scene (its off-screen size must already cover width x height).
+        width: px.
+        height: px.
+        font_scale: the MjrContext's font size.
+
+    Returns:
+        The GL context and the MjrContext; free both when done.
+
+    Raises:
+        mujoco.FatalError, RuntimeError: off-screen OpenGL cannot start.
+    """
+    ctx = mujoco.GLContext(width, height)
+    ctx.make_current()
+    con = mujoco.MjrContext(model, font_scale)
+    mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, con)
+    return ctx, con
+
+
+class OffscreenGL:
+    """What owns an ``offscreen_context``: its GL context ``ctx`` and MjrContext ``con``."""
+
+    ctx: mujoco.GLContext
+    con: mujoco.MjrContext
+
+    def close(self) -> None:
+        """Free the GL resources."""
+        self.con.free()
+        self.ctx.free()
+
+
+class CameraRenderer(OffscreenGL):
     """Frames of one model camera at a fixed resolution.
 
     Args:
@@ -61,19 +114,16 @@ class CameraRenderer:
         m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
         m.vis.global_.offheight = max(m.vis.global_.offheight, height)
         m.vis.quality.offsamples = 0
-        m.vis.quality.numslices, m.vis.quality.numstacks = 12, 6
-        m.vis.quality.numquads = 1
+        coarse_meshes(m)
         self.data = mujoco.MjData(m)
         try:
-            self.ctx = mujoco.GLContext(width, height)
-            self.ctx.make_current()
-            self.con = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_100)
+            self.ctx, self.con = offscreen_context(m, width, height,
+                                                   mujoco.mjtFontScale.mjFONTSCALE_100)
         except (mujoco.FatalError, RuntimeError) as exc:
             raise PerceptionSetupError(
                 f"the UAV camera needs off-screen OpenGL, which failed ({exc}): set "
                 "MUJOCO_GL=egl (or osmesa) before mujoco is imported; marv-sim does so "
                 "itself") from None
-        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.con)
         self.scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 10)
         self.seg_scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 10)
         for s in (self.scn, self.seg_scn):
@@ -92,11 +142,6 @@ class CameraRenderer:
         self.rect = mujoco.MjrRect(0, 0, width, height)
         self.planes = CameraPlanes(m, self.cam.fixedcamid, width / height, self.opt.geomgroup)
         self._buf = np.empty((height, width, 3), np.uint8)
-
-    def close(self) -> None:
-        """Free the GL resources."""
-        self.con.free()
-        self.ctx.free()
 
     def _draw(self, qpos: np.ndarray, scn: mujoco.MjvScene) -> np.ndarray:
         m, d = self.model, self.data
