@@ -6,10 +6,16 @@ chain's roll, pitch and wheels do, so each judgement is seen on its own.
 """
 
 import dataclasses
+import json
 import math
+import re
+import subprocess
+import sys
+import tomllib
 
 import numpy as np
 import pytest
+import tomli_w
 
 from marv_mujoco import scenario as scn
 from marv_mujoco.backends.base import flat_pose3d
@@ -198,3 +204,24 @@ def test_flat_kinematic_runs_read_no_pose_and_a_flat_pose_changes_nothing():
     assert a.keys() == b.keys()
     for k in a:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_the_kinematic_chain_on_a_slope_steeper_than_the_tip_angle_tips_exit_1(tmp_path):
+    """End to end: [terrain] and [run] keys from a file, the backend's own pose, the CLI."""
+    doc = tomllib.loads(scn.scenario_path("paper-circle").read_text())
+    doc["run"].update(tip_angle_deg=10.0, duration=10.0)
+    doc["terrain"] = {"slope_deg": 12.0, "slope_direction_deg": 45.0}  # 8.5 deg at the start
+    p = tmp_path / "steep.toml"
+    p.write_text(tomli_w.dumps(doc))
+    out = tmp_path / "o"
+    r = subprocess.run([sys.executable, "-m", "marv_mujoco.cli", "run", str(p), "--backend",
+                        "kinematic", "--no-plots", "--quiet", "--out", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "tipped"
+    assert re.fullmatch(r"tipped: (tractor|trailer [12]) (rolled|pitched) 1[0-2]\.\d deg "
+                        r"\(.+\) at t = \d+\.\d s \(run\.tip_angle 10 deg\)", s["reason"])
+    with np.load(out / "trajectory.npz") as z:
+        worst = np.degrees(np.fmax(np.abs(z["element_roll"]), np.abs(z["element_pitch"])))
+        assert worst[:-1].max() <= 10.0 < worst[-1].max()  # it stopped at the first instant past
