@@ -168,6 +168,8 @@ class Plant:
         true_state, measured, fresh: the last :meth:`sense` (None before it).
         path_s, path_error, contacts: what the last :meth:`check` judged on
             (m, m, the backend's contacts).
+        judges_pose: whether :meth:`check` reads the backend's ``pose3d`` for the
+            judge's tipping checks (not for the kinematic backend on the flat floor).
     """
 
     def __init__(self, sc: Scenario, backend=None, controller=None):
@@ -189,11 +191,14 @@ class Plant:
                                       self.sample_time, seed)
         self.truth = _Truth(self.config.path, sc.controller.geometry, sc.initial.path_s,
                             sc.controller.path_speed, sc.controller.cusp.switch_distance)
-        self.judge = Judge(sc, self.n_steps)
+        self.judge = Judge(sc, self.n_steps, self.surface)
         self.sensing_faults = sc.sensing.active
         self.true_state = self.measured = self.fresh = None
         self.path_s = self.path_error = math.nan
         self.contacts = ()
+        # The ideal chain on the flat floor never tips: its pose is not read (flat runs'
+        # cost and results stay as they were).
+        self.judges_pose = not (sc.terrain.flat and self.backend.name == "kinematic")
 
     def sense(self) -> tuple[SystemState, SystemState, bool]:
         """Observe the backend and measure it: (true state, measured state, fresh).
@@ -252,8 +257,9 @@ class Plant:
         """
         self.path_s, self.path_error = self.truth(self.true_state) if path is None else path
         self.contacts = self.backend.obstacle_contacts()
+        pose = self.backend.pose3d() if self.judges_pose else None
         return self.judge.check(self.true_state, self.path_s, self.path_error, commands,
-                                self.contacts)
+                                self.contacts, pose)
 
     def extra_log(self) -> dict:
         """The backend's own per-instant signals, and on a terrain its 3D pose (``log.TERRAIN``)."""

@@ -185,7 +185,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         self.obs[sel], self.hint[sel] = obs, s
         path_s, err = self._truth(sel, st)
         marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[sel], axles)
-        code, final = self.judge.check(rows, st.psi, st.poi, path_s, err, commands, marv | uav)
+        code, final = self.judge.check(rows, st.psi, st.poi, path_s, err, commands, marv | uav,
+                                       st.uav_pos[:, 2])
         return st, obs, path_s, err, marv, uav, code, final
 
     def _begin(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
