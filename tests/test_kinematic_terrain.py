@@ -166,3 +166,15 @@ def test_the_scalar_height_is_the_surfaces(with_grid):
     got = np.array([s.height_at(x, y) for x, y in pts])
     np.testing.assert_array_equal(got, s.height(pts[:, 0], pts[:, 1]))
     assert (got > 0.0).sum() > 50
+
+
+def test_a_wheel_on_a_kerb_rolls_the_element_by_its_height_over_the_track():
+    """Tractor heading +x, its left wheel (y = +track/2) on a 5 cm box, the rest on the floor."""
+    st = stance()
+    kerb = Kerb(center=(0.0, st.tractor_track / 2 + 0.05), size=(0.4, 0.14), height=0.05)
+    be = backend(TerrainSpec(kerbs=(kerb,)), start=(0.0, 0.0))
+    pose = be.pose3d()
+    assert pose.z[0] == 0.0                      # the axle midpoint is off the kerb
+    assert pose.roll[0] == pytest.approx(math.atan2(0.05, st.tractor_track), abs=1e-12)
+    assert pose.pitch[0] == 0.0
+    np.testing.assert_array_equal(pose.roll[1:], 0.0)   # the trailers stand on the floor
