@@ -3,10 +3,9 @@
 Usage:
     python scripts/checksums.py [--record FILE] [--check FILE] [--keep DIR] [--against DIR]
 
-Runs ``marv-sim run NAME --backend B --no-plots`` for paper-circle,
-tight-circle, figure-eight, inside-corner, paper-circle-perceived and the
-manoeuvres parking and k-turn on the kinematic and MuJoCo backends, and
-prints, per run, the SHA-256 of
+Runs ``marv-sim run NAME --backend B --no-plots`` for every built-in
+scenario (``marv_mujoco.scenario.BUILTIN``) on the kinematic and MuJoCo
+backends, and prints, per run, the SHA-256 of
 
 * the trajectory's content: every array of trajectory.npz, keys sorted, with
   its dtype and shape (the .npz file's own bytes also hold zip timestamps);
@@ -31,8 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-SCENARIOS = ("paper-circle", "tight-circle", "figure-eight", "inside-corner",
-             "paper-circle-perceived", "parking", "k-turn")
+from marv_mujoco.scenario import BUILTIN
+
+SCENARIOS = BUILTIN  # every built-in scenario, as the package lists them
 BACKENDS = ("kinematic", "mujoco")
 WALL_TIME_KEYS = ("wall_time_s", "realtime_factor")
 
