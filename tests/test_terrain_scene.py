@@ -151,3 +151,25 @@ def test_payload_inertia_is_a_solid_box_joined_by_parallel_axes():
     assert full[0] == pytest.approx(0.1 + 2 / 3 * (hy ** 2 + hz ** 2))
     assert full[1] == pytest.approx(0.2 + 2 / 3 * (hx ** 2 + hz ** 2) + 2 * 2 * 0.25)
     assert full[3:] == [0.0, 0.0, 0.0] and math.isfinite(full[2])
+
+
+def test_only_wheels_and_caster_touch_the_heightfields():
+    """Boxes against a heightfield cost every triangle under them; they still meet kerbs."""
+    patch = {"center": [0.3, -2.5], "size": [1.0, 1.0], "friction": 0.2}
+    m, names = compiled(terrain_scenario(ROUGH, friction_patches=[patch]))
+
+    def collide(a, b):
+        return bool(m.geom_contype[a] & m.geom_conaffinity[b]
+                    or m.geom_contype[b] & m.geom_conaffinity[a])
+
+    ground = [m.geom("floor").id, m.geom(names.patch_geoms[0]).id]
+    kerb = m.geom(names.kerb_geoms[0]).id
+    root = m.body_rootid[m.body(names.tractor_body).id]
+    chain_geoms = [g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == root
+                   and m.geom_group[g] == 3]
+    spheres = [g for g in chain_geoms if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE]
+    boxes = [g for g in chain_geoms if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
+    assert len(spheres) == 7 and len(boxes) == 3  # 6 tyres and the caster; chassis, 2 trays
+    assert all(collide(g, h) for g in spheres for h in ground)
+    assert not any(collide(g, h) for g in boxes for h in ground)
+    assert all(collide(g, kerb) for g in spheres + boxes)
