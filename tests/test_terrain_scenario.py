@@ -132,3 +132,11 @@ def test_cli_refuses_bad_terrain_with_exit_2(tmp_path, terrain, needle):
                        timeout=120)
     assert r.returncode == 2 and "Traceback" not in r.stderr and needle in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_trailers_payload_is_set_by_its_dotted_key(tmp_path):
+    sc = load(tmp_path, trailers=[{}, {}])
+    again = scn.with_settings(sc, {"trailers[1].payload_mass": 7.5}, "--set")
+    assert again.trailers[1].payload_mass == 7.5 and again.trailers[0].payload_mass == 0.0
+    with pytest.raises(scn.ScenarioError, match="trailers"):
+        scn.with_settings(scn.parse(dict(BASE)), {"trailers[0].payload_mass": 1.0}, "--set")

@@ -108,13 +108,14 @@ def load(name_or_path: str = "paper-circle") -> Scenario:
     return parse(read_toml(p, "scenario"), str(p))
 
 
-ARRAY_KEY = re.compile(r"^(obstacles|friction_patches)\[(\d+)\]\.(\w+)$")
+ARRAY_KEY = re.compile(r"^(obstacles|friction_patches|trailers)\[(\d+)\]\.(\w+)$")
 
 
 def set_key(doc: dict, key: str, value: Any) -> None:
     """Set one dotted key in a scenario document (parsed TOML), in place.
 
-    ``table.key`` or ``obstacles[i].key`` / ``friction_patches[i].key``. A key
+    ``table.key`` or ``obstacles[i].key`` / ``friction_patches[i].key`` /
+    ``trailers[i].key``. A key
     may be written in rad or in degrees (``_deg``); only the form being set is
     kept, so the document never holds both.
 
