@@ -1,13 +1,14 @@
 """The terrain and the trailers' loads in the composed MJCF scene (``composer``'s part).
 
 The ground grid (``terrain.sample_grid``) becomes a MuJoCo heightfield that
-takes the floor plane's place: the geom keeps the name ``floor``, its
-friction, priority and condim, so every rule that names the floor holds on
-terrain. The samples travel in the MJCF itself (the hfield's ``elevation``),
-so a saved or exported scene opens alone. MuJoCo rescales ``elevation`` to
-[0, 1] and stores its first row at the highest y; the grid's data already
-spans exactly 0..1 (``Grid.data``), so the rows are given reversed and the
-compiled ``hfield_data`` equals ``Grid.data`` bit for bit.
+takes the floor plane's place (a slope alone: the floor plane, tilted): the
+geom keeps the name ``floor``, its friction, priority and condim, so every
+rule that names the floor holds on terrain. The samples travel in the MJCF
+itself (the hfield's ``elevation``), so a saved or exported scene opens
+alone. MuJoCo rescales ``elevation`` to [0, 1] and stores its first row at
+the highest y; the grid's data already spans exactly 0..1 (``Grid.data``),
+so the rows are given reversed and the compiled ``hfield_data`` equals
+``Grid.data`` bit for bit.
 
 Kerbs are boxes, ramps convex prisms (a mesh), standing at
 ``Surface.kerb_base`` and reaching below the ground under their footprint.
@@ -19,6 +20,7 @@ and inertia join the trailer body's own (``payload_inertial``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING
 
@@ -58,18 +60,39 @@ def _hfield(arena: mjcf.RootElement, name: str, grid: Grid, depth: float):
                            size=[rx, ry, grid.span, depth], elevation=elevation(grid.data))
 
 
-def add_ground(arena: mjcf.RootElement, surface: Surface) -> None:
-    """Replace the floor plane by the ground's heightfield (same name, friction, priority)."""
-    grid = surface.grid
+def plane_only(surface: Surface) -> bool:
+    """Whether the ground is a tilted plane alone (no file, roughness, ruts or bumps)."""
+    spec = surface.spec
+    return surface.grid is not None and not dataclasses.replace(
+        spec, slope=0.0, slope_direction=0.0, slope_origin=(0.0, 0.0)).has_grid
+
+
+def add_ground(arena: mjcf.RootElement, surface: Surface) -> bool:
+    """Replace the floor plane by the ground (same name, friction, priority).
+
+    A slope alone stays a plane, tilted (as exact as the grid, and as cheap as
+    the flat floor); any other ground becomes the grid's heightfield.
+
+    Returns:
+        Whether the floor is a heightfield.
+    """
+    grid, spec = surface.grid, surface.spec
     floor = arena.find("geom", "floor")
     arena.asset.add("material", name="terrain", rgba=list(GROUND_RGBA), specular=0.1,
                     shininess=0.1, reflectance=0.0)
+    floor.material = "terrain"
+    if plane_only(surface):
+        t = math.tan(spec.slope)
+        floor.pos = [*spec.slope_origin, 0.0]
+        floor.zaxis = [-t * math.cos(spec.slope_direction), -t * math.sin(spec.slope_direction),
+                       1.0]
+        return False
     floor.type = "hfield"
     floor.hfield = _hfield(arena, "terrain", grid, HFIELD_DEPTH)
     floor.size = None
-    floor.material = "terrain"
     floor.pos = [*grid.center, grid.base]
     floor.contype = floor.conaffinity = HFIELD_BIT
+    return True
 
 
 def wheels_on_heightfield(geoms) -> None:

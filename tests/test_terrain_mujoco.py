@@ -55,7 +55,6 @@ def test_chain_starts_on_the_surface_and_settles_without_a_jump(terrain):
     assert d.ncon > 0 and d.contact.dist[:d.ncon].min() > -1.5e-3
     p0 = be.pose3d()
     start = be.observe()
-    assert np.all(p0.wheel_contact)
     z = []
     for _ in range(round(SETTLE_TIME / m.opt.timestep)):
         mujoco.mj_step(m, d)

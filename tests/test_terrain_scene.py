@@ -42,13 +42,21 @@ def ray_down(m, d, x, y, top=50.0):
     return top - dist, int(gid[0])
 
 
-def test_heightfield_holds_the_grid_and_mj_ray_sees_surface_height():
-    sc = terrain_scenario(ROUGH)
+SLOPE = {"slope_deg": 12.0, "slope_direction_deg": 200.0, "slope_origin": [0.5, -1.0],
+         "kerbs": ROUGH["kerbs"]}
+
+
+@pytest.mark.parametrize("terrain", [ROUGH, SLOPE], ids=["rough", "slope"])
+def test_heightfield_holds_the_grid_and_mj_ray_sees_surface_height(terrain):
+    sc = terrain_scenario(terrain)
     s = Surface(sc.terrain)
     m, names = compiled(sc)
     hf = m.geom("floor")
-    assert hf.type[0] == mujoco.mjtGeom.mjGEOM_HFIELD
-    assert np.array_equal(m.hfield_data, s.grid.data.ravel())  # no renormalisation, rows kept
+    if terrain is SLOPE:  # a slope alone is the floor plane, tilted
+        assert hf.type[0] == mujoco.mjtGeom.mjGEOM_PLANE and m.nhfield == 0
+    else:
+        assert hf.type[0] == mujoco.mjtGeom.mjGEOM_HFIELD
+        assert np.array_equal(m.hfield_data, s.grid.data.ravel())  # not renormalised, rows kept
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     ground = {m.geom(g).id for g in names.ground_geoms}
