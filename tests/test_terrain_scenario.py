@@ -140,3 +140,10 @@ def test_a_trailers_payload_is_set_by_its_dotted_key(tmp_path):
     assert again.trailers[1].payload_mass == 7.5 and again.trailers[0].payload_mass == 0.0
     with pytest.raises(scn.ScenarioError, match="trailers"):
         scn.with_settings(scn.parse(dict(BASE)), {"trailers[0].payload_mass": 1.0}, "--set")
+
+
+def test_a_kerb_under_the_chassis_between_the_wheels_is_refused(tmp_path):
+    tractor = scn.initial_conditions(scn.parse(dict(BASE)))[0]
+    ahead = [tractor[0] + 0.1 * math.cos(tractor[2]), tractor[1] + 0.1 * math.sin(tractor[2])]
+    with pytest.raises(scn.ScenarioError, match=r"kerbs\[0\].*the tractor .*stands over it"):
+        load(tmp_path, terrain={"kerbs": [{"center": ahead, "size": [0.1, 0.1], "height": 0.03}]})

@@ -209,30 +209,44 @@ def start_on_terrain(spec: TerrainSpec, tractor, gamma, geometry) -> tuple | Non
     """A problem (key, value, allowed) if the chain starts off the grid or on a kerb.
 
     Every wheel's contact point (axle midpoint +- half its track) must lie on
-    the grid, and none on a kerb: the settled start needs flat-enough ground.
+    the grid, and no part of the chain's collision hull (``robots.chain_hull``,
+    tyres included) over a kerb: the settled start needs flat-enough ground.
     """
     psi = chain.headings(tractor[2], gamma)
     axles = chain.axle_positions(tractor[0], tractor[1], psi, geometry)
-    halves = [0.5 * robots.pioneer().track] + [robots.trailer().wheel_offset] * len(gamma)
-    pts = []
-    for (x, y), p, h in zip(axles, psi, halves, strict=True):
-        pts += [(x - h * math.sin(p), y + h * math.cos(p)),
-                (x + h * math.sin(p), y - h * math.cos(p))]
     names = ["the tractor", *(f"trailer {i}" for i in range(1, len(gamma) + 1))]
-    for k, (x, y) in enumerate(pts):
-        who = f"{names[k // 2]}'s {'left' if k % 2 == 0 else 'right'} wheel at ({x:.3f}, {y:.3f})"
-        if spec.has_grid and (abs(x - spec.center[0]) > spec.size[0] / 2
-                              or abs(y - spec.center[1]) > spec.size[1] / 2):
-            return ("terrain.size", list(spec.size),
-                    f"the start is off the terrain: {who} lies outside the grid centred at "
-                    f"{list(spec.center)}; widen terrain.size or move terrain.center")
+    if spec.has_grid:
+        halves = [0.5 * robots.pioneer().track] + [robots.trailer().wheel_offset] * len(gamma)
+        for e, ((x, y), p, h) in enumerate(zip(axles, psi, halves, strict=True)):
+            for side, sign in (("left", 1.0), ("right", -1.0)):
+                wx, wy = x - sign * h * math.sin(p), y + sign * h * math.cos(p)
+                if abs(wx - spec.center[0]) > spec.size[0] / 2 \
+                        or abs(wy - spec.center[1]) > spec.size[1] / 2:
+                    return ("terrain.size", list(spec.size),
+                            f"the start is off the terrain: {names[e]}'s {side} wheel at "
+                            f"({wx:.3f}, {wy:.3f}) lies outside the grid centred at "
+                            f"{list(spec.center)}; widen terrain.size or move terrain.center")
+    return _start_on_kerb(spec, axles, psi, names)
+
+
+def _start_on_kerb(spec: TerrainSpec, axles, psi, names) -> tuple | None:
+    """The first kerb under the chain's hull at the start (points 2 cm apart over it)."""
+    if not spec.kerbs:
+        return None
+    for e, rear, front, half in robots.chain_hull(len(psi) - 1):
+        u = np.linspace(rear, front, max(2, math.ceil((front - rear) / 0.02) + 1))
+        v = np.linspace(-half, half, max(2, math.ceil(2 * half / 0.02) + 1))
+        gu, gv = np.meshgrid(u, v)
+        c, s = math.cos(psi[e]), math.sin(psi[e])
+        x, y = axles[e][0] + c * gu - s * gv, axles[e][1] + s * gu + c * gv
         for i, kb in enumerate(spec.kerbs):
             lx = (x - kb.center[0]) * math.cos(kb.yaw) + (y - kb.center[1]) * math.sin(kb.yaw)
             ly = -(x - kb.center[0]) * math.sin(kb.yaw) + (y - kb.center[1]) * math.cos(kb.yaw)
-            if abs(lx) <= kb.size[0] / 2 and abs(ly) <= kb.size[1] / 2:
+            if np.any((np.abs(lx) <= kb.size[0] / 2) & (np.abs(ly) <= kb.size[1] / 2)):
                 return (f"terrain.kerbs[{i}].center", list(kb.center),
-                        f"the start is on this kerb: {who} stands on it; move the kerb or "
-                        "the start (initial.path_s)")
+                        f"the start is on this kerb: {names[e]} (its collision hull, tyres "
+                        "included) stands over it; move the kerb or the start "
+                        "(initial.path_s)")
     return None
 
 
