@@ -416,10 +416,6 @@ def compose(sc: Scenario) -> tuple[mjcf.RootElement, SceneNames]:
     trailers, yaw_joints = _attach_trailers(pio, sc)
     beb, uav_joint = _attach_bebop(arena, sc)
     surface = None if sc.terrain.flat else Surface(sc.terrain)
-    if surface is not None and surface.grid is not None:
-        terrain_scene.wheels_on_heightfield(
-            [e.find("geom", g) for e in (pio, *trailers) for g in ("left_tire", "right_tire")]
-            + [pio.find("geom", "caster")])
     _add_markers(arena, sc, surface)
     patches, kerbs = _add_ground(arena, sc, surface)
     _add_decoys(arena, sc, surface)

@@ -40,12 +40,6 @@ KERB_SINK = 0.01            # m, a kerb's bottom below the lowest ground under i
 # fits the trailer's tray; its inertia is that of a solid box of this size.
 PAYLOAD_HALF = (0.15, 0.10, 0.05)
 PAYLOAD_RGBA = (0.70, 0.50, 0.25, 1.0)
-# Collision bits: a heightfield (ground, patch) collides only with geoms that
-# carry HFIELD_BIT, the wheels and the caster (``wheels_on_heightfield``). A
-# box against a heightfield is tested against every triangle prism under it,
-# about 40 us per box and step at 5 cm, several times the flat scene's whole
-# step; the bodies meet kerbs and obstacles as before.
-HFIELD_BIT = 2
 
 
 def elevation(data: np.ndarray) -> np.ndarray:
@@ -91,14 +85,7 @@ def add_ground(arena: mjcf.RootElement, surface: Surface) -> bool:
     floor.hfield = _hfield(arena, "terrain", grid, HFIELD_DEPTH)
     floor.size = None
     floor.pos = [*grid.center, grid.base]
-    floor.contype = floor.conaffinity = HFIELD_BIT
     return True
-
-
-def wheels_on_heightfield(geoms) -> None:
-    """Let these (wheel and caster) geoms touch the heightfields, and everything else still."""
-    for g in geoms:
-        g.contype = g.conaffinity = 1 | HFIELD_BIT
 
 
 def _footprint(kerb: Kerb, step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -170,8 +157,7 @@ def add_patch(arena: mjcf.RootElement, name: str, grid: Grid, thickness: float, 
     """One friction patch on terrain: a heightfield `thickness` above the ground under it."""
     hf = _hfield(arena, name, grid, thickness)
     arena.worldbody.add("geom", name=name, type="hfield", hfield=hf,
-                        pos=[*grid.center, grid.base], contype=HFIELD_BIT,
-                        conaffinity=HFIELD_BIT, **geom)
+                        pos=[*grid.center, grid.base], **geom)
 
 
 def ground_pose(surface: Surface, x: float, y: float, yaw: float,

@@ -161,8 +161,8 @@ def test_payload_inertia_is_a_solid_box_joined_by_parallel_axes():
     assert full[3:] == [0.0, 0.0, 0.0] and math.isfinite(full[2])
 
 
-def test_only_wheels_and_caster_touch_the_heightfields():
-    """Boxes against a heightfield cost every triangle under them; they still meet kerbs."""
+def test_bodies_touch_the_heightfields_as_the_wheels_do():
+    """A chassis or tray that high-centres on a bump meets the ground (no speed-up by filtering)."""
     patch = {"center": [0.3, -2.5], "size": [1.0, 1.0], "friction": 0.2}
     m, names = compiled(terrain_scenario(ROUGH, friction_patches=[patch]))
 
@@ -170,14 +170,10 @@ def test_only_wheels_and_caster_touch_the_heightfields():
         return bool(m.geom_contype[a] & m.geom_conaffinity[b]
                     or m.geom_contype[b] & m.geom_conaffinity[a])
 
-    ground = [m.geom("floor").id, m.geom(names.patch_geoms[0]).id]
-    kerb = m.geom(names.kerb_geoms[0]).id
+    ground = [m.geom("floor").id, m.geom(names.patch_geoms[0]).id,
+              *(m.geom(k).id for k in names.kerb_geoms)]
     root = m.body_rootid[m.body(names.tractor_body).id]
     chain_geoms = [g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == root
                    and m.geom_group[g] == 3]
-    spheres = [g for g in chain_geoms if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE]
-    boxes = [g for g in chain_geoms if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
-    assert len(spheres) == 7 and len(boxes) == 3  # 6 tyres and the caster; chassis, 2 trays
-    assert all(collide(g, h) for g in spheres for h in ground)
-    assert not any(collide(g, h) for g in boxes for h in ground)
-    assert all(collide(g, kerb) for g in spheres + boxes)
+    assert len(chain_geoms) == 10  # 6 tyres, the caster, the chassis and 2 trays
+    assert all(collide(g, h) for g in chain_geoms for h in ground)
