@@ -42,13 +42,21 @@ def ray_down(m, d, x, y, top=50.0):
     return top - dist, int(gid[0])
 
 
-def test_heightfield_holds_the_grid_and_mj_ray_sees_surface_height():
-    sc = terrain_scenario(ROUGH)
+SLOPE = {"slope_deg": 12.0, "slope_direction_deg": 200.0, "slope_origin": [0.5, -1.0],
+         "kerbs": ROUGH["kerbs"]}
+
+
+@pytest.mark.parametrize("terrain", [ROUGH, SLOPE], ids=["rough", "slope"])
+def test_heightfield_holds_the_grid_and_mj_ray_sees_surface_height(terrain):
+    sc = terrain_scenario(terrain)
     s = Surface(sc.terrain)
     m, names = compiled(sc)
     hf = m.geom("floor")
-    assert hf.type[0] == mujoco.mjtGeom.mjGEOM_HFIELD
-    assert np.array_equal(m.hfield_data, s.grid.data.ravel())  # no renormalisation, rows kept
+    if terrain is SLOPE:  # a slope alone is the floor plane, tilted
+        assert hf.type[0] == mujoco.mjtGeom.mjGEOM_PLANE and m.nhfield == 0
+    else:
+        assert hf.type[0] == mujoco.mjtGeom.mjGEOM_HFIELD
+        assert np.array_equal(m.hfield_data, s.grid.data.ravel())  # not renormalised, rows kept
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     ground = {m.geom(g).id for g in names.ground_geoms}
@@ -151,3 +159,21 @@ def test_payload_inertia_is_a_solid_box_joined_by_parallel_axes():
     assert full[0] == pytest.approx(0.1 + 2 / 3 * (hy ** 2 + hz ** 2))
     assert full[1] == pytest.approx(0.2 + 2 / 3 * (hx ** 2 + hz ** 2) + 2 * 2 * 0.25)
     assert full[3:] == [0.0, 0.0, 0.0] and math.isfinite(full[2])
+
+
+def test_bodies_touch_the_heightfields_as_the_wheels_do():
+    """A chassis or tray that high-centres on a bump meets the ground (no speed-up by filtering)."""
+    patch = {"center": [0.3, -2.5], "size": [1.0, 1.0], "friction": 0.2}
+    m, names = compiled(terrain_scenario(ROUGH, friction_patches=[patch]))
+
+    def collide(a, b):
+        return bool(m.geom_contype[a] & m.geom_conaffinity[b]
+                    or m.geom_contype[b] & m.geom_conaffinity[a])
+
+    ground = [m.geom("floor").id, m.geom(names.patch_geoms[0]).id,
+              *(m.geom(k).id for k in names.kerb_geoms)]
+    root = m.body_rootid[m.body(names.tractor_body).id]
+    chain_geoms = [g for g in range(m.ngeom) if m.body_rootid[m.geom_bodyid[g]] == root
+                   and m.geom_group[g] == 3]
+    assert len(chain_geoms) == 10  # 6 tyres, the caster, the chassis and 2 trays
+    assert all(collide(g, h) for g in chain_geoms for h in ground)
