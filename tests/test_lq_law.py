@@ -310,3 +310,19 @@ def test_the_schedule_follows_the_unfolded_branch_out_to_tight_turns():
 def test_a_curvature_the_chain_cannot_hold_in_reverse_is_refused():
     with pytest.raises(ValueError, match=r"^no steady reversing turn found for curvature 10 1/m$"):
         lq.equilibrium(10.0, GEOM)
+
+
+def test_a_turn_whose_rates_cannot_round_below_1e_13_is_accepted_below_1e_10():
+    # A chain a thousandth of the size on a turn a thousand times tighter is the same
+    # turn: the same angles, c* a thousand times larger. Its rates are ~1e3 1/s, so
+    # rounding keeps the residual above 1e-13 for all 50 Newton steps (measured
+    # 3.4e-13); the solve then accepts the result below 1e-10 instead of refusing it.
+    small = MarvGeometry(tuple(1e-3 * h for h in GEOM.hitch_offsets),
+                         tuple(1e-3 * t for t in GEOM.trailer_lengths), 1e-3 * GEOM.poi_offset)
+    for kappa in (0.5, -0.8):
+        x_eq, c_eq = lq.equilibrium(kappa, GEOM)
+        x_small, c_small = lq.equilibrium(1e3 * kappa, small)
+        residual = np.max(np.abs(lq.rates(x_small, c_small, 1e3 * kappa, small)))
+        assert 1e-13 <= residual < 1e-10
+        assert x_small == pytest.approx(x_eq, abs=1e-12)
+        assert 1e-3 * c_small == pytest.approx(c_eq, abs=1e-12)
