@@ -326,3 +326,41 @@ def test_a_turn_whose_rates_cannot_round_below_1e_13_is_accepted_below_1e_10():
         assert 1e-13 <= residual < 1e-10
         assert x_small == pytest.approx(x_eq, abs=1e-12)
         assert 1e-3 * c_small == pytest.approx(c_eq, abs=1e-12)
+
+
+@pytest.mark.parametrize("kappa", [5.75, 6.75, 9.75, 20.0])
+def test_past_the_reversing_limit_newtons_last_iterate_is_not_taken_for_a_turn(kappa):
+    # Newton wanders there; after its 50 steps the residual is 0.92, 0.49, 0.64 and ~2
+    # (measured): far from a steady turn, so refused whatever it is.
+    with pytest.raises(ValueError, match=r"^no steady reversing turn found"):
+        lq.equilibrium(kappa, GEOM)
+
+
+def test_a_refused_curvature_costs_fifty_newton_steps(monkeypatch):
+    calls = []
+    rates = lq.rates
+
+    def counted(*a, **k):
+        calls.append(1)
+        return rates(*a, **k)
+
+    monkeypatch.setattr(lq, "rates", counted)
+    with pytest.raises(ValueError):
+        lq.equilibrium(10.0, GEOM)
+    # Per step one residual and a central-difference Jacobian (2 x 4 unknowns), then the
+    # final residual.
+    assert len(calls) == 50 * (1 + 2 * 4) + 1
+
+
+def test_each_scheduled_turn_is_continued_from_its_neighbour_nearer_the_line():
+    # Continuation from the line: the middle turn from the straight chain, each other
+    # from the turn beside it towards the line, to the bit (another start differs in
+    # the last bits even where it stays on the same branch).
+    for count, kmax in ((9, 3.0), (7, 2.0), (5, 2.5)):
+        s = lq.schedule(GEOM, LqDesign(curvatures=count), kmax)
+        grid, mid = np.linspace(-kmax, kmax, count), count // 2
+        want = {mid: lq.equilibrium(float(grid[mid]), GEOM)}
+        for i in (*range(mid + 1, count), *range(mid - 1, -1, -1)):
+            want[i] = lq.equilibrium(float(grid[i]), GEOM, want[i - 1 if i > mid else i + 1])
+        assert np.array_equal(s.x_eq, np.array([want[i][0] for i in range(count)]))
+        assert np.array_equal(s.c_eq, np.array([want[i][1] for i in range(count)]))
