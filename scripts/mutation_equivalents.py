@@ -200,6 +200,7 @@ SPECIFIC = (
     (r"x_care__[\s\S]*\+\s+stable = lam\.real <= 0",
      "an eigenvalue with real part exactly 0 is refused by the next check either way"),
     (r"x_equilibrium__[\s\S]*\+.*if np\.max\(np\.abs\(r\)\) <= 1e-13:"
+     r"|x_equilibrium__[\s\S]*\+.*if np\.max\(np\.abs\(res\(z\)\)\) <= 1e-10:"
      r"|x_care__[\s\S]*\+.*np\.min\(np\.abs\(lam\.real\)\) <= 1e-12:"
      r"|x_care__[\s\S]*\+.*if np\.linalg\.cond\(X\[:n\]\) (>= 1e12|> 1000000000001\.0):",
      "strict against non-strict, or a threshold moved by 1 in 1e12: they differ only at a "
