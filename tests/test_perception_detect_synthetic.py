@@ -172,7 +172,7 @@ def test_the_colour_thresholds_hold_at_their_edges():
     # Saturation: (max - min) at least min_saturation * max.
     assert _colour((200, 100, 100), (200, 101, 101), hue=0.0, min_saturation=0.5) == [True, False]
     # Black passes a zero value and saturation threshold, but has no colour.
-    assert _colour((0, 0, 0), (9, 0, 0), hue=0.0, min_value=0.0, min_saturation=0.0) \
+    assert _colour((0, 0, 0), (1, 0, 0), hue=0.0, min_value=0.0, min_saturation=0.0) \
         == [False, True]
 
 
@@ -183,6 +183,11 @@ def test_the_hue_is_an_angle_compared_across_its_wrap():
     assert _colour(*px, hue=0.0, hue_tolerance=0.25) == [True, False, False, False]
     assert _colour(*px, hue=2 * math.pi, hue_tolerance=0.3) == [True, True, True, False]
     assert _colour(*px, hue=1.047, hue_tolerance=0.05) == [False, False, False, True]
+    # Every channel counts: green (hue 2 pi / 3) and blue (4 pi / 3).
+    assert _colour((0, 200, 0), (0, 0, 200), hue=2 * math.pi / 3) == [True, False]
+    assert _colour((0, 200, 0), (0, 0, 200), hue=4 * math.pi / 3) == [False, True]
+    # A hue exactly at the tolerance is kept (red's hue is 0, its distance 0.25 exactly).
+    assert _colour((255, 0, 0), hue=0.25, hue_tolerance=0.25) == [True]
 
 
 def test_smoothing_averages_an_isolated_pixel_away_and_keeps_a_disc():
@@ -234,3 +239,51 @@ def test_an_empty_frame_never_asks_the_mask():
         raise AssertionError("asked")
 
     assert detect(_frame(), INTR, POSE, SPEC, body) == detect(_frame(), INTR, POSE, SPEC)
+
+
+def test_smoothing_repeats_the_edge_pixels_beyond_the_image():
+    # A one-pixel stripe on the left edge: with the edge repeated (3 of 5 columns of
+    # the stripe's colour) it keeps the obstacles' colour and is seen, cut off; were
+    # the image mirrored beyond its edge (2 of 5) it would not be.
+    img = _frame()
+    img[40:60, 0] = RED
+    res = detect(img, INTR, POSE, PerceptionSpec(enabled=True, smoothing=5))
+    assert [j.reason for j in res.rejections] == [Reason.BORDER] and res.detections == ()
+
+
+def test_beneath_the_camera_the_fit_takes_the_rim_on_the_plus_x_side():
+    # No wall is in view at the nadir, and no direction away from it: the rim beyond
+    # the middle along image +x is fitted, so a bump on the -x side does not move it.
+    mask = _disc_mask(W / 2, H / 2, 9.0)
+    mask[H // 2 - 2:H // 2 + 2, W // 2 - 13:W // 2] = True
+    (d,) = detect(_paint(mask), INTR, POSE, PerceptionSpec(enabled=True, smoothing=1,
+                                                           roundness=1.0)).detections
+    assert math.hypot(d.x - POSE.position[0], d.y - POSE.position[1]) < 0.15 * FP
+    assert abs(d.radius - 9.0 * FP) < 0.2 * FP
+
+
+def test_a_blob_touching_the_masked_bodies_only_at_a_corner_is_rejected():
+    # The bodies: the quadrant up and left of pixel (40, 60); the square starts at that
+    # pixel, diagonal to the quadrant's corner pixel (39, 59).
+    img = _paint(_square(40, 60))
+    loose = PerceptionSpec(enabled=True, smoothing=1, roundness=1.0)
+    res = detect(img, INTR, POSE, loose, lambda c, r: (c < 60) & (r < 40))
+    assert res.detections == () and [j.reason for j in res.rejections] == [Reason.SELF]
+    res = detect(img, INTR, POSE, loose, lambda c, r: (c < 59) & (r < 40))
+    assert len(res.detections) == 1
+
+
+def test_every_blob_of_a_frame_is_judged_whatever_came_before():
+    # In the order of their first pixels: cut off, on the bodies (the columns from
+    # 147), too few far rim pixels to fit, too large, not round, an obstacle.
+    spec = PerceptionSpec(enabled=True, smoothing=1, min_radius=0.01, max_radius=0.15)
+    mask = _square(0, 10, 6) | _square(10, 140, 8)
+    mask[50:52, 60:63] = True  # 2 x 3 px up and left of the nadir
+    mask |= _disc_mask(30.0, 75.0, 18.0) | _square(62, 100, 14) | _disc_mask(120.0, 100.0, 6.0)
+    res = detect(_paint(mask), INTR, POSE, spec, lambda c, r: c > 147)
+    assert [j.reason for j in res.rejections] == [Reason.BORDER, Reason.SELF, Reason.SIZE,
+                                                  Reason.SIZE, Reason.SHAPE]
+    assert [j.pixels for j in res.rejections][2] == 6
+    (d,) = res.detections
+    x, y = _world(120.0, 100.0)
+    assert math.hypot(d.x - x, d.y - y) < 0.2 * FP
