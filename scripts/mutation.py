@@ -62,9 +62,13 @@ TARGETS = (
     "marv_mujoco/envs/reward.py",
     "marv_mujoco/envs/batch_judge.py",
 )
+# Tests that measure the sources as text, not the behaviour of the code: mutmut's
+# copy gives every function a trampoline and its mutants (files 10 to 50 times
+# longer), so test_sizes fails there and, failing the stats run, stops mutmut.
+SOURCE_TEXT_TESTS = ("tests/test_sizes.py",)
 # The tests: the fast tier, chosen by its marker (tests/conftest.py marks every
-# full-scenario run slow).
-TESTS = ("-m", "not slow", "tests")
+# full-scenario run slow), less SOURCE_TEXT_TESTS.
+TESTS = ("-m", "not slow", *(f"--ignore={t}" for t in SOURCE_TEXT_TESTS), "tests")
 # Modules whose score must reach THRESHOLD: those that decide a run's status or
 # a number that a user reads.
 GATED = ("marv_mujoco/controllers/", "marv_mujoco/metrics.py", "marv_mujoco/judge.py",
