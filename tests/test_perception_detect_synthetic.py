@@ -260,6 +260,11 @@ def test_beneath_the_camera_the_fit_takes_the_rim_on_the_plus_x_side():
                                                            roundness=1.0)).detections
     assert math.hypot(d.x - POSE.position[0], d.y - POSE.position[1]) < 0.15 * FP
     assert abs(d.radius - 9.0 * FP) < 0.2 * FP
+    # A disc of 3 px half a pixel off the nadir: its +x half holds enough rim to fit.
+    small = _disc_mask(W / 2 + 0.5, H / 2 + 0.5, 3.0)
+    (d,) = detect(_paint(small), INTR, POSE, PerceptionSpec(enabled=True, smoothing=1,
+                                                            roundness=1.0)).detections
+    assert d.pixels == np.count_nonzero(small) == 29
 
 
 def test_a_blob_touching_the_masked_bodies_only_at_a_corner_is_rejected():
