@@ -210,6 +210,31 @@ SPECIFIC = (
     (r"x_schedule__[\s\S]*\+.*range\(mid, -2, -1\)",
      "the extra turn is stored under key -1, which is never read (rows are read for "
      "0..count-1)"),
+    # perception/detect.py
+    (r"x_colour_mask__[\s\S]*\+.*\.astype\(None\)",
+     "astype(None) converts to float64: the uint8 levels 0..255 as floats, the same values "
+     "(hi >= lo, so hi - lo cannot wrap either way)"),
+    (r"x_colour_mask__[\s\S]*\+.*astype\(np\.float64\) / 256\.0\)",
+     "only the hue of rgb_to_hsv is read, a ratio of channel differences: dividing every "
+     "channel by 256 instead of 255 scales them alike (it moves the hue by an ulp at most)"),
+    (r"x__fit_circle__[\s\S]*\+.*np\.linalg\.lstsq\(a, b, \)",
+     "rcond=None is lstsq's default since numpy 2.0 (installed: 2.x)"),
+    (r"x__fit_top__[\s\S]*(\+\s+across = \(pts \+ nadir\) @ v"
+     r"|\+\s+c0 = nadir \+ \(\(pts - nadir\) @ u\)\.max\(\) \* u (- 0\.5|\+ 1\.5) \* \(across"
+     r"|\+\s+c0 = .*\(across\.max\(\) - across\.min\(\)\) \* v)",
+     "c0 is read only along u ((edge - c0) @ u) and v is perpendicular to u: its term along "
+     "v does not move the cut (and a constant added to `across` cancels in its extent)"),
+    (r"x__fit_top__[\s\S]*\+.*if dist >= fp else|x__fit_top__[\s\S]*\+.*@ u > -0\.25 \* r0\]"
+     r"|x_detect__[\s\S]*\+\s+if rms >= spec\.roundness \* r:",
+     "strict against non-strict: they differ only where a distance equals one pixel's "
+     "footprint, a rim pixel lies on the cut, or the residual equals the roundness limit, "
+     "to the last bit"),
+    (r"x_detect__[\s\S]*\+\s+if spec\.smoothing >= 1:",
+     "a box filter of width 1 is the identity"),
+    (r"x_detect__[\s\S]*\+.*ndimage\.binary_erosion\(blob, (None, )?border_value=0\)"
+     r"|x_detect__[\s\S]*\+.*ndimage\.binary_erosion\(blob, _FOUR, \)",
+     "scipy's default structure in 2-D is generate_binary_structure(2, 1), _FOUR itself, and "
+     "its default border_value is 0"),
     # envs/reward.py
     (r"x_marv_terms__[\s\S]*\+.*stall_cost\(w, bounds, o\.steps_left, None\)",
      "uav = None is falsy as False: step_cost_bound only tests it with `if uav`"),
