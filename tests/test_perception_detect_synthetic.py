@@ -11,8 +11,11 @@ import math
 import numpy as np
 import pytest
 
-from marv_mujoco.perception.camera import CameraPose, Intrinsics, footprint, to_plane
-from marv_mujoco.perception.detect import Reason, colour_mask, detect
+from marv_mujoco.controllers import chain
+from marv_mujoco.controllers.params import MarvGeometry
+from marv_mujoco.models import robots
+from marv_mujoco.perception.camera import CameraPose, Intrinsics, footprint, project, to_plane
+from marv_mujoco.perception.detect import Reason, SelfMask, body_parts, colour_mask, detect
 from marv_mujoco.scenario.perception import PerceptionSpec
 
 W, H = 160, 120
@@ -292,3 +295,75 @@ def test_every_blob_of_a_frame_is_judged_whatever_came_before():
     (d,) = res.detections
     x, y = _world(120.0, 100.0)
     assert math.hypot(d.x - x, d.y - y) < 0.2 * FP
+
+
+GEOM = MarvGeometry()
+PSI = np.array([0.4, 0.25, 0.1])  # a bent chain: each element has its own frame
+MARGIN = 0.03
+
+
+def _body():
+    mask = SelfMask(INTR, body_parts(GEOM), MARGIN)
+    return mask, mask.pose(1.0, -0.5, PSI, GEOM)
+
+
+def _in_frame(element, along, across):
+    """World x, y of a point in an element's frame (about its axle midpoint)."""
+    a = chain.axle_positions(1.0, -0.5, PSI, GEOM)[element]
+    c, s = math.cos(PSI[element]), math.sin(PSI[element])
+    return a[0] + along * c - across * s, a[1] + along * s + across * c
+
+
+def _masked_from(camera_xy, point, mask, body, z=2.0):
+    pose = CameraPose((*camera_xy, z), 0.7)
+    col, row, _ = project(INTR, pose, np.array([[*point, 0.0]]))
+    return bool(mask.masked(pose, body, col, row)[0])
+
+
+def test_the_mask_is_each_part_inflated_by_the_margin_seen_straight_down():
+    mask, body = _body()
+    e = 1e-4
+    cases = [  # (element, along, across, masked): just inside and just outside an edge
+        (0, 0.0, 0.2625 + MARGIN - e, True), (0, 0.0, 0.2625 + MARGIN + e, False),
+        (0, 0.0, -0.2625 - MARGIN - e, False),  # the wheels' sides
+        (0, 0.1825 + MARGIN - e, 0.1, True), (0, 0.1825 + MARGIN + e, 0.1, False),  # the front
+        (0, -0.2725 - MARGIN + e, 0.1, True), (0, -0.2725 - MARGIN - e, 0.1, False),  # rear
+        (1, 0.0, 0.225 + MARGIN - e, True), (1, 0.0, 0.225 + MARGIN + e, False),
+        (2, 0.0, -0.225 - MARGIN + e, True), (2, 0.0, -0.225 - MARGIN - e, False),
+        (2, 0.3, 0.01 + MARGIN - e, True), (2, 0.3, 0.01 + MARGIN + e, False),  # the bar
+        (2, 0.455 + MARGIN - e, 0.3, False),  # beside the front hitch, off the bar
+    ]
+    assert body_parts(GEOM)[:2] == ((0, -0.2725, 0.1825, 0.13, 0.243),
+                                    (0, -0.0975, 0.0975, 0.2625, 0.243))
+    got = [_masked_from(p, p, mask, body)
+           for p in (_in_frame(k, a, c) for k, a, c, _ in cases)]  # the camera right above
+    assert got == [m for *_, m in cases]
+
+
+def test_a_slanted_ray_is_masked_where_it_crosses_a_part_at_its_floor_middle_or_top():
+    # The tractor is 0.243 m high (+ margin); the camera 2 m up, beside it. A floor
+    # point beyond its far side is hidden when the ray to the camera crosses the
+    # wheels' box (|across| <= 0.2925) at the floor, half the top, or the top.
+    mask, body = _body()
+    edge, top = 0.2625 + MARGIN, 0.243 + MARGIN
+    for cam, gap, masked in ((6.0, 0.1, True),  # through the middle, over the box at its top
+                             (0.5, 0.1, True),  # only at the top
+                             (0.5, 0.2, False)):  # passes beyond the top
+        point = -(edge + gap)
+        across = [point + f * top / 2.0 * (cam - point) for f in (0.0, 0.5, 1.0)]
+        assert [abs(a) <= edge for a in across] == {
+            (6.0, 0.1): [False, True, False], (0.5, 0.1): [False, False, True],
+            (0.5, 0.2): [False, False, False]}[(cam, gap)]
+        got = _masked_from(_in_frame(0, 0.0, cam), _in_frame(0, 0.0, point), mask, body)
+        assert got == masked, (cam, gap)
+
+
+def test_the_parts_are_the_hull_and_each_trailers_bars_as_high_as_their_element():
+    pio, tr = robots.pioneer(), robots.trailer()
+    parts = body_parts(GEOM)
+    hull = robots.chain_hull(2)
+    assert parts[:len(hull)] == tuple((*h, pio.top if h[0] == 0 else tr.top) for h in hull)
+    assert parts[len(hull):] == (
+        (0, -GEOM.hitch_offsets[0], 0.0, tr.bar_radius, pio.top),
+        (1, -GEOM.hitch_offsets[1], GEOM.trailer_lengths[0], tr.bar_radius, tr.top),
+        (2, -GEOM.poi_offset, GEOM.trailer_lengths[1], tr.bar_radius, tr.top))
