@@ -347,12 +347,12 @@ def test_a_slanted_ray_is_masked_where_it_crosses_a_part_at_its_floor_middle_or_
     mask, body = _body()
     edge, top = 0.2625 + MARGIN, 0.243 + MARGIN
     for cam, gap, masked in ((6.0, 0.1, True),  # through the middle, over the box at its top
-                             (0.5, 0.1, True),  # only at the top
+                             (0.5, 0.118, True),  # only at the top (inflated too)
                              (0.5, 0.2, False)):  # passes beyond the top
         point = -(edge + gap)
         across = [point + f * top / 2.0 * (cam - point) for f in (0.0, 0.5, 1.0)]
         assert [abs(a) <= edge for a in across] == {
-            (6.0, 0.1): [False, True, False], (0.5, 0.1): [False, False, True],
+            (6.0, 0.1): [False, True, False], (0.5, 0.118): [False, False, True],
             (0.5, 0.2): [False, False, False]}[(cam, gap)]
         got = _masked_from(_in_frame(0, 0.0, cam), _in_frame(0, 0.0, point), mask, body)
         assert got == masked, (cam, gap)
