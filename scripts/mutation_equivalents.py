@@ -235,6 +235,15 @@ SPECIFIC = (
      r"|x_detect__[\s\S]*\+.*ndimage\.binary_erosion\(blob, _FOUR, \)",
      "scipy's default structure in 2-D is generate_binary_structure(2, 1), _FOUR itself, and "
      "its default border_value is 0"),
+    (r"xǁSelfMaskǁ__init____[\s\S]*\+.*np\.array\(\[p\[(1:|0)\] for p in parts\], (None)?\)",
+     "the parts are tuples of an int and floats (body_parts): numpy infers int for the "
+     "elements and float64 for the lengths anyway"),
+    (r"xǁSelfMaskǁ__init____[\s\S]*\+.*\.reshape\(-2, 4\)",
+     "numpy infers a negative dimension whatever its value"),
+    (r"xǁSelfMaskǁmasked__[\s\S]*\+.*\(along > self\.rear\)|xǁSelfMaskǁmasked__[\s\S]*\+.*"
+     r"\(along < self\.front\)|xǁSelfMaskǁmasked__[\s\S]*\+.*\(np\.abs\(across\) < self\.half\)",
+     "strict against non-strict: they differ only where a ray meets a part's inflated edge "
+     "to the last bit"),
     # envs/reward.py
     (r"x_marv_terms__[\s\S]*\+.*stall_cost\(w, bounds, o\.steps_left, None\)",
      "uav = None is falsy as False: step_cost_bound only tests it with `if uav`"),

@@ -356,6 +356,21 @@ def test_a_slanted_ray_is_masked_where_it_crosses_a_part_at_its_floor_middle_or_
             (0.5, 0.2): [False, False, False]}[(cam, gap)]
         got = _masked_from(_in_frame(0, 0.0, cam), _in_frame(0, 0.0, point), mask, body)
         assert got == masked, (cam, gap)
+    # A floor point just inside the near side, the camera far beyond it: the ray leaves
+    # the box before half its height, so only the floor catches it.
+    point = edge - 0.01
+    assert [abs(point + f * top / 2.0 * (6.0 - point)) <= edge for f in (0.0, 0.5, 1.0)] \
+        == [True, False, False]
+    assert _masked_from(_in_frame(0, 0.0, 6.0), _in_frame(0, 0.0, point), mask, body)
+
+
+def test_the_mask_answers_each_pixel_of_a_call_on_its_own():
+    mask, body = _body()
+    pose = CameraPose((*_in_frame(1, 0.0, 0.0), 2.0), 0.7)
+    points = [_in_frame(1, 0.0, 0.0), _in_frame(1, 0.0, 1.0), _in_frame(0, 0.0, 0.1),
+              _in_frame(2, 0.0, -0.8)]
+    col, row, _ = project(INTR, pose, np.array([[*p, 0.0] for p in points]))
+    assert mask.masked(pose, body, col, row).tolist() == [True, False, True, False]
 
 
 def test_the_parts_are_the_hull_and_each_trailers_bars_as_high_as_their_element():
