@@ -310,3 +310,57 @@ def test_the_schedule_follows_the_unfolded_branch_out_to_tight_turns():
 def test_a_curvature_the_chain_cannot_hold_in_reverse_is_refused():
     with pytest.raises(ValueError, match=r"^no steady reversing turn found for curvature 10 1/m$"):
         lq.equilibrium(10.0, GEOM)
+
+
+def test_a_turn_whose_rates_cannot_round_below_1e_13_is_accepted_below_1e_10():
+    # A chain a thousandth of the size on a turn a thousand times tighter is the same
+    # turn: the same angles, c* a thousand times larger. Its rates are ~1e3 1/s, so
+    # rounding keeps the residual above 1e-13 for all 50 Newton steps (measured
+    # 3.4e-13); the solve then accepts the result below 1e-10 instead of refusing it.
+    small = MarvGeometry(tuple(1e-3 * h for h in GEOM.hitch_offsets),
+                         tuple(1e-3 * t for t in GEOM.trailer_lengths), 1e-3 * GEOM.poi_offset)
+    for kappa in (0.5, -0.8):
+        x_eq, c_eq = lq.equilibrium(kappa, GEOM)
+        x_small, c_small = lq.equilibrium(1e3 * kappa, small)
+        residual = np.max(np.abs(lq.rates(x_small, c_small, 1e3 * kappa, small)))
+        assert 1e-13 <= residual < 1e-10
+        assert x_small == pytest.approx(x_eq, abs=1e-12)
+        assert 1e-3 * c_small == pytest.approx(c_eq, abs=1e-12)
+
+
+@pytest.mark.parametrize("kappa", [5.75, 6.75, 9.75, 20.0])
+def test_past_the_reversing_limit_newtons_last_iterate_is_not_taken_for_a_turn(kappa):
+    # Newton wanders there; after its 50 steps the residual is 0.92, 0.49, 0.64 and ~2
+    # (measured): far from a steady turn, so refused whatever it is.
+    with pytest.raises(ValueError, match=r"^no steady reversing turn found"):
+        lq.equilibrium(kappa, GEOM)
+
+
+def test_a_refused_curvature_costs_fifty_newton_steps(monkeypatch):
+    calls = []
+    rates = lq.rates
+
+    def counted(*a, **k):
+        calls.append(1)
+        return rates(*a, **k)
+
+    monkeypatch.setattr(lq, "rates", counted)
+    with pytest.raises(ValueError):
+        lq.equilibrium(10.0, GEOM)
+    # Per step one residual and a central-difference Jacobian (2 x 4 unknowns), then the
+    # final residual.
+    assert len(calls) == 50 * (1 + 2 * 4) + 1
+
+
+def test_each_scheduled_turn_is_continued_from_its_neighbour_nearer_the_line():
+    # Continuation from the line: the middle turn from the straight chain, each other
+    # from the turn beside it towards the line, to the bit (another start differs in
+    # the last bits even where it stays on the same branch).
+    for count, kmax in ((9, 3.0), (7, 2.0), (5, 2.5)):
+        s = lq.schedule(GEOM, LqDesign(curvatures=count), kmax)
+        grid, mid = np.linspace(-kmax, kmax, count), count // 2
+        want = {mid: lq.equilibrium(float(grid[mid]), GEOM)}
+        for i in (*range(mid + 1, count), *range(mid - 1, -1, -1)):
+            want[i] = lq.equilibrium(float(grid[i]), GEOM, want[i - 1 if i > mid else i + 1])
+        assert np.array_equal(s.x_eq, np.array([want[i][0] for i in range(count)]))
+        assert np.array_equal(s.c_eq, np.array([want[i][1] for i in range(count)]))
