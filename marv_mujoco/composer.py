@@ -24,7 +24,7 @@ from marv_mujoco import terrain_scene
 from marv_mujoco.controllers import avoidance, paths
 from marv_mujoco.models import model_dir, robots
 from marv_mujoco.scenario import OBSTACLE_RGB, Scenario, ScenarioError
-from marv_mujoco.terrain import Surface
+from marv_mujoco.terrain import Surface, obstacle_top
 
 PATCH_THICKNESS = 0.002      # m, friction patches are sheets this thick on the floor
 MARKER_LIFT = 0.003          # m, markers float this high: above the patches, no z-fighting
@@ -210,13 +210,13 @@ def _add_markers(arena: mjcf.RootElement, sc: Scenario, surface: Surface | None)
             size = [o.radius, o.height / 2]
         else:
             # Standing on the ground at its centre, reaching below it under its disc.
-            z0 = float(surface.height(o.x, o.y))
+            top = obstacle_top(surface, o.x, o.y, o.height)
             ring = np.linspace(0.0, 2 * np.pi, 13)
             low = float(np.min(surface.height(o.x + o.radius * np.cos(ring),
                                               o.y + o.radius * np.sin(ring)))) - 0.01
-            low = min(low, z0)
-            body = wb.add("body", name=f"obstacle{i}", pos=[o.x, o.y, 0.5 * (low + z0 + o.height)])
-            size = [o.radius, 0.5 * (z0 + o.height - low)]
+            low = min(low, top - o.height)
+            body = wb.add("body", name=f"obstacle{i}", pos=[o.x, o.y, 0.5 * (low + top)])
+            size = [o.radius, 0.5 * (top - low)]
         body.add("geom", name=f"obstacle{i}", type="cylinder", size=size,
                  rgba=[*OBSTACLE_RGB, 1], friction=[0.8, 0.005, 0.0001])
         # A thin disc held clear of the floor: a face on z = 0 z-fights with it.

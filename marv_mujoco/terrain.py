@@ -321,3 +321,12 @@ class Surface:
                 rise = k.height if k.shape == "box" else k.height * (lx / k.size[0] + 0.5)
                 z = max(z, self.kerb_base(k) + rise)
         return z
+
+
+def obstacle_top(surface: Surface | None, x: float, y: float, height: float) -> float:
+    """Height of the top of an obstacle `height` tall standing at (x, y), m.
+
+    Obstacles stand on what is under their centre (the ground or a kerb), as
+    the composer builds them; on the flat floor (None) the top is `height`.
+    """
+    return height if surface is None else float(surface.height(x, y)) + height

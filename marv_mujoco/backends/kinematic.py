@@ -24,6 +24,7 @@ import numpy as np
 from marv_mujoco.controllers import chain
 from marv_mujoco.controllers.params import BebopModel, MarvGeometry, Obstacle, PioneerModel
 from marv_mujoco.controllers.state import Commands, MarvState, SystemState, UavState
+from marv_mujoco.terrain import obstacle_top
 
 from . import kinematic_terrain, rk4_kernel
 from .base import BackendDivergedError, Contact, Pose3D, flat_pose3d
@@ -96,6 +97,7 @@ class KinematicBackend:
         self.dt = dt
         self.bodies = bodies
         self._reach = chain_reach(geometry, bodies)
+        self._tops = tuple(obstacle_top(self.surface, o.x, o.y, o.height) for o in bodies.obstacles)
         hull = bodies.hull_arrays
         self._element_reach = tuple(float(hull.reach[hull.element == e].max(initial=-math.inf))
                                     for e in range(geometry.n_trailers + 1))
@@ -182,7 +184,7 @@ class KinematicBackend:
         x, n, k = self.x, self._n, self._n + 5
         near = [j for j, o in enumerate(b.obstacles)
                 if math.hypot(o.x - x[0], o.y - x[1]) < self._reach + o.radius]
-        low = [j for j, o in enumerate(b.obstacles) if x[k + 2] - b.uav_half_height < o.height]
+        low = [j for j, top in enumerate(self._tops) if x[k + 2] - b.uav_half_height < top]
         if not (near or low):
             return ()
         psi = x[2:3 + n]

@@ -71,14 +71,14 @@ def _status_text(log: dict, k: int, t: float) -> str:
 def _chase_views(sc: Scenario, log: dict, times: np.ndarray, opts: VideoOptions) -> list[View]:
     t_log = log["t"]
     tractor = np.array([interpolate(log["tractor_pose"][:, :2], t_log, t) for t in times])
-    poi = np.array([interpolate(log["poi"][:, :2], t_log, t) for t in times])
+    poi = np.array([interpolate(log["poi"], t_log, t) for t in times])   # z: the ground
     uav = np.array([interpolate(log["uav_pos"], t_log, t) for t in times])
     psi_n = np.unwrap(log["trailer_poses"][:, -1, 2])
     heading = np.array([interpolate(psi_n[:, None], t_log, t)[0] for t in times])
     if sc.controller.path_speed < 0:
         heading = heading + math.pi
     w = CHASE_UAV_WEIGHT
-    ground = np.column_stack([0.5 * (tractor + poi), np.zeros(len(times))])
+    ground = np.column_stack([0.5 * (tractor + poi[:, :2]), poi[:, 2]])
     target, azimuth = smooth_chase((1.0 - w) * ground + w * uav, heading, opts.speed / opts.fps)
     return [View("", (float(p[0]), float(p[1]), max(float(p[2]), CHASE_MIN_HEIGHT)),
                  CHASE_DISTANCE, math.degrees(a), CHASE_ELEVATION)
