@@ -79,3 +79,16 @@ def test_a_paired_row_is_both_runs_and_their_divergence(tmp_path):
                                                                     logs["mujoco"])
     report = (tmp_path / "out" / "report.md").read_text()
     assert "Ideal kinematics against contact physics" in report
+
+
+def test_a_pair_agrees_only_with_one_status_and_both_divergences_within_limits():
+    from marv_mujoco.sweep.divergence import GAMMA_LIMIT_DEG, POI_LIMIT_M, agrees
+
+    ok = {"kinematic_status": "completed", "mujoco_status": "completed",
+          "poi_divergence_rms_m": POI_LIMIT_M, "gamma_divergence_max_deg": GAMMA_LIMIT_DEG}
+    assert agrees(ok)
+    # A physics run that tipped at once is close over its short span, but no agreement.
+    assert not agrees({**ok, "mujoco_status": "tipped", "poi_divergence_rms_m": 0.001})
+    assert not agrees({**ok, "poi_divergence_rms_m": POI_LIMIT_M * 1.001})
+    assert not agrees({**ok, "gamma_divergence_max_deg": GAMMA_LIMIT_DEG * 1.001})
+    assert not agrees({**ok, "poi_divergence_rms_m": math.nan})

@@ -3,7 +3,11 @@
 For every pair of numeric grid keys, a divergence map: the worst PoI
 divergence (RMS over the run, between the kinematic and the MuJoCo run of a
 job) and the worst hitch-angle divergence over the other keys, each cell
-marked where it passes its threshold (``POI_LIMIT_M``, ``GAMMA_LIMIT_DEG``).
+marked where it passes its threshold (``POI_LIMIT_M``, ``GAMMA_LIMIT_DEG``)
+and where the two runs of a job ended with different statuses. A pair
+agrees only with the same status and both divergences within their limits:
+a run that ended early is compared over the common span alone, so its small
+divergence is no agreement when the other run went on.
 """
 
 from __future__ import annotations
@@ -47,8 +51,22 @@ def worst_grid(rows: list[dict], k1: str, k2: str, column: str) -> tuple[list, l
     return [g.label for g in g1], [g.label for g in g2], grid
 
 
+def statuses_differ(row: dict) -> bool:
+    """The two runs of a paired row ended differently (e.g. completed against tipped)."""
+    return row.get("kinematic_status") != row.get("mujoco_status")
+
+
+def agrees(row: dict) -> bool:
+    """The same status, and the PoI and hitch-angle divergences within their limits."""
+    poi, gamma = row.get("poi_divergence_rms_m"), row.get("gamma_divergence_max_deg")
+    return (not statuses_differ(row) and isinstance(poi, (int, float)) and poi <= POI_LIMIT_M
+            and isinstance(gamma, (int, float)) and gamma <= GAMMA_LIMIT_DEG)
+
+
 def _map(rows, k1, k2, path: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(10.0, 4.0))
+    differ = worst_grid([{**r, "_differ": float(statuses_differ(r))} for r in rows],
+                        k1, k2, "_differ")[2]
     for ax, (column, label, scale, limit) in zip(axes, PANELS, strict=True):
         l1, l2, grid = worst_grid(rows, k1, k2, column)
         grid = grid * scale
@@ -59,14 +77,16 @@ def _map(rows, k1, k2, path: Path) -> None:
         for i, j in itertools.product(range(grid.shape[0]), range(grid.shape[1])):
             if np.isfinite(grid[i, j]):
                 over = grid[i, j] > limit
-                ax.text(j, i, f"{grid[i, j]:.1f}{' !' if over else ''}", ha="center",
+                mark = (" !" if over else "") + (" \u2260" if differ[i, j] > 0 else "")
+                ax.text(j, i, f"{grid[i, j]:.1f}{mark}", ha="center",
                         va="center", fontsize=7, fontweight="bold" if over else "normal",
                         color="white" if grid[i, j] > limit * 1.2 else "black")
         ax.set_xticks(range(len(l1)), l1, fontsize=7)
         ax.set_yticks(range(len(l2)), l2, fontsize=7)
         ax.set_xlabel(k1)
         ax.set_ylabel(k2)
-        ax.set_title(f"worst over the other keys; '!' past {limit:g}", fontsize=8)
+        ax.set_title(f"worst over the other keys; '!' past {limit:g}; "
+                     "'\u2260' statuses differ", fontsize=8)
         fig.colorbar(im, ax=ax, label=label)
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
@@ -88,12 +108,14 @@ def sections(spec: SweepSpec, rows: list[dict], out: Path, table) -> list[str]:
     """
     numeric = [k for k, v in spec.grid
                if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)]
-    over = [r for r in rows if (r.get("poi_divergence_rms_m") or 0.0) > POI_LIMIT_M
-            or (r.get("gamma_divergence_max_deg") or 0.0) > GAMMA_LIMIT_DEG]
+    same = sum(agrees(r) for r in rows)
+    differ = sum(statuses_differ(r) for r in rows)
     md = ["## Ideal kinematics against contact physics", "",
-          f"Each job ran on both backends from the same start. {len(over)} of {len(rows)} "
-          f"pass {100 * POI_LIMIT_M:g} cm of PoI divergence (RMS) or {GAMMA_LIMIT_DEG:g} deg "
-          "of hitch-angle divergence (max).", ""]
+          f"Each job ran on both backends from the same start. {same} of {len(rows)} agree: "
+          f"the same status, within {100 * POI_LIMIT_M:g} cm of PoI divergence (RMS) and "
+          f"{GAMMA_LIMIT_DEG:g} deg of hitch-angle divergence (max). In {differ} the two runs "
+          "ended with different statuses; a run that ended early is compared over the "
+          "common span only.", ""]
     for k1, k2 in itertools.combinations(numeric, 2):
         fig = f"divergence_{k1}__{k2}.png".replace("[", "_").replace("]", "_")
         _map(rows, k1, k2, out / fig)
