@@ -31,7 +31,7 @@ def main() -> None:
         runs = {name: scn.with_run(scn.load(name), "bench_terrain", backend=backend,
                                    duration=args.duration) for name in SCENARIOS}
         times = {name: [] for name in SCENARIOS}
-        for name, sc in runs.items():
+        for sc in runs.values():
             simulate(sc)  # warm-up: compiled kernels, caches
         for _ in range(args.repeats):
             for name, sc in runs.items():
