@@ -32,11 +32,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import footprints
 from .params import AvoidanceDesign, Obstacle, PotentialParams
 
 
 def potential(x: float, y: float, obs: Obstacle, p: PotentialParams) -> float:
-    """Eq. (20), corrected: U = exp(-((x - x_o)/a)^n - ((y - y_o)/b)^n).
+    """Eq. (20), corrected: U = exp(-(dx/a)^n - (dy/b)^n), (dx, dy) the offset from the obstacle.
+
+    For a cylinder (the paper's) the offset is from its centre, dx = x - x_o,
+    dy = y - y_o, eq. (20) exactly. For a box it is from the box's nearest point
+    (``footprints.box_offset``; U = 1 inside), so the influence region follows
+    the box's sides instead of a disc about its centre.
 
     Args:
         x: PoI x, m, world.
@@ -47,6 +53,9 @@ def potential(x: float, y: float, obs: Obstacle, p: PotentialParams) -> float:
     Returns:
         U, dimensionless in (0, 1].
     """
+    if obs.is_box:
+        dx, dy = (float(v) for v in footprints.box_offset(obs, x, y))
+        return math.exp(-(dx / p.a_obs) ** p.n - (dy / p.b_obs) ** p.n)
     return math.exp(-((x - obs.x) / p.a_obs) ** p.n - ((y - obs.y) / p.b_obs) ** p.n)
 
 
@@ -65,6 +74,9 @@ def influence_radius(p: PotentialParams) -> float:
 def potential_jacobian(x: float, y: float, obs: Obstacle, p: PotentialParams) -> np.ndarray:
     """Eq. (22): J_obs = [dU/dx, dU/dy], 1/m.
 
+    For a box, the chain rule through the offset: J = (dU/dd) (dd/dp), with
+    dd/dp the projector of ``footprints.box_offset_jacobian`` (0 inside the box).
+
     Args:
         x: PoI x, m, world.
         y: PoI y, m, world.
@@ -75,6 +87,11 @@ def potential_jacobian(x: float, y: float, obs: Obstacle, p: PotentialParams) ->
         (2,) gradient of U, 1/m.
     """
     u = potential(x, y, obs, p)
+    if obs.is_box:
+        dx, dy = (float(v) for v in footprints.box_offset(obs, x, y))
+        du_dd = np.array([-u * p.n * dx ** (p.n - 1) / p.a_obs ** p.n,
+                          -u * p.n * dy ** (p.n - 1) / p.b_obs ** p.n])
+        return du_dd @ footprints.box_offset_jacobian(obs, x, y)
     dx, dy = x - obs.x, y - obs.y
     return np.array([-u * p.n * dx ** (p.n - 1) / p.a_obs ** p.n,
                      -u * p.n * dy ** (p.n - 1) / p.b_obs ** p.n])

@@ -300,19 +300,35 @@ class Ablation:
 
 @dataclass(frozen=True)
 class Obstacle:
-    """A static ground obstacle.
+    """A static ground obstacle: an upright cylinder (the paper's) or a box.
 
     Attributes:
-        x: m, world.
+        x: m, world, the centre.
         y: m, world.
-        radius: m, physical radius (the potential's shape is PotentialParams).
-        height: m, the cylinder's height (what the UAV must clear).
+        radius: m, a cylinder's physical radius (the potential's shape is
+            PotentialParams); unused by a box.
+        height: m, the obstacle's height (what the UAV must clear).
+        shape: "cylinder" or "box".
+        size: m, a box's (length, width): its sides along its own x and y axes;
+            unused by a cylinder.
+        yaw: rad, a box's heading: its x axis from the world's x, counter-clockwise.
+        known: on a prior map: the controller is given it even when it avoids
+            only what it perceives (``perception.obstacles = "perceived"``).
     """
 
     x: float
     y: float
     radius: float = 0.15
     height: float = 0.35
+    shape: str = "cylinder"
+    size: tuple[float, float] = (0.0, 0.0)
+    yaw: float = 0.0
+    known: bool = False
+
+    @property
+    def is_box(self) -> bool:
+        """Whether the footprint is a rectangle (else a disc)."""
+        return self.shape == "box"
 
 
 @dataclass(frozen=True)

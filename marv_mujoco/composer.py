@@ -205,23 +205,41 @@ def _add_markers(arena: mjcf.RootElement, sc: Scenario, surface: Surface | None)
                    contype=0, conaffinity=0, group=1, rgba=[0.2, 0.35, 0.9, 0.8])
     r_inf = avoidance.influence_radius(sc.controller.potential)
     for i, o in enumerate(sc.obstacles):
-        if surface is None:
-            body = wb.add("body", name=f"obstacle{i}", pos=[o.x, o.y, o.height / 2])
-            size = [o.radius, o.height / 2]
-        else:
-            # Standing on the ground at its centre, reaching below it under its disc.
-            top = obstacle_top(surface, o.x, o.y, o.height)
-            ring = np.linspace(0.0, 2 * np.pi, 13)
-            low = float(np.min(surface.height(o.x + o.radius * np.cos(ring),
-                                              o.y + o.radius * np.sin(ring)))) - 0.01
-            low = min(low, top - o.height)
-            body = wb.add("body", name=f"obstacle{i}", pos=[o.x, o.y, 0.5 * (low + top)])
-            size = [o.radius, 0.5 * (top - low)]
-        body.add("geom", name=f"obstacle{i}", type="cylinder", size=size,
-                 rgba=[*OBSTACLE_RGB, 1], friction=[0.8, 0.005, 0.0001])
-        # A thin disc held clear of the floor: a face on z = 0 z-fights with it.
-        pose = dict(pos=[o.x, o.y, MARKER_LIFT + 0.0005]) if surface is None \
-            else _on_ground(surface, (o.x, o.y), 0.0, MARKER_LIFT + 0.0005)
+        _add_obstacle(wb, i, o, surface, r_inf)
+
+
+def _add_obstacle(wb, i: int, o, surface: Surface | None, r_inf: float) -> None:
+    """One obstacle, a cylinder or a box, and its influence marker."""
+    if o.is_box:
+        hx, hy = 0.5 * o.size[0], 0.5 * o.size[1]
+        c, s = np.cos(o.yaw), np.sin(o.yaw)
+        u, v = np.meshgrid(np.linspace(-hx, hx, 5), np.linspace(-hy, hy, 5))
+        rim = (o.x + c * u - s * v, o.y + s * u + c * v)
+    else:
+        ring = np.linspace(0.0, 2 * np.pi, 13)
+        rim = (o.x + o.radius * np.cos(ring), o.y + o.radius * np.sin(ring))
+    if surface is None:
+        low, top = 0.0, o.height
+    else:
+        # Standing on the ground at its centre, reaching below it under its footprint.
+        top = obstacle_top(surface, o.x, o.y, o.height)
+        low = min(float(np.min(surface.height(*rim))) - 0.01, top - o.height)
+    turn = dict(euler=[0, 0, o.yaw]) if o.is_box else {}
+    body = wb.add("body", name=f"obstacle{i}", pos=[o.x, o.y, 0.5 * (low + top)], **turn)
+    kind, size = ("box", [hx, hy, 0.5 * (top - low)]) if o.is_box \
+        else ("cylinder", [o.radius, 0.5 * (top - low)])
+    body.add("geom", name=f"obstacle{i}", type=kind, size=size,
+             rgba=[*OBSTACLE_RGB, 1], friction=[0.8, 0.005, 0.0001])
+    # A thin marker held clear of the floor: a face on z = 0 z-fights with it. A box's
+    # is the box grown by the influence radius (the level set's corners are rounder).
+    yaw = o.yaw if o.is_box else 0.0
+    pose = dict(pos=[o.x, o.y, MARKER_LIFT + 0.0005], **turn) if surface is None \
+        else _on_ground(surface, (o.x, o.y), yaw, MARKER_LIFT + 0.0005)
+    if o.is_box:
+        wb.add("geom", name=f"influence{i}", type="box", **pose,
+               size=[hx + r_inf, hy + r_inf, 0.0005], contype=0, conaffinity=0, group=1,
+               rgba=[0.9, 0.3, 0.2, 0.18])
+    else:
         wb.add("geom", name=f"influence{i}", type="cylinder", **pose,
                size=[r_inf, 0.0005], contype=0, conaffinity=0, group=1,
                rgba=[0.9, 0.3, 0.2, 0.18])

@@ -98,6 +98,9 @@ class Judge:
                                    for i in range(1, self.geometry.n_trailers + 1)))
         # (N+1, 2) s, when each wheel left the ground (nan: down); None: every wheel down.
         self.off_since: np.ndarray | None = None
+        # How a collision's reason names each obstacle (a box says so).
+        self.obstacle_names = tuple(f"obstacle {j} (a box)" if o.is_box else f"obstacle {j}"
+                                    for j, o in enumerate(sc.obstacles))
 
     def _advance(self, s: float) -> None:
         """Add the step's progress along the path in the direction of V_e, m."""
@@ -178,8 +181,9 @@ class Judge:
         if contacts and (self.first is None or stop_collision):
             c = contacts[0]
             more = f" (and {len(contacts) - 1} more)" if len(contacts) > 1 else ""
-            return Verdict(RunStatus.COLLISION, f"collision: {c.body} touched obstacle "
-                           f"{c.obstacle} at t = {t:.1f} s{more}", stop_collision)
+            return Verdict(RunStatus.COLLISION, f"collision: {c.body} touched "
+                           f"{self.obstacle_names[c.obstacle]} at t = {t:.1f} s{more}",
+                           stop_collision)
         if self.first is None or stop_collision:
             gap = self.uav_ground_gap(state)
             if gap < run.uav_clearance:

@@ -24,12 +24,14 @@ import numpy as np
 
 from marv_mujoco.actuation import Actuation
 from marv_mujoco.atomic import atomic_path
-from marv_mujoco.controllers import chain
+from marv_mujoco.controllers import chain, footprints
 from marv_mujoco.controllers.state import SystemState
 
 # Where a key comes from.
 EVERY_RUN = "every run"
 STATIC = "every run, once"   # no time axis
+BOXES = "every run with a box obstacle, once"
+_ONCE = (STATIC, BOXES)  # no time axis
 MUJOCO = "MuJoCo backend"
 MUJOCO_WIND = "MuJoCo backend, with [wind]"
 CHAIN_TASK = 'with [avoidance] elements = "all"'
@@ -260,8 +262,9 @@ SCHEMA: tuple[Key, ...] = (
     _k("obstacles_in_view", ("M",), "", "ground truth: the obstacle's top lies wholly in the "
        "frame, seen from the true UAV pose", lambda r: r.loop.perception.in_view, "bool",
        PERCEPTION),
-    _k("obstacles", ("M", 3), "m", "x, y and physical radius of each obstacle (true positions)",
-       source=STATIC),
+    _k("obstacles", ("M", 3), "m", "x, y, radius (NaN: a box) of each obstacle", source=STATIC),
+    _k("obstacle_boxes", ("M", 3), "m, m, rad", "length, width and yaw of each box obstacle "
+       "(its sides along its own x and y; NaN rows for cylinders)", source=BOXES),
     _k("obstacles_believed", ("M", 3), "m", "the obstacles as the controller knows them "
        "(NaN with perceived obstacles: see map)", source=STATIC),
     _k("qpos", ("nq",), "MuJoCo", "the scene's full qpos (for replaying and video)",
@@ -325,7 +328,7 @@ def row_bytes(n_trailers: int, n_obstacles: int, nq: int | None,
 
 
 def _shape_text(key: Key) -> str:
-    dims = ("T", *key.shape) if key.source != STATIC else key.shape
+    dims = ("T", *key.shape) if key.source not in _ONCE else key.shape
     return "(" + ",".join(str(d) for d in dims) + ("," if len(dims) == 1 else "") + ")"
 
 
@@ -366,9 +369,10 @@ def row_sources(chain_task: bool = False, perception=None,
 
 
 def scenario_sources(sc) -> frozenset[str]:
-    """``row_sources`` of a scenario's run."""
-    return row_sources(sc.controller.avoidance.elements == "all", sc.perception,
+    """``row_sources`` of a scenario's run, and BOXES where it has a box."""
+    rows = row_sources(sc.controller.avoidance.elements == "all", sc.perception,
                        not sc.terrain.flat)
+    return rows | {BOXES} if any(o.is_box for o in sc.obstacles) else rows
 
 
 def terrain_row(pose) -> dict[str, np.ndarray]:
@@ -410,7 +414,7 @@ def validate(arrays: dict[str, np.ndarray], n_trailers: int, n_obstacles: int,
             continue
         nq = a.shape[-1] if name == "qpos" and a.ndim == 2 else None
         want = row_shape(key, n_trailers, n_obstacles, nq, widths)
-        if key.source != STATIC:
+        if key.source not in _ONCE:
             want = (rows if rows is not None else -1, *want)
         if a.shape != want:
             problems.append(f"{name} has shape {a.shape}, expected "
@@ -498,8 +502,8 @@ class TrajectoryLog:
                 self.data[k.name] = view
                 start += size
             self._groups.append((buf, keys))
-        table = np.array([[o.x, o.y, o.radius] for o in obstacles], float).reshape(m, 3)
-        self.static = {"obstacles": table, "obstacles_believed": table.copy()}
+        self.static = footprints.log_tables(obstacles)
+        self.static["obstacles_believed"] = self.static["obstacles"].copy()
         self.extra: dict[str, np.ndarray] = {}
 
     def signal_shapes(self, perceived: bool = False) -> dict[str, tuple | None]:
@@ -525,7 +529,7 @@ class TrajectoryLog:
             obstacles: the controller's obstacles, one per scenario obstacle.
             known: False when the controller perceives them instead (rows of NaN).
         """
-        table = np.array([[o.x, o.y, o.radius] for o in obstacles], float).reshape(-1, 3)
+        table = footprints.obstacle_table(obstacles)
         self.static["obstacles_believed"] = table if known else np.full_like(table, np.nan)
 
     def last_time(self) -> float:

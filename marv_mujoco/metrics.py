@@ -12,7 +12,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from marv_mujoco.controllers import chain, maneuver
+from marv_mujoco.controllers import chain, footprints, maneuver
 from marv_mujoco.judge import goal_met
 from marv_mujoco.models import robots
 from marv_mujoco.scenario import Scenario
@@ -107,14 +107,17 @@ def chain_obstacle_clearance(log: dict[str, np.ndarray], geometry) -> float:
     Returns:
         Minimum over time, obstacles and segments (inf without obstacles).
     """
-    obs = log["obstacles"]
+    obs = footprints.log_obstacles(log)
     if not len(obs) or not len(log["t"]):
         return math.inf
     tr, tp = log["tractor_pose"], log["trailer_poses"]
     axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)
     psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)
     line = chain.centre_line(axles, psi, geometry, poi=log["poi"][:, :2])
-    return min(float(chain.polyline_distance(line, (ox, oy)).min() - r) for ox, oy, r in obs)
+    segments = np.stack([line[:, :-1], line[:, 1:]], axis=-2)  # (T, S, 2, 2)
+    return min(float(footprints.polygon_gap(segments, footprints.box_corners(o)).min())
+               if o.is_box else float(chain.polyline_distance(line, (o.x, o.y)).min() - o.radius)
+               for o in obs)
 
 
 def hull_obstacle_clearance(log: dict[str, np.ndarray], n_trailers: int) -> float:
@@ -131,14 +134,15 @@ def hull_obstacle_clearance(log: dict[str, np.ndarray], n_trailers: int) -> floa
         Minimum over time, obstacles and rectangles (inf without obstacles);
         negative where a rectangle reached into an obstacle.
     """
-    obs = log["obstacles"]
+    obs = footprints.log_obstacles(log)
     if not len(obs) or not len(log["t"]):
         return math.inf
     hull = chain.Hull(robots.chain_hull(n_trailers))
     tr, tp = log["tractor_pose"], log["trailer_poses"]
     axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)
     psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)
-    return min(float(hull.distances(axles, psi, (ox, oy)).min() - r) for ox, oy, r in obs)
+    return min(float(footprints.hull_box_gaps(hull, axles, psi, o).min()) if o.is_box
+               else float(hull.distances(axles, psi, (o.x, o.y)).min() - o.radius) for o in obs)
 
 
 def fault_fractions(log: dict[str, np.ndarray]) -> dict:
@@ -217,7 +221,9 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     if len(obs) and len(t):
         d = np.hypot(poi[:, None, 0] - obs[None, :, 0], poi[:, None, 1] - obs[None, :, 1])
         per_obs_center = d.min(axis=0)
-        clearance = float((d - obs[None, :, 2]).min())
+        clearance = float((d - obs[None, :, 2]).min()) if "obstacle_boxes" not in log else \
+            min(float(footprints.point_gap(o, poi[:, 0], poi[:, 1]).min())
+                for o in footprints.log_obstacles(log))
     else:  # no obstacle, or no row yet: nothing came near
         per_obs_center, clearance = np.full(len(obs), math.inf), math.inf
     # Signals a controller does not report are absent from its log, and their
@@ -408,7 +414,6 @@ def perception_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     obstacles = []
     final = maps[-1][conf[-1]] if len(maps) else np.zeros((0, 5))
     for o in sc.obstacles:
-        c = np.array([o.x, o.y])
         near = conf & (np.hypot(maps[..., 0] - o.x, maps[..., 1] - o.y) <= gate)
         rows = np.flatnonzero(near.any(axis=1))
         entry = {"first_confirmed_s": None, "poi_distance_at_confirmation_m": None,
@@ -416,13 +421,13 @@ def perception_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
         if len(rows):
             k = int(rows[0])
             entry["first_confirmed_s"] = float(t[k])
-            entry["poi_distance_at_confirmation_m"] = float(np.hypot(*(poi[k] - c)) - o.radius)
+            entry["poi_distance_at_confirmation_m"] = float(footprints.point_gap(o, *poi[k]))
         if len(final):
             d = np.hypot(final[:, 0] - o.x, final[:, 1] - o.y)
             j = int(np.argmin(d))
             if d[j] <= gate:
                 entry["centre_error_m"] = float(d[j])
-                entry["radius_error_m"] = float(final[j, 2] - o.radius)
+                entry["radius_error_m"] = None if o.is_box else float(final[j, 2] - o.radius)
         obstacles.append(entry)
     true_xy = np.array([[o.x, o.y] for o in sc.obstacles]).reshape(-1, 2)
     false_tracks = sum(1 for tr in final if not len(true_xy)

@@ -21,7 +21,7 @@ from functools import partial
 
 import numpy as np
 
-from marv_mujoco.controllers import chain
+from marv_mujoco.controllers import chain, footprints
 from marv_mujoco.controllers.params import BebopModel, MarvGeometry, Obstacle, PioneerModel
 from marv_mujoco.controllers.state import Commands, MarvState, SystemState, UavState
 from marv_mujoco.terrain import obstacle_top
@@ -98,6 +98,7 @@ class KinematicBackend:
         self.bodies = bodies
         self._reach = chain_reach(geometry, bodies)
         self._tops = tuple(obstacle_top(self.surface, o.x, o.y, o.height) for o in bodies.obstacles)
+        self._radii = tuple(footprints.bounding_radius(o) for o in bodies.obstacles)
         hull = bodies.hull_arrays
         self._element_reach = tuple(float(hull.reach[hull.element == e].max(initial=-math.inf))
                                     for e in range(geometry.n_trailers + 1))
@@ -183,7 +184,7 @@ class KinematicBackend:
         b = self.bodies
         x, n, k = self.x, self._n, self._n + 5
         near = [j for j, o in enumerate(b.obstacles)
-                if math.hypot(o.x - x[0], o.y - x[1]) < self._reach + o.radius]
+                if math.hypot(o.x - x[0], o.y - x[1]) < self._reach + self._radii[j]]
         low = [j for j, top in enumerate(self._tops) if x[k + 2] - b.uav_half_height < top]
         if not (near or low):
             return ()
@@ -193,20 +194,29 @@ class KinematicBackend:
         names = ["tractor", *(f"trailer {i}" for i in range(1, n + 1))]
         out = []
         for j in near:
-            o = b.obstacles[j]
+            o, r = b.obstacles[j], self._radii[j]
             # An element's rectangles lie within its reach of its axle midpoint: an
             # obstacle beyond every element's reach (with a margin for rounding) touches none.
-            if all(math.hypot(o.x - cx, o.y - cy) >= r + o.radius + 1e-9
-                   for (cx, cy), r in zip(centres, self._element_reach, strict=True)):
+            if all(math.hypot(o.x - cx, o.y - cy) >= er + r + 1e-9
+                   for (cx, cy), er in zip(centres, self._element_reach, strict=True)):
                 continue
             axles = np.array(centres) if axles is None else axles
-            d = b.hull_arrays.distances(axles, psi, (o.x, o.y))
-            hit = sorted({int(e) for e in b.hull_arrays.element[d < o.radius]})
+            if o.is_box:  # rectangle against rectangle: overlapping, not touching
+                inside = footprints.hull_box_gaps(b.hull_arrays, axles, psi, o) < 0.0
+            else:
+                inside = b.hull_arrays.distances(axles, psi, (o.x, o.y)) < o.radius
+            hit = sorted({int(e) for e in b.hull_arrays.element[inside]})
             out += [Contact(j, names[i]) for i in hit]
         for j in low:
             o = b.obstacles[j]
-            if chain.footprint_distances([x[k:k + 2]], [x[k + 3]], [b.uav_footprint],
-                                         (o.x, o.y))[0] < o.radius:
+            if o.is_box:
+                uav = footprints.rect_corners(np.array([x[k:k + 2]]), np.array([x[k + 3]]),
+                                              np.array([b.uav_footprint]))[0]
+                touch = float(footprints.polygon_gap(uav, footprints.box_corners(o))) < 0.0
+            else:
+                touch = chain.footprint_distances([x[k:k + 2]], [x[k + 3]], [b.uav_footprint],
+                                                  (o.x, o.y))[0] < o.radius
+            if touch:
                 out.append(Contact(j, "uav", "uav"))
         return tuple(sorted(out, key=lambda c: c.obstacle))
 

@@ -140,6 +140,12 @@ class MarvFormationEnv(gym.Env):
             raise ScenarioError(f"{sc.source}: perception.obstacles = \"perceived\": the "
                                 "environments do not run perception; use \"oracle\" or "
                                 "marv_mujoco.runner.simulate")
+        boxes = [i for i, o in enumerate(sc.obstacles) if o.is_box]
+        if boxes:
+            # The observation and the batched contact check know discs only.
+            raise ScenarioError(f"{sc.source}: obstacles[{boxes[0]}].shape = \"box\": the "
+                                "environments (and the batched kinematic backend) take "
+                                "cylinders only; use marv_mujoco.runner.simulate")
         if sc.controller_spec.kind != "paper" or sc.path.kind == "segments":
             # The action replaces the paper stack's PoI velocity on one reversing path.
             raise ScenarioError(f"{sc.source}: controller.kind = {sc.controller_spec.kind!r}, "

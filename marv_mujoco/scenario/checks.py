@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from marv_mujoco import terrain
-from marv_mujoco.controllers import chain, maneuver
+from marv_mujoco.controllers import chain, footprints, maneuver
 from marv_mujoco.models import robots
 
 Problem = tuple[str, Any, str]
@@ -128,6 +128,52 @@ def cusp_switch(cusp, path) -> Problem | None:
             f"{shortest:.3g} m): a leg is left when its element comes this close to its end")
 
 
+def boxes_supported(obstacles, elements: str, perceived: bool) -> Problem | None:
+    """Refuse a box where no part of the stack can take it (never silently ignored).
+
+    Args:
+        obstacles: the ``Obstacle`` s.
+        elements: ``avoidance.elements`` ("poi" or "all").
+        perceived: whether the controller avoids only what perception confirms.
+    """
+    for i, o in enumerate(obstacles):
+        if not o.is_box:
+            continue
+        if elements == "all":
+            return (f"obstacles[{i}].shape", o.shape, 'avoidance.elements = "all" takes '
+                    'cylinders only; use elements = "poi" with a box')
+        if perceived and not o.known:
+            return (f"obstacles[{i}].known", o.known, 'perception.obstacles = "perceived" '
+                    "detects cylinders only, so a box must be on the prior map: set known = "
+                    "true (docs/perception.md)")
+    return None
+
+
+def _hull_gap(o, hull: chain.Hull, axles, psi) -> np.ndarray:
+    """(P,) signed distance of each hull rectangle to an obstacle's footprint, m."""
+    if o.is_box:
+        return footprints.hull_box_gaps(hull, axles, psi, o)
+    return hull.distances(axles, psi, (o.x, o.y)) - o.radius
+
+
+def _uav_gap(o, uav_pos, uav_yaw: float, fp) -> float:
+    """Signed distance of the UAV's footprint to an obstacle's footprint, m."""
+    if o.is_box:
+        corners = footprints.rect_corners(np.asarray([uav_pos[:2]], float), np.array([uav_yaw]),
+                                          np.array([fp]))[0]
+        return float(footprints.polygon_gap(corners, footprints.box_corners(o)))
+    return float(chain.footprint_distances([uav_pos[:2]], [uav_yaw], [fp], (o.x, o.y))[0]) \
+        - o.radius
+
+
+def _where(o) -> dict:
+    """The obstacle's placement, for a message."""
+    if o.is_box:
+        return {"x": o.x, "y": o.y, "size": list(o.size), "yaw_deg": _in_deg(o.yaw),
+                "height": o.height}
+    return {"x": o.x, "y": o.y, "radius": o.radius, "height": o.height}
+
+
 def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
                 geometry) -> Problem | None:
     """No obstacle may touch a vehicle's collision hull at the start.
@@ -136,7 +182,8 @@ def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
     obstacle_contacts``) on the same hull (``models.robots.chain_hull``: chassis,
     boxes and the tyres' bounding squares; the UAV's footprint below an
     obstacle's top), so the judge can never find a contact at t = 0 that the
-    loader let through. MuJoCo's collision geoms lie inside that hull.
+    loader let through. MuJoCo's collision geoms lie inside that hull. A box's
+    footprint is tested as a rectangle against the hull's rectangles.
 
     Args:
         obstacles: the ``Obstacle`` s.
@@ -153,26 +200,23 @@ def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
     fp = (uav.footprint.rear, uav.footprint.front, uav.footprint.half_width)
     names = ["the tractor", *(f"trailer {i}" for i in range(1, geometry.n_trailers + 1))]
     for i, o in enumerate(obstacles):
-        d = hull.distances(axles, psi, (o.x, o.y))
-        if float(d.min()) < o.radius:
-            gap = float(d.min())
-            return (f"obstacles[{i}]", {"x": o.x, "y": o.y, "radius": o.radius},
+        d = _hull_gap(o, hull, axles, psi)
+        if float(d.min()) < 0.0:
+            return (f"obstacles[{i}]", _where(o),
                     "overlaps the initial MARV pose: it touches "
                     f"{names[int(hull.element[int(np.argmin(d))])]}, whose collision hull "
-                    f"(models.robots.chain_hull, tyres included) is {gap:.3f} m from its "
-                    f"centre, inside the radius; move it at least {o.radius - gap:.3f} m away "
+                    "(models.robots.chain_hull, tyres included) reaches "
+                    f"{-float(d.min()):.3f} m into it; move it at least that far away "
                     "or make it smaller")
         bottom = uav_pos[2] - uav.hull_half_height
         if bottom < o.height:
-            gap = float(chain.footprint_distances([uav_pos[:2]], [uav_yaw], [fp],
-                                                  (o.x, o.y))[0])
-            if gap < o.radius:
-                return (f"obstacles[{i}]", {"x": o.x, "y": o.y, "radius": o.radius,
-                                            "height": o.height},
+            gap = _uav_gap(o, uav_pos, uav_yaw, fp)
+            if gap < 0.0:
+                return (f"obstacles[{i}]", _where(o),
                         f"overlaps the UAV's start: its top is above the UAV's hull bottom "
-                        f"({bottom:.3f} m) and the UAV's footprint is {gap:.3f} m from its "
-                        f"centre, inside the radius; move it at least {o.radius - gap:.3f} m "
-                        f"away, or make it lower than {bottom:.3f} m")
+                        f"({bottom:.3f} m) and the UAV's footprint reaches {-gap:.3f} m into "
+                        f"it; move it at least that far away, or make it lower than "
+                        f"{bottom:.3f} m")
     return None
 
 

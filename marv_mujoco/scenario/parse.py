@@ -43,6 +43,7 @@ from .tables import (
     MAX_NAME_BYTES,
     MAX_PHYSICS_STEPS,
     MAX_STEPS,
+    MIN_POSITIVE,
     ControllerSpec,
     InitialSpec,
     PathSpec,
@@ -221,6 +222,27 @@ def _check_path(source: str, path: PathSpec, ctrl: ControllerParams) -> None:
                    "a polyline needs at least 2 waypoints")
 
 
+# The keys each obstacle shape is drawn from; another shape's key must stay at its
+# default (a resolved scenario writes every field of every obstacle).
+_SHAPE_KEYS = {"cylinder": ("radius",), "box": ("size", "yaw")}
+
+
+def _check_obstacle_shape(src: str, key: str, o: Obstacle, raw: dict) -> None:
+    """A box needs its size, both sides > 0; no shape takes the other's keys."""
+    if o.is_box and not all(c >= MIN_POSITIVE for c in o.size):
+        raise _err(src, f"{key}.size", raw.get("size"), 'shape = "box" needs size = '
+                   f"[length, width], both >= {MIN_POSITIVE:g} m")
+    default = Obstacle(0.0, 0.0)
+    for shape, names in _SHAPE_KEYS.items():
+        if shape == o.shape:
+            continue
+        for name in names:
+            if getattr(o, name) != getattr(default, name):
+                value = raw.get(name, raw.get(f"{name}_deg"))
+                raise _err(src, f"{key}.{name}", value, f"not a key of a {o.shape}: a "
+                           f"{o.shape} takes " + ", ".join(_SHAPE_KEYS[o.shape]))
+
+
 def _build_arrays(source: str, data: dict) -> tuple[tuple, tuple, tuple]:
     """The arrays of tables: obstacles, friction patches and decoys."""
     obstacles_raw = data.get("obstacles", [])
@@ -231,6 +253,8 @@ def _build_arrays(source: str, data: dict) -> tuple[tuple, tuple, tuple]:
             raise _err(source, f"obstacles[{i}]", o, "needs x and y (m)")
     obstacles = tuple(_build(source, "obstacles", Obstacle, o, f"obstacles[{i}]")
                       for i, o in enumerate(obstacles_raw))
+    for i, (o, raw) in enumerate(zip(obstacles, obstacles_raw, strict=True)):
+        _check_obstacle_shape(source, f"obstacles[{i}]", o, raw)
     patches = _build_array(source, data, "friction_patches", FrictionPatch)
     for i, o in enumerate(data.get("decoys", []) if isinstance(data.get("decoys"), list) else []):
         if isinstance(o, dict) and "center" not in o:
@@ -278,6 +302,7 @@ def _check_start(source: str, sc: Scenario) -> None:
     problem = checks.hitch_angles(run, ctrl.avoidance) or checks.tip_angle(run) \
         or checks.goal(run, path, sc.path_geometry) \
         or checks.cusp_switch(ctrl.cusp, sc.path_geometry) \
+        or checks.boxes_supported(obstacles, ctrl.avoidance.elements, sc.perception.perceived) \
         or checks.start_clear(obstacles, *start, geom) \
         or terrain_table.start_on_terrain(sc.terrain, start[0], start[1], geom) \
         or checks.uav_start_clear(run, sc.terrain, start[2])

@@ -150,6 +150,7 @@ _CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline", "se
             ("run", "stop_on"): (RunStatus.COLLISION.value, RunStatus.STALLED.value),
             ("sensing", "preset"): tuple(PRESETS),
             ("perception", "obstacles"): SOURCES,
-            ("terrain.kerbs", "shape"): ("box", "ramp")}
+            ("terrain.kerbs", "shape"): ("box", "ramp"),
+            ("obstacles", "shape"): ("cylinder", "box")}
 
 
