@@ -103,6 +103,30 @@ def point_gap(o: Obstacle, x, y) -> np.ndarray:
     return np.where((u < 0.0) & (v < 0.0), np.maximum(u, v), outside)
 
 
+def grown_outline(o: Obstacle, margin: float, samples: int = 8) -> np.ndarray:
+    """The footprint's outline grown by `margin` (a box's with rounded corners), m, world.
+
+    Args:
+        o: the obstacle.
+        margin: m, >= 0.
+        samples: points per quarter turn.
+
+    Returns:
+        (K, 2) outline, counter-clockwise.
+    """
+    if not o.is_box:
+        th = np.linspace(0.0, 2 * np.pi, 4 * samples, endpoint=False)
+        r = o.radius + margin
+        return np.stack([o.x + r * np.cos(th), o.y + r * np.sin(th)], -1)
+    c, s, hx, hy = _axes(o)
+    pts = []
+    for k, (u, v) in enumerate(((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))):
+        th = np.linspace(k * np.pi / 2, (k + 1) * np.pi / 2, samples)
+        pts.append(np.stack([u + margin * np.cos(th), v + margin * np.sin(th)], -1))
+    local = np.concatenate(pts)
+    return np.array([o.x, o.y]) + local @ np.array([[c, s], [-s, c]])
+
+
 def rect_corners(centres: np.ndarray, psi: np.ndarray, rects: np.ndarray) -> np.ndarray:
     """Corners of rectangles (rear, front, half_width) about points, m, world.
 

@@ -13,14 +13,22 @@ from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
-from matplotlib.patches import Circle
 
 from marv_mujoco import atomic, scenario
 from marv_mujoco.controllers.paths import path_polyline
 from marv_mujoco.jsonio import json_text
 from marv_mujoco.metrics import chain_obstacle_clearance
 from marv_mujoco.outputs import write_run
-from marv_mujoco.plots import COLORS, FIGSIZE, STYLE, _legend, _save, _time_axis, plt
+from marv_mujoco.plots import (
+    COLORS,
+    FIGSIZE,
+    STYLE,
+    _legend,
+    _save,
+    _time_axis,
+    draw_obstacles,
+    plt,
+)
 from marv_mujoco.runner import simulate
 from marv_mujoco.status import RunStatus, exit_code
 
@@ -156,10 +164,7 @@ def _plot_xy(logs: dict, sc, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=FIGSIZE)
     xy = path_polyline(sc.path_geometry)
     ax.plot(xy[:, 0], xy[:, 1], color="0.75", lw=2.5, label="desired path", zorder=1)
-    obs = np.asarray(logs[BACKENDS[0]]["obstacles"], float).reshape(-1, 3)
-    for j, (ox, oy, r) in enumerate(obs):
-        ax.add_patch(Circle((ox, oy), r, fc="tab:red", ec="darkred", alpha=0.6, zorder=2,
-                            label=None if j else "obstacle (physical radius)"))
+    draw_obstacles(ax, logs[BACKENDS[0]], zorder=2, label="obstacle (physical footprint)")
     elements = (("PoI", "poi", COLORS[0]), ("tractor axle", "tractor_pose", COLORS[2]),
                 ("UAV (xy)", "uav_pos", COLORS[1]))
     for backend in BACKENDS:

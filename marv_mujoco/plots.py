@@ -19,7 +19,7 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 from matplotlib.transforms import offset_copy  # noqa: E402
 
 from marv_mujoco.atomic import atomic_path  # noqa: E402
-from marv_mujoco.controllers import chain  # noqa: E402
+from marv_mujoco.controllers import chain, footprints  # noqa: E402
 from marv_mujoco.models import robots  # noqa: E402
 from marv_mujoco.terrain import Surface, TerrainSpec  # noqa: E402
 
@@ -136,16 +136,39 @@ def _terrain(ax, terrain: TerrainSpec) -> None:
     ax.set_ylim(y0, y1)
 
 
+def draw_obstacles(ax, log, influence_radius: float | None = None, zorder: int = 4,
+                   label: str = "obstacle") -> None:
+    """Each obstacle's footprint (a disc or a box) and, if given, its U = U_d outline.
+
+    A cylinder's outline is the disc of ``avoidance.influence_radius`` about its
+    centre (eq. (20)); a box's is the box grown by it (exact for n = 2, a = b).
+    """
+    for j, o in enumerate(footprints.log_obstacles(log)):
+        if o.is_box:
+            ax.add_patch(Polygon(footprints.box_corners(o), closed=True, fc="tab:red",
+                                 ec="darkred", alpha=0.6, zorder=zorder,
+                                 label=None if j else label))
+        else:
+            ax.add_patch(Circle((o.x, o.y), o.radius, fc="tab:red", ec="darkred", alpha=0.6,
+                                zorder=zorder, label=None if j else label))
+        if influence_radius is None:
+            continue
+        if o.is_box:
+            ax.add_patch(Polygon(footprints.grown_outline(o, influence_radius), closed=True,
+                                 fill=False, ec="tab:red", ls="--", lw=0.8, zorder=zorder,
+                                 label=None if j else "$U = U_d$"))
+        else:
+            ax.add_patch(Circle((o.x, o.y), influence_radius, fill=False, ec="tab:red",
+                                ls="--", lw=0.8, zorder=zorder,
+                                label=None if j else "$U = U_d$"))
+
+
 def _fig_xy(log, path, path_xy, geometry, influence_radius, title,
             terrain: TerrainSpec | None = None) -> pathlib.Path:
     fig, ax = plt.subplots(figsize=FIGSIZE)
     path_xy = np.asarray(path_xy, float).reshape(-1, 2)
     ax.plot(path_xy[:, 0], path_xy[:, 1], "--", color="0.55", lw=1.0, label="desired path")
-    for j, (ox, oy, r) in enumerate(np.asarray(log["obstacles"], float).reshape(-1, 3)):
-        ax.add_patch(Circle((ox, oy), r, fc="tab:red", ec="darkred", alpha=0.6, zorder=4,
-                            label=None if j else "obstacle"))
-        ax.add_patch(Circle((ox, oy), influence_radius, fill=False, ec="tab:red", ls="--",
-                            lw=0.8, zorder=4, label=None if j else "$U = U_d$"))
+    draw_obstacles(ax, log, influence_radius)
     for j, k in enumerate(_footprint_rows(log["t"])):
         _footprint(ax, log["tractor_pose"][k], log["trailer_poses"][k], geometry, j == 0)
     poi, trac, uav = log["poi"], log["tractor_pose"], log["uav_pos"]

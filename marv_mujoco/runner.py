@@ -319,8 +319,11 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
     if sc.perception.enabled:
         from marv_mujoco.perception.pipeline import Perception
         perception = Perception(sc, backend)
-    if perceived:  # what has not been seen does not exist for the controller
-        cfg = cfg.with_obstacles(())
+    # Unseen obstacles do not exist for the controller, but for those on the prior map
+    # (``known``), given after the map's confirmed ones (whose order is kept).
+    known, seen = tuple(o for o in plant.believed if o.known and perceived), ()
+    if perceived:
+        cfg = cfg.with_obstacles(known)
     prow = None
     guard = Guard(controller, log.signal_shapes(perceived))
     # A built-in controller's path progress is the truth unless the sensing layer
@@ -341,8 +344,9 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
             state = plant.measured
             if perception is not None:
                 prow = perception.step(k, plant.true_state, state)
-                if perceived and perception.obstacles() is not cfg.obstacles:
-                    cfg = cfg.with_obstacles(perception.obstacles())
+                if perceived and perception.obstacles() is not seen:
+                    seen = perception.obstacles()
+                    cfg = cfg.with_obstacles(seen + known)
             out = guard.step(state, mem, cfg)
             mem = out.memory
             # The run is judged on the plant, not on the measurement.

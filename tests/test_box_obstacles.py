@@ -93,3 +93,167 @@ def test_polygon_gap_rotated_corner_to_face():
     d = 1.0 + math.sqrt(2.0) + 0.1
     assert float(footprints.polygon_gap(_square(0, 0, 1), _square(d, 0, 1, math.pi / 4))) == \
         pytest.approx(0.1, abs=1e-12)
+
+
+# -- scenarios and runs -------------------------------------------------------------
+
+def _paper_doc():
+    import tomllib
+
+    from marv_mujoco import scenario as scn
+    return tomllib.loads(scn.scenario_path("paper-circle").read_text())
+
+
+# A wall across the circle where paper-circle's first cylinder stands (-70 deg), radial.
+WALL = {"x": 0.684, "y": -1.8794, "shape": "box", "size": [1.0, 0.2], "yaw_deg": -70.0,
+        "height": 0.5}
+
+
+def _load(tmp_path, doc):
+    import tomli_w
+
+    from marv_mujoco import scenario as scn
+    p = tmp_path / "boxes.toml"
+    p.write_text(tomli_w.dumps(doc))
+    return scn.load(str(p))
+
+
+def _wall_doc(**run):
+    doc = _paper_doc()
+    doc["obstacles"][0] = dict(WALL)
+    doc["run"].update({"backend": "kinematic", "duration": 20.0, **run})
+    doc.setdefault("ablation", {})["avoidance"] = False
+    return doc
+
+
+BAD = {
+    "box without size": ({"shape": "box"}, ["obstacles[0].size", "both >= "]),
+    "box with a zero side": ({"shape": "box", "size": [1.0, 0.0]}, ["obstacles[0].size"]),
+    "box with a radius": ({"shape": "box", "size": [1.0, 0.2], "radius": 0.3},
+                          ["obstacles[0].radius", "a box takes size, yaw"]),
+    "cylinder with a size": ({"size": [1.0, 0.2]}, ["obstacles[0].size", "a cylinder takes radius"]),
+    "cylinder with a yaw": ({"yaw_deg": 10.0}, ["obstacles[0].yaw", "10.0"]),
+    "unknown shape": ({"shape": "sphere"}, ["obstacles[0].shape", "'sphere'", "cylinder, box"]),
+    "box on the MARV": ({"x": 2.0, "y": 0.9, "shape": "box", "size": [0.3, 0.3]},
+                        ["obstacles[0]", "overlaps the initial MARV pose", "'size': [0.3, 0.3]"]),
+    "box with the chain task": ({**WALL, "_avoidance": "all"},
+                                ["obstacles[0].shape", 'elements = "all"', "cylinders only"]),
+}
+
+
+@pytest.mark.parametrize("case", BAD)
+def test_bad_box_values_are_one_line_naming_the_key(tmp_path, case):
+    from marv_mujoco import scenario as scn
+    change, needles = BAD[case]
+    doc = _paper_doc()
+    change = dict(change)
+    if "_avoidance" in change:
+        doc["avoidance"] = {"elements": change.pop("_avoidance")}
+    doc["obstacles"][0].update(change)
+    with pytest.raises(scn.ScenarioError) as exc:
+        _load(tmp_path, doc)
+    msg = str(exc.value)
+    assert "\n" not in msg
+    for n in needles:
+        assert n in msg, f"{n!r} not in {msg!r}"
+
+
+def test_a_box_on_the_start_pose_exits_2_without_traceback(tmp_path):
+    import subprocess
+    import sys
+
+    import tomli_w
+    doc = _paper_doc()
+    doc["obstacles"][0].update({"x": 2.0, "y": 0.9, "shape": "box", "size": [0.3, 0.3]})
+    p = tmp_path / "bad.toml"
+    p.write_text(tomli_w.dumps(doc))
+    r = subprocess.run([sys.executable, "-m", "marv_mujoco.cli", "run", str(p), "--out",
+                        str(tmp_path / "o")], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr and "obstacles[0]" in r.stderr
+
+
+def test_the_start_check_tests_the_box_not_its_centre(tmp_path):
+    """A long box whose centre is 1 m clear of the tractor but whose end reaches it."""
+    from marv_mujoco import scenario as scn
+    doc = _paper_doc()
+    doc["obstacles"][0].update({"x": 3.2, "y": 0.9, "shape": "box", "size": [3.0, 0.2]})
+    with pytest.raises(scn.ScenarioError, match="overlaps the initial MARV pose"):
+        _load(tmp_path, doc)
+    doc["obstacles"][0].update({"size": [1.0, 0.2]})  # the same centre, shorter: clear
+    _load(tmp_path, doc)
+
+
+def test_a_kinematic_run_into_a_box_wall_is_a_collision_naming_the_box(tmp_path):
+    from marv_mujoco.runner import simulate
+    from marv_mujoco.status import RunStatus
+    res = simulate(_load(tmp_path, _wall_doc()))
+    assert res.status is RunStatus.COLLISION, res.reason
+    assert "touched obstacle 0 (a box)" in res.reason
+    log = res.log.arrays()
+    assert log["obstacle_boxes"][0] == pytest.approx([1.0, 0.2, math.radians(-70.0)])
+    assert np.isnan(log["obstacle_boxes"][1]).all() and np.isnan(log["obstacles"][0, 2])
+    assert log["obstacles"][1, 2] == 0.15
+
+
+def test_the_kinematic_box_contact_is_the_hull_overlapping_the_box(tmp_path):
+    """The run stops on the first row where a hull rectangle overlaps the box's rectangle,
+    and the summary's hull clearance says how far it reached in."""
+    from marv_mujoco import metrics
+    from marv_mujoco.controllers import chain
+    from marv_mujoco.models import robots
+    from marv_mujoco.runner import simulate
+    sc = _load(tmp_path, _wall_doc())
+    log = simulate(sc).log.arrays()
+    hull = chain.Hull(robots.chain_hull(2))
+    axles = np.concatenate([log["tractor_pose"][:, None, :2], log["trailer_poses"][:, :, :2]], 1)
+    psi = np.concatenate([log["tractor_pose"][:, None, 2], log["trailer_poses"][:, :, 2]], 1)
+    gaps = footprints.hull_box_gaps(hull, axles, psi, sc.obstacles[0]).min(axis=1)
+    assert gaps[-1] < 0.0 and (gaps[:-1] >= 0.0).all()
+    assert metrics.hull_obstacle_clearance(log, 2) == pytest.approx(gaps.min())
+
+
+def test_the_paper_law_avoids_a_box_wall(tmp_path):
+    from marv_mujoco import metrics
+    from marv_mujoco.runner import simulate
+    from marv_mujoco.status import RunStatus
+    doc = _wall_doc()
+    doc["ablation"]["avoidance"] = True
+    sc = _load(tmp_path, doc)
+    res = simulate(sc)
+    assert res.status is RunStatus.COMPLETED, res.reason
+    s = metrics.run_summary(res, sc)
+    poi = res.log.arrays()["poi"]
+    gaps = [float(footprints.point_gap(o, poi[:, 0], poi[:, 1]).min()) for o in sc.obstacles]
+    assert s["min_poi_obstacle_distance_m"] == min(gaps)
+    assert gaps[0] > 0.3  # the PoI kept off the wall's sides, not only its centre
+
+
+def test_perceived_mode_refuses_an_unknown_box(tmp_path):
+    from marv_mujoco import scenario as scn
+    doc = _paper_doc()
+    doc["obstacles"][0] = dict(WALL)
+    doc["perception"] = {"enabled": True, "obstacles": "perceived"}
+    with pytest.raises(scn.ScenarioError, match=r"obstacles\[0\]\.known.*known = true"):
+        _load(tmp_path, doc)
+
+
+def test_a_known_obstacle_reaches_the_controller_in_perceived_mode(tmp_path, monkeypatch):
+    """Before perception confirms anything, the controller already has the known box."""
+    from marv_mujoco import runner
+    doc = _paper_doc()
+    doc["obstacles"][0] = dict(WALL, known=True)
+    doc["perception"] = {"enabled": True, "obstacles": "perceived"}
+    doc["run"].update({"backend": "kinematic", "duration": 0.3})
+    sc = _load(tmp_path, doc)
+    seen = []
+    real = runner.Guard.step
+
+    def spy(self, state, mem, cfg):
+        seen.append(cfg.obstacles)
+        return real(self, state, mem, cfg)
+
+    monkeypatch.setattr(runner.Guard, "step", spy)
+    runner.simulate(sc)
+    assert seen and all(obs[-1] == sc.obstacles[0] for obs in seen)
+    assert all(not o.known for obs in seen for o in obs[:-1])  # the map's, before it

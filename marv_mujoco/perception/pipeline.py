@@ -16,6 +16,7 @@ import numpy as np
 
 from marv_mujoco import streams
 from marv_mujoco.backends.scene_pose import qpos_of_state, scene_layout
+from marv_mujoco.controllers import footprints
 from marv_mujoco.controllers.params import Obstacle
 from marv_mujoco.controllers.state import SystemState
 from marv_mujoco.models import robots
@@ -91,8 +92,10 @@ class Perception:
         # and the detector back-projects onto that (``detect``'s ground).
         self._ground = None if sc.terrain.flat else Surface(sc.terrain).height
         base = [self._ground_at(o.x, o.y) for o in sc.obstacles]
-        self._rims = np.array([[[o.x + o.radius * math.cos(a), o.y + o.radius * math.sin(a),
-                                 o.height + b] for a in ang]
+        self._rims = np.array([[[*xy, o.height + b] for xy in
+                                footprints.grown_outline(o, 0.0, RIM_POINTS // 4)] if o.is_box
+                               else [[o.x + o.radius * math.cos(a), o.y + o.radius * math.sin(a),
+                                      o.height + b] for a in ang]
                                for o, b in zip(sc.obstacles, base, strict=True)]).reshape(-1, 3)
         self._n_true = len(sc.obstacles)
         self._none = FrameResult((), ())
