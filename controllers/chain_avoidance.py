@@ -55,7 +55,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import avoidance, chain
+from . import avoidance, chain, footprints
 from .params import AvoidanceDesign, MarvGeometry, Obstacle, PotentialParams
 
 # Where |tau . path direction| is below this (the level set within about 12 deg of
@@ -86,6 +86,29 @@ def closest_footprint_point(axle, psi_i: float, footprint,
     px = axle[0] + along * c - across * s
     py = axle[1] + along * s + across * c
     return along, across, np.array([px, py]), math.hypot(centre[0] - px, centre[1] - py)
+
+
+def closest_box_point(axle, psi_i: float, footprint,
+                      o) -> tuple[float, float, np.ndarray, np.ndarray, float]:
+    """The point of an element's footprint rectangle closest to a box, and the box's.
+
+    Args:
+        axle: (2,) the element's axle midpoint, m, world.
+        psi_i: its heading, rad.
+        footprint: (rear, front, half_width), m, in the element's frame.
+        o: the box (``params.Obstacle``).
+
+    Returns:
+        along and across (m, element frame) of the rectangle's point, the point (2,)
+        and the box's nearest point (2,) in the world, and their distance, m (0 when
+        they overlap).
+    """
+    corners = footprints.rect_corners(np.asarray(axle, float)[None], np.array([psi_i]),
+                                      np.asarray(footprint, float)[None])[0]
+    pt, q, dist = footprints.closest_points(corners, footprints.box_corners(o))
+    c, s = math.cos(psi_i), math.sin(psi_i)
+    dx, dy = float(pt[0]) - axle[0], float(pt[1]) - axle[1]
+    return c * dx + s * dy, -s * dx + c * dy, np.asarray(pt, float), np.asarray(q, float), dist
 
 
 def element_scale(radius, clearance: float, p: PotentialParams):
@@ -140,6 +163,41 @@ class ChainTask:
     clearance: float
 
 
+def _pairs_in_range(ax: np.ndarray, reach: np.ndarray, obstacles, c: float, lo: float,
+                    p: PotentialParams) -> tuple:
+    """The (rectangle, obstacle) pairs whose bounding circles reach the onset radius.
+
+    A box's potential reads the gap to its rectangle, a cylinder's the distance to
+    its centre: both scales put U = U_d at the clearance c off the surface.
+
+    Returns:
+        (Q, 2) rectangle and obstacle indices, and (M,) each obstacle's scale a, m.
+    """
+    if not obstacles:
+        return (), np.zeros(0)
+    obs = np.array([(o.x, o.y, 0.0 if o.is_box else o.radius) for o in obstacles])
+    extra = np.array([footprints.bounding_radius(o) if o.is_box else 0.0 for o in obstacles])
+    scale = element_scale(obs[:, 2], c, p)
+    # Bounding circles against each obstacle's onset radius (U = U_d / onset_ratio).
+    gap = np.hypot(ax[:, 0, None] - obs[None, :, 0], ax[:, 1, None] - obs[None, :, 1])
+    return np.argwhere(gap - reach[:, None] - extra[None, :] < scale * lo ** (1.0 / p.n)), scale
+
+
+def _closest_pair(axle, psi_i: float, footprint, o) -> tuple:
+    """The nearest pair of an element's rectangle and an obstacle.
+
+    Returns:
+        along and across (m, element frame), the rectangle's point, the obstacle's
+        reference point (its centre, or a box's nearest point), their distance and
+        the gap to the obstacle's surface, m.
+    """
+    if o.is_box:
+        along, across, pt, ref, dist = closest_box_point(axle, psi_i, footprint, o)
+        return along, across, pt, ref, dist, dist
+    along, across, pt, dist = closest_footprint_point(axle, psi_i, footprint, (o.x, o.y))
+    return along, across, pt, (o.x, o.y), dist, dist - o.radius
+
+
 def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull: chain.Hull,
                obstacles: tuple[Obstacle, ...], p: PotentialParams,
                d: AvoidanceDesign) -> ChainTask:
@@ -168,20 +226,11 @@ def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull: 
     maps = None
     total, grad = 0.0, np.zeros(2)
     terms, dominant, best, clearance = 0, -1, 0.0, math.inf
-    if obstacles:
-        obs = np.array([(o.x, o.y, o.radius) for o in obstacles])
-        scale = element_scale(obs[:, 2], c, p)
-        # Bounding circles against each obstacle's onset radius (U = U_d / onset_ratio):
-        # the pairs that can be in range.
-        ax = axles[elem]
-        gap = np.hypot(ax[:, 0, None] - obs[None, :, 0], ax[:, 1, None] - obs[None, :, 1])
-        near = np.argwhere(gap - reach[:, None] < scale * lo ** (1.0 / p.n))
-    else:
-        near = ()
+    near, scale = _pairs_in_range(axles[elem], reach, obstacles, c, lo, p)
     for j, k in near:
         o, a, i = obstacles[k], float(scale[k]), elem[j]
-        along, across, pt, dist = closest_footprint_point(axles[i], psi[i], fp[j], (o.x, o.y))
-        clearance = min(clearance, dist - o.radius)
+        along, across, pt, ref, dist, surface = _closest_pair(axles[i], psi[i], fp[j], o)
+        clearance = min(clearance, surface)
         u = math.exp(-(dist / a) ** p.n)
         su, slope = faded(u, p, d)
         if su <= 0.0:
@@ -193,7 +242,7 @@ def chain_task(x0: float, y0: float, psi: np.ndarray, geom: MarvGeometry, hull: 
             continue
         if maps is None:
             maps = chain.element_velocity_maps(psi, geom)
-        r = (pt - (o.x, o.y)) / dist
+        r = (pt - ref) / dist
         jp = chain.body_point_jacobian(psi[i], along, across, maps[i])
         du_dd = -p.n * dist ** (p.n - 1) / a ** p.n * u
         grad += (slope * du_dd) * (r @ jp)

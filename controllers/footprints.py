@@ -187,6 +187,40 @@ def polygon_gap(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     return np.where(depth > 0.0, -depth, gap)
 
 
+def _closest_on_polygon(pt: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """The point of the closed polygon Q's boundary nearest to pt."""
+    e0, e = Q, np.roll(Q, -1, axis=0) - Q
+    t = np.clip(np.sum((pt - e0) * e, -1) / np.maximum(np.sum(e * e, -1), 1e-300), 0.0, 1.0)
+    c = e0 + t[:, None] * e
+    return c[int(np.argmin(np.hypot(*(c - pt).T)))]
+
+
+def closest_points(P: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """The nearest pair of points of two disjoint convex polygons, and their distance, m.
+
+    Disjoint convex polygons are nearest at a vertex of one and the other's
+    boundary. Overlapping ones have no such pair: the distance is 0 and the
+    points are P's and Q's first vertices (callers test the distance first).
+
+    Args:
+        P: (V, 2) vertices in order, m, world.
+        Q: (W, 2) vertices in order.
+
+    Returns:
+        (2,) point of P, (2,) point of Q, distance.
+    """
+    if float(polygon_gap(P, Q)) <= 0.0:
+        return P[0], Q[0], 0.0
+    best = (P[0], Q[0], math.inf)
+    for A, B, flip in ((P, Q, False), (Q, P, True)):
+        for v in A:
+            c = _closest_on_polygon(v, B)
+            dist = math.hypot(*(c - v))
+            if dist < best[2]:
+                best = (c, v, dist) if flip else (v, c, dist)
+    return best
+
+
 def hull_box_gaps(hull, axles, psi, o: Obstacle) -> np.ndarray:
     """Signed distance of each rectangle of a chain's hull to a box, m (negative: overlap).
 

@@ -136,8 +136,6 @@ BAD = {
     "unknown shape": ({"shape": "sphere"}, ["obstacles[0].shape", "'sphere'", "cylinder, box"]),
     "box on the MARV": ({"x": 2.0, "y": 0.9, "shape": "box", "size": [0.3, 0.3]},
                         ["obstacles[0]", "overlaps the initial MARV pose", "'size': [0.3, 0.3]"]),
-    "box with the chain task": ({**WALL, "_avoidance": "all"},
-                                ["obstacles[0].shape", 'elements = "all"', "cylinders only"]),
 }
 
 
@@ -146,9 +144,6 @@ def test_bad_box_values_are_one_line_naming_the_key(tmp_path, case):
     from marv_mujoco import scenario as scn
     change, needles = BAD[case]
     doc = _paper_doc()
-    change = dict(change)
-    if "_avoidance" in change:
-        doc["avoidance"] = {"elements": change.pop("_avoidance")}
     doc["obstacles"][0].update(change)
     with pytest.raises(scn.ScenarioError) as exc:
         _load(tmp_path, doc)
@@ -257,3 +252,77 @@ def test_a_known_obstacle_reaches_the_controller_in_perceived_mode(tmp_path, mon
     runner.simulate(sc)
     assert seen and all(obs[-1] == sc.obstacles[0] for obs in seen)
     assert all(not o.known for obs in seen for o in obs[:-1])  # the map's, before it
+
+
+# -- the whole-chain task -----------------------------------------------------------
+
+def test_the_chain_task_gradient_with_a_box_matches_finite_differences():
+    """dU_c/dt along the chain's own motion at PoI velocity V equals J_c V with boxes."""
+    import dataclasses
+
+    from marv_mujoco.controllers import chain
+    from marv_mujoco.controllers import chain_avoidance as ca
+    from marv_mujoco.controllers.params import ControllerParams, MarvGeometry
+    from marv_mujoco.models import robots
+    from tests.test_chain_avoidance import advanced
+    rng = np.random.default_rng(11)
+    geom, p0 = MarvGeometry(), ControllerParams()
+    hull = chain.Hull(robots.chain_hull(2))
+    d = dataclasses.replace(p0.avoidance, elements="all", hitch_hold=math.radians(40.0))
+    checked = 0
+    for _ in range(300):
+        psi = chain.headings(rng.uniform(-3, 3), rng.uniform(-0.8, 0.8, 2))
+        axles = chain.axle_positions(0.0, 0.0, psi, geom)
+        o = Obstacle(*(axles[rng.integers(3)] + rng.uniform(-0.5, 0.5, 2)), shape="box",
+                     size=tuple(rng.uniform(0.05, 0.6, 2)), yaw=rng.uniform(-3, 3))
+        task = ca.chain_task(0.0, 0.0, psi, geom, hull, (o,), p0.potential, d)
+        if task.terms == 0 or task.clearance <= 1e-4:
+            continue
+        V, h = rng.normal(scale=0.2, size=2), 1e-6
+        u_c = [ca.chain_task(*advanced(0.0, 0.0, psi, geom, V, dt), geom, hull, (o,),
+                             p0.potential, d).U for dt in (h, -h)]
+        assert task.J @ V == pytest.approx((u_c[0] - u_c[1]) / (2 * h), rel=1e-5, abs=1e-9)
+        # The clearance is over the pairs in range: never below the hull's own gap.
+        assert task.clearance >= float(footprints.hull_box_gaps(hull, axles, psi, o).min()) \
+            - 1e-12
+        checked += 1
+    assert checked >= 40
+
+
+def test_closest_points_are_on_both_polygons_and_as_far_as_the_gap():
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        a = Obstacle(0.0, 0.0, shape="box", size=(1.0, 0.4), yaw=rng.uniform(-3, 3))
+        b = Obstacle(*rng.uniform(-2, 2, 2), shape="box", size=tuple(rng.uniform(0.1, 1, 2)),
+                     yaw=rng.uniform(-3, 3))
+        P, Q = footprints.box_corners(a), footprints.box_corners(b)
+        gap = float(footprints.polygon_gap(P, Q))
+        p, q, dist = footprints.closest_points(P, Q)
+        if gap <= 0.0:
+            assert dist == 0.0
+            continue
+        assert dist == pytest.approx(gap, abs=1e-12)
+        assert math.hypot(*(p - q)) == pytest.approx(dist, abs=1e-12)
+        assert float(footprints.point_gap(a, *p)) == pytest.approx(0.0, abs=1e-12)
+        assert float(footprints.point_gap(b, *q)) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_whole_chain_law_keeps_the_hull_off_a_box_wall(tmp_path):
+    """A wall tangent outside the circle where the tractor swings wide: with a narrow
+    potential (a = b = 0.1 m) the PoI's law alone lets the tractor hit it; the
+    whole-chain task keeps every hull rectangle near its element clearance (0.15 m)."""
+    from marv_mujoco import metrics
+    from marv_mujoco.runner import simulate
+    from marv_mujoco.status import RunStatus
+    th, out = math.radians(-70.0), {}
+    for elements in ("poi", "all"):
+        doc = _paper_doc()
+        doc["obstacles"] = [{"x": 2.3 * math.cos(th), "y": 2.3 * math.sin(th), "shape": "box",
+                             "size": [0.8, 0.1], "yaw_deg": 20.0}]
+        doc["run"].update({"backend": "kinematic", "duration": 30.0})
+        doc["avoidance"] = {"elements": elements}
+        doc["potential"].update(a_obs=0.1, b_obs=0.1)
+        res = simulate(_load(tmp_path, doc))
+        out[elements] = res.status, metrics.hull_obstacle_clearance(res.log.arrays(), 2)
+    assert out["poi"][0] is RunStatus.COLLISION and out["poi"][1] < 0.0
+    assert out["all"][0] is RunStatus.COMPLETED and out["all"][1] > 0.12

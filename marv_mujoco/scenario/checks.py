@@ -128,21 +128,15 @@ def cusp_switch(cusp, path) -> Problem | None:
             f"{shortest:.3g} m): a leg is left when its element comes this close to its end")
 
 
-def boxes_supported(obstacles, elements: str, perceived: bool) -> Problem | None:
-    """Refuse a box where no part of the stack can take it (never silently ignored).
+def boxes_perceivable(obstacles, perceived: bool) -> Problem | None:
+    """Refuse a box the controller would never get (perception maps cylinders only).
 
     Args:
         obstacles: the ``Obstacle`` s.
-        elements: ``avoidance.elements`` ("poi" or "all").
         perceived: whether the controller avoids only what perception confirms.
     """
     for i, o in enumerate(obstacles):
-        if not o.is_box:
-            continue
-        if elements == "all":
-            return (f"obstacles[{i}].shape", o.shape, 'avoidance.elements = "all" takes '
-                    'cylinders only; use elements = "poi" with a box')
-        if perceived and not o.known:
+        if perceived and o.is_box and not o.known:
             return (f"obstacles[{i}].known", o.known, 'perception.obstacles = "perceived" '
                     "detects cylinders only, so a box must be on the prior map: set known = "
                     "true (docs/perception.md)")

@@ -302,7 +302,7 @@ def _check_start(source: str, sc: Scenario) -> None:
     problem = checks.hitch_angles(run, ctrl.avoidance) or checks.tip_angle(run) \
         or checks.goal(run, path, sc.path_geometry) \
         or checks.cusp_switch(ctrl.cusp, sc.path_geometry) \
-        or checks.boxes_supported(obstacles, ctrl.avoidance.elements, sc.perception.perceived) \
+        or checks.boxes_perceivable(obstacles, sc.perception.perceived) \
         or checks.start_clear(obstacles, *start, geom) \
         or terrain_table.start_on_terrain(sc.terrain, start[0], start[1], geom) \
         or checks.uav_start_clear(run, sc.terrain, start[2])
