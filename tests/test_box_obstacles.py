@@ -326,3 +326,25 @@ def test_the_whole_chain_law_keeps_the_hull_off_a_box_wall(tmp_path):
         out[elements] = res.status, metrics.hull_obstacle_clearance(res.log.arrays(), 2)
     assert out["poi"][0] is RunStatus.COLLISION and out["poi"][1] < 0.0
     assert out["all"][0] is RunStatus.COMPLETED and out["all"][1] > 0.12
+
+
+def test_the_environments_refuse_a_box_with_one_clear_error(tmp_path):
+    """Their observation and the batched backend's contact check know discs only."""
+    pytest.importorskip("gymnasium")
+    from marv_mujoco import scenario as scn
+    from marv_mujoco.envs.formation_env import MarvFormationEnv
+    from marv_mujoco.envs.vector import MarvFormationVectorEnv
+    sc = _load(tmp_path, _wall_doc())
+    for make in (lambda: MarvFormationEnv(sc, backend="kinematic"),
+                 lambda: MarvFormationVectorEnv(2, sc)):
+        with pytest.raises(scn.ScenarioError, match=r'obstacles\[0\]\.shape = "box".*cylinders'):
+            make()
+
+
+def test_a_mujoco_run_into_a_box_wall_is_a_collision_naming_the_box(tmp_path):
+    from marv_mujoco.runner import simulate
+    from marv_mujoco.status import RunStatus
+    res = simulate(_load(tmp_path, _wall_doc(backend="mujoco")))
+    assert res.status is RunStatus.COLLISION, res.reason
+    assert "touched obstacle 0 (a box)" in res.reason and "pioneer3dx/" in res.reason
+    assert res.log.arrays()["obstacle_contact"][-1, 0]
