@@ -194,7 +194,8 @@ class BatchKinematics:
         Args:
             X: (B, size) states.
             bodies: the hull (its obstacles are ignored).
-            obstacles: (B, M, 4) per-row obstacles (x, y, radius, height).
+            obstacles: (B, M, 4) per-row obstacles (x, y, radius, height): cylinders only
+                (the environments, its one user, refuse boxes).
             axles: the rows' axles, if computed already.
 
         Returns:
