@@ -92,8 +92,8 @@ class ObservationSpec:
                   "per nearest obstacle (by surface distance): (x, y) of its centre in "
                   "the travel frame, radius, 1 if present (all 0 if not)"),
             Field("uav_position_error", 3, "m",
-                  "UAV minus its formation point (the desired shape about the PoI), "
-                  "travel frame, z up"),
+                  "UAV minus its formation point (the desired shape about the PoI, "
+                  "above the ground under the PoI), travel frame, z up"),
             Field("uav_velocity", 3, "m/s", "UAV velocity, travel frame, z up"),
             Field("uav_yaw_error", 1, "rad", "last trailer heading minus UAV yaw, wrapped"),
         )
@@ -164,7 +164,8 @@ def observe(state: SystemState, cfg: ControllerConfig, spec: ObservationSpec,
     ey = u.pos[1] - (py + rho * math.sin(al) * math.cos(sh.beta))
     vx, vy = u.vel[0], u.vel[1]
     yaw_err = float(formation.wrap_angle(psi[-1] - u.yaw))
-    vec += [c * ex + s * ey, -s * ex + c * ey, u.pos[2] - (0.0 + rho * math.sin(sh.beta)),
+    # z_f is the ground under the PoI (0 on the flat floor), as the formation law's.
+    vec += [c * ex + s * ey, -s * ex + c * ey, u.pos[2] - (m.poi_z + rho * math.sin(sh.beta)),
             c * vx + s * vy, -s * vx + c * vy, u.vel[2], yaw_err]
     return np.array(vec, float), cp.s
 
