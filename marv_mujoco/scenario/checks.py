@@ -129,7 +129,7 @@ def cusp_switch(cusp, path) -> Problem | None:
 
 
 def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
-                geometry) -> Problem | None:
+                geometry, surface: terrain.Surface | None = None) -> Problem | None:
     """No obstacle may touch a vehicle's collision hull at the start.
 
     The test is the kinematic backend's contact test (``KinematicBackend.
@@ -145,6 +145,7 @@ def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
         uav_pos: (3,) the UAV's start, m, world.
         uav_yaw: rad.
         geometry: the chain's lengths.
+        surface: the ``terrain.Surface`` the obstacles stand on (None: the flat floor).
     """
     psi = chain.headings(tractor[2], gamma)
     axles = chain.axle_positions(tractor[0], tractor[1], psi, geometry)
@@ -163,7 +164,9 @@ def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
                     f"centre, inside the radius; move it at least {o.radius - gap:.3f} m away "
                     "or make it smaller")
         bottom = uav_pos[2] - uav.hull_half_height
-        if bottom < o.height:
+        # An obstacle stands on the ground under its centre (the backends' top).
+        top = terrain.obstacle_top(surface, o.x, o.y, o.height)
+        if bottom < top:
             gap = float(chain.footprint_distances([uav_pos[:2]], [uav_yaw], [fp],
                                                   (o.x, o.y))[0])
             if gap < o.radius:
@@ -176,7 +179,7 @@ def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
     return None
 
 
-def uav_start_clear(run, terrain_spec, uav_pos) -> Problem | None:
+def uav_start_clear(run, surface: terrain.Surface | None, uav_pos) -> Problem | None:
     """The UAV's hull must start at least run.uav_clearance above the terrain under it.
 
     The judge's test (``judge.Judge.uav_ground_gap``) at t = 0, so a run never
@@ -184,11 +187,11 @@ def uav_start_clear(run, terrain_spec, uav_pos) -> Problem | None:
 
     Args:
         run: the ``RunSpec``.
-        terrain_spec: the ``terrain.TerrainSpec``.
-        uav_pos: (3,) the UAV's start (its formation point), m, world.
+        surface: the scenario's ``terrain.Surface`` (None: the flat floor).
+        uav_pos: (3,) the UAV's start (its formation point, above the terrain), m, world.
     """
     x, y, z = (float(v) for v in uav_pos)
-    ground = 0.0 if terrain_spec.flat else float(terrain.Surface(terrain_spec).height(x, y))
+    ground = 0.0 if surface is None else float(surface.height(x, y))
     gap = z - robots.bebop().hull_half_height - ground
     if gap >= run.uav_clearance:
         return None

@@ -16,6 +16,7 @@ from marv_mujoco.controllers.params import (
 from marv_mujoco.disturbances import FrictionPatch, GroundSpec
 from marv_mujoco.models import robots
 from marv_mujoco.sensing import SensingSpec, with_preset
+from marv_mujoco.terrain import Surface
 
 from . import checks, terrain_table
 from .coerce import (
@@ -274,13 +275,15 @@ def _check_start(source: str, sc: Scenario) -> None:
         raise _err(source, "sensing.obstacle_offsets", [list(o) for o in offsets],
                    f"needs one [dx, dy] per obstacle ({len(obstacles)})")
     check_backend_support(sc)
-    start = _initial_chain(sc.path_geometry, init, ctrl)
+    # The start the backends build: on terrain the UAV's formation height is above the ground.
+    surface = None if sc.terrain.flat else Surface(sc.terrain)
+    start = _initial_chain(sc.path_geometry, init, ctrl, surface)
     problem = checks.hitch_angles(run, ctrl.avoidance) or checks.tip_angle(run) \
         or checks.goal(run, path, sc.path_geometry) \
         or checks.cusp_switch(ctrl.cusp, sc.path_geometry) \
-        or checks.start_clear(obstacles, *start, geom) \
+        or checks.start_clear(obstacles, *start, geom, surface) \
         or terrain_table.start_on_terrain(sc.terrain, start[0], start[1], geom) \
-        or checks.uav_start_clear(run, sc.terrain, start[2])
+        or checks.uav_start_clear(run, surface, start[2])
     if problem:
         raise _err(source, *problem)
 
