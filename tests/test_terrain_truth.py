@@ -39,3 +39,48 @@ def test_uav_start_check_uses_the_start_above_the_terrain():
            "obstacles": [{"x": 2.0, "y": -0.75, "radius": 0.05, "height": 1.2}]}
     with pytest.raises(scn.ScenarioError, match=r"obstacles\[0\].*overlaps the UAV's start"):
         scn.parse(doc)
+
+
+def _field_scenario(folder):
+    folder.mkdir(parents=True, exist_ok=True)
+    np.save(folder / "field.npy", np.arange(16.0).reshape(4, 4))
+    p = folder / "s.toml"
+    p.write_text('[run]\nbackend = "kinematic"\nduration = 2.0\n[path]\nkind = "circle"\n'
+                 'radius = 2.0\n[terrain]\nfile = "field.npy"\nfile_height_range = [0.0, 0.02]\n'
+                 "size = [10.0, 10.0]\n")
+    return p
+
+
+def test_resolved_copy_of_a_height_map_scenario_loads_from_anywhere(tmp_path, monkeypatch):
+    """A run's scenario.toml (``dumps``) names the height map so that it loads again."""
+    src = _field_scenario(tmp_path / "here")
+    monkeypatch.chdir(tmp_path)
+    sc = scn.load("here/s.toml")               # a path relative to the working folder
+    copy = tmp_path / "run" / "scenario.toml"
+    copy.parent.mkdir()
+    copy.write_text(scn.dumps(sc))
+    again = scn.load(str(copy))
+    assert again.terrain == sc.terrain and again.terrain.file == str(src.parent / "field.npy")
+    # Settings re-resolved from the document keep naming the same file.
+    assert scn.with_run(again, "--duration", duration=1.0).terrain == sc.terrain
+
+
+def test_sweep_reads_height_maps_relative_to_the_file_that_names_them(tmp_path, monkeypatch):
+    """A base's map is next to the base; a map named in the sweep file, next to the sweep."""
+    from marv_mujoco.sweep import jobs, spec
+    base = _field_scenario(tmp_path / "bases")
+    (tmp_path / "sweeps").mkdir()
+    np.save(tmp_path / "sweeps" / "other.npy", np.eye(5))
+    sweep = tmp_path / "sweeps" / "w.toml"
+    sweep.write_text(f'[sweep]\nname = "w"\nbase = "../bases/{base.name}"\n'
+                     '[grid]\n"terrain.noise_seed" = [1]\n')
+    other = tmp_path / "sweeps" / "v.toml"
+    other.write_text(f'[sweep]\nname = "v"\nbase = "../bases/{base.name}"\n'
+                     '[grid]\n"terrain.file" = ["other.npy"]\n')
+    monkeypatch.chdir(tmp_path)                # neither folder is the working one
+    for path, want in ((sweep, base.parent / "field.npy"),
+                       (other, tmp_path / "sweeps" / "other.npy")):
+        (job,) = jobs.expand(spec.load(str(path.relative_to(tmp_path))))
+        assert not job.invalid, job.invalid
+        # The executor parses the job's document with no file of its own (sweep.execute).
+        assert scn.parse(job.doc, "run 0").terrain.file == str(want)

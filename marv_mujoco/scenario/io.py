@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import os
 import re
 import stat
 import tomllib
@@ -89,6 +90,34 @@ def read_toml(path: Path, what: str, error: type[ScenarioError] = ScenarioError)
                     "deeply") from None
 
 
+def read_scenario(path: Path) -> dict:
+    """A scenario file as a document, its relative file paths anchored to the file's folder.
+
+    ``terrain.file`` is relative to the scenario file that names it; made
+    absolute here, it still names that file wherever the document goes (a
+    sweep's jobs, ``with_settings``, the run's resolved ``scenario.toml``).
+
+    Raises:
+        ScenarioError: unreadable file or bad TOML.
+    """
+    doc = read_toml(path, "scenario")
+    anchor_files(doc, path.parent)
+    return doc
+
+
+def anchor_files(doc: dict, folder: Path) -> None:
+    """Make a relative ``terrain.file`` of `doc` absolute against `folder`, in place.
+
+    Args:
+        doc: a scenario document.
+        folder: the folder of the file that wrote the path (a scenario's, a sweep's).
+    """
+    table = doc.get("terrain")
+    name = table.get("file") if isinstance(table, dict) else None
+    if isinstance(name, str) and name and not Path(name).is_absolute():
+        table["file"] = os.path.abspath(Path(folder) / name)
+
+
 def load(name_or_path: str = "paper-circle") -> Scenario:
     """Load a built-in scenario by name, or a TOML file by path.
 
@@ -105,7 +134,7 @@ def load(name_or_path: str = "paper-circle") -> Scenario:
     if not p.exists() and not p.is_symlink() and name_or_path not in BUILTIN:
         raise ScenarioError(f"{name_or_path}: no such scenario file; built-in scenarios: "
                             + ", ".join(BUILTIN))
-    return parse(read_toml(p, "scenario"), str(p))
+    return parse(read_scenario(p), str(p))
 
 
 ARRAY_KEY = re.compile(r"^(obstacles|friction_patches|trailers)\[(\d+)\]\.(\w+)$")

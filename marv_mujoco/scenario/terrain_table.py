@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -93,12 +94,17 @@ def _kerbs(src: str, raw: Any) -> tuple[Kerb, ...]:
 
 
 def _resolve_file(src: str, name: str) -> Path:
-    """`name` relative to the scenario file's folder (the working folder for a document)."""
+    """`name` relative to the scenario file's folder (the working folder for a document).
+
+    Absolute, so that the resolved scenario names the same file from anywhere
+    (its copy in a run's folder loads again). A file read by ``io.read_scenario``
+    arrives absolute already.
+    """
     p = Path(name)
     if not p.is_absolute() and not src.startswith("<"):
         # "<file> with --flag": a set key; the file is still the first word.
         p = Path(src.split(" with ")[0]).parent / p
-    return p
+    return Path(os.path.abspath(p))
 
 
 def _check_ranges(src: str, spec: TerrainSpec) -> None:

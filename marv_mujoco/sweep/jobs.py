@@ -12,6 +12,7 @@ import hashlib
 import itertools
 import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -124,6 +125,8 @@ def expand(spec: SweepSpec) -> list[Job]:
                          key=lambda kv: kv[0] != N_TRAILERS_KEY)
         for k, v in ordered:
             apply(doc, k, v)
+        # A height map named in the sweep file is relative to it (a base's, to the base).
+        scn.anchor_files(doc, Path(spec.source).parent)
         doc.setdefault("run", {})["seed"] = seed
         index = len(jobs)
         try:

@@ -260,7 +260,7 @@ def _bases(head: dict, source: str, base_dir: Path) -> tuple[dict, bool]:
             raise _err(source, "sweep.base", base_name,
                        "no such scenario file; built-in: " + ", ".join(scn.BUILTIN))
         try:
-            base_doc = scn.read_toml(base, "scenario")
+            base_doc = scn.read_scenario(base)
         except scn.ScenarioError as exc:
             raise _err(source, "sweep.base", base_name, str(exc)) from None
         scn.parse(base_doc, str(base))  # the base itself must be valid
