@@ -84,3 +84,12 @@ def test_sweep_reads_height_maps_relative_to_the_file_that_names_them(tmp_path, 
         assert not job.invalid, job.invalid
         # The executor parses the job's document with no file of its own (sweep.execute).
         assert scn.parse(job.doc, "run 0").terrain.file == str(want)
+
+
+@pytest.mark.parametrize(("table", "key"), [("terrain", "slope_deg"), ("run", "tip_angle_deg")])
+def test_a_degree_key_refused_for_its_sign_is_named_in_degrees(table, key):
+    doc = {"path": {"kind": "circle", "radius": 2.0}, "run": {"backend": "kinematic"}}
+    doc.setdefault(table, {})[key] = -5.0
+    with pytest.raises(scn.ScenarioError) as e:
+        scn.parse(doc)
+    assert f"{table}.{key} = -5.0: must be" in str(e.value), str(e.value)

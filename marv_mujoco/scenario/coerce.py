@@ -118,8 +118,12 @@ def _coerce(src: str, key: str, value: Any, type_str: str):
     raise _err(src, key, value, f"unsupported field type {type_str}")  # pragma: no cover
 
 
-def _check_sign(src: str, table: str, key: str, name: str, value: Any) -> None:
+def _check_sign(src: str, table: str, key: str, name: str, value: Any,
+                shown: Any = None) -> None:
+    """Signs and ranges of one field; messages show `shown` (the value as written) if given."""
     vals = value if isinstance(value, tuple) else (value,)
+    if shown is not None:   # a `_deg` key: judge the radians, name the degrees written
+        value = shown
     flat = [c for v in vals for c in (v if isinstance(v, tuple) else (v,))]
     if name in _POSITIVE.get(table, ()) and any(c is not None and c <= 0 for c in flat):
         raise _err(src, key, value, "must be > 0")
@@ -163,7 +167,7 @@ def _build(src: str, table: str, cls, data: Any, prefix: str):
         choices = _CHOICES.get((table, name))
         if choices and any(c not in choices for c in (v if isinstance(v, tuple) else (v,))):
             raise _err(src, full, value, "allowed: " + ", ".join(choices))
-        _check_sign(src, table, full, name, v)
+        _check_sign(src, table, full, name, v, value if scale != 1.0 else None)
         kwargs[name] = v
     try:
         return cls(**kwargs)
