@@ -83,7 +83,7 @@ def _bad_npy(tmp_path):
 
 @pytest.mark.parametrize("tables,needle", [
     ({"terrain": {"slope_deg": 90.0}}, "terrain.slope_deg = 90.0: must be within 0..30 deg"),
-    ({"terrain": {"slope_deg": -5.0}}, "terrain.slope_deg = -0.0872"),
+    ({"terrain": {"slope_deg": -5.0}}, "terrain.slope_deg = -5.0: must be >= 0"),
     ({"terrain": {"resolution": 0.001, "slope_deg": 1.0}}, "terrain.resolution = 0.001"),
     ({"terrain": {"size": [0.0, 5.0]}}, "terrain.size = (0.0, 5.0): must be > 0"),
     ({"terrain": {"slope_deg": 1.0, "size": [300.0, 300.0], "resolution": 0.05}},

@@ -93,3 +93,14 @@ def test_a_degree_key_refused_for_its_sign_is_named_in_degrees(table, key):
     with pytest.raises(scn.ScenarioError) as e:
         scn.parse(doc)
     assert f"{table}.{key} = -5.0: must be" in str(e.value), str(e.value)
+
+
+def test_height_map_of_complex_numbers_or_out_of_range_heights_is_refused(tmp_path):
+    src = _field_scenario(tmp_path)
+    np.save(tmp_path / "field.npy", (np.arange(16.0) + 1j).reshape(4, 4))
+    with pytest.raises(scn.ScenarioError, match="terrain.file = .*real numbers"):
+        scn.load(str(src))
+    np.save(tmp_path / "field.npy", np.eye(4))
+    src.write_text(src.read_text().replace("[0.0, 0.02]", "[0.0, 1e6]"))
+    with pytest.raises(scn.ScenarioError, match=r"terrain.file_height_range = \[0.0, 1000000.0\]"):
+        scn.load(str(src))

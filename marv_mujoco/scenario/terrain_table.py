@@ -130,9 +130,9 @@ def _check_ranges(src: str, spec: TerrainSpec) -> None:
         if getattr(spec, name) > MAX_HEIGHT:
             raise _err(src, f"terrain.{name}", getattr(spec, name), f"must be <= {MAX_HEIGHT:g} m")
     low, high = spec.file_height_range
-    if spec.file and not low <= high:
+    if spec.file and not (low <= high and max(abs(low), abs(high)) <= MAX_HEIGHT):
         raise _err(src, "terrain.file_height_range", [low, high],
-                   "expected [low, high] (m) with low <= high")
+                   f"expected [low, high] (m) with low <= high, each within +-{MAX_HEIGHT:g} m")
     if not spec.file and (low, high) != (0.0, 0.0):
         raise _err(src, "terrain.file_height_range", [low, high], "only with terrain.file")
     _check_grid_size(src, spec)
@@ -165,10 +165,11 @@ def _check_file(src: str, path: str) -> None:
         raise _err(src, "terrain.file", path,
                    f"cannot be read as a {p.suffix.lower()} height map ({type(exc).__name__})") \
             from None
-    if not np.issubdtype(raw.dtype, np.number) or not (
+    real = np.issubdtype(raw.dtype, np.integer) or np.issubdtype(raw.dtype, np.floating)
+    if not real or not (
             raw.ndim == 2 or (p.suffix.lower() == ".png" and raw.ndim == 3)):
         raise _err(src, "terrain.file", path,
-                   f"must hold a 2-D grid of numbers (rows along +y), not shape {raw.shape} "
+                   f"must hold a 2-D grid of real numbers (rows along +y), not shape {raw.shape} "
                    f"of {raw.dtype}")
     if min(raw.shape[:2]) < 2:
         raise _err(src, "terrain.file", path, f"needs at least 2 x 2 samples, not {raw.shape}")
