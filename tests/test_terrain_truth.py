@@ -104,3 +104,17 @@ def test_height_map_of_complex_numbers_or_out_of_range_heights_is_refused(tmp_pa
     src.write_text(src.read_text().replace("[0.0, 0.02]", "[0.0, 1e6]"))
     with pytest.raises(scn.ScenarioError, match=r"terrain.file_height_range = \[0.0, 1000000.0\]"):
         scn.load(str(src))
+
+
+def test_sweeping_the_trailer_count_resizes_the_trailers_loads(tmp_path):
+    from marv_mujoco.sweep import jobs, spec
+    base = tmp_path / "b.toml"
+    base.write_text('[run]\nbackend = "kinematic"\n[path]\nkind = "circle"\nradius = 2.0\n'
+                    "[[trailers]]\npayload_mass = 2.0\n[[trailers]]\npayload_mass = 3.0\n")
+    sweep = tmp_path / "w.toml"
+    sweep.write_text('[sweep]\nname = "w"\nbase = "b.toml"\n[grid]\n"marv.n_trailers" = [1, 3]\n')
+    one, three = jobs.expand(spec.load(str(sweep)))
+    assert not one.invalid and not three.invalid, (one.invalid, three.invalid)
+    loads = [t.payload_mass for t in scn.parse(three.doc, "run 1").trailers]
+    assert loads == [2.0, 3.0, 3.0]
+    assert [t.payload_mass for t in scn.parse(one.doc, "run 0").trailers] == [2.0]

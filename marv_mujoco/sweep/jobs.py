@@ -54,6 +54,10 @@ def _resize(doc: dict, n: int) -> None:
     for k in ("hitch_offsets", "trailer_lengths"):
         vals = list(marv.get(k, getattr(default, k)))
         marv[k] = (vals + [vals[-1]] * n)[:n]
+    # One [[trailers]] load per trailer, the last one repeated, as the geometry.
+    loads = doc.get("trailers")
+    if isinstance(loads, list) and loads:
+        doc["trailers"] = [copy.deepcopy(t) for t in (loads + [loads[-1]] * n)[:n]]
     init = doc.get("initial", {})
     for k in ("gamma", "gamma_deg"):
         if init.get(k):
