@@ -118,3 +118,28 @@ def test_sweeping_the_trailer_count_resizes_the_trailers_loads(tmp_path):
     loads = [t.payload_mass for t in scn.parse(three.doc, "run 1").trailers]
     assert loads == [2.0, 3.0, 3.0]
     assert [t.payload_mass for t in scn.parse(one.doc, "run 0").trailers] == [2.0]
+
+
+def test_video_pose_of_a_kinematic_terrain_run_keeps_every_wheel_on_the_ground():
+    """The rendered chain climbs the slope with the run, not frozen at its start's height."""
+    import mujoco
+
+    from marv_mujoco.backends.scene_pose import qpos_track
+    from marv_mujoco.runner import simulate
+    from marv_mujoco.terrain import Surface
+    from marv_mujoco.video.frames import scene_for
+    sc = scn.with_run(scn.load("slope-circle"), "test", backend="kinematic", duration=20.0)
+    log = simulate(sc).log.arrays()
+    assert np.ptp(log["element_z"][:, -1]) > 0.1           # the last trailer went downhill
+    model, layout = scene_for(sc)
+    q = qpos_track(log, layout)
+    wheels = [*layout.tractor_wheels_q, *(j for pair in layout.trailer_wheels_q for j in pair)]
+    bodies = [int(model.jnt_bodyid[np.flatnonzero(model.jnt_qposadr == j)[0]]) for j in wheels]
+    radii = [layout.wheel_radius] * 2 + [layout.trailer_wheel_radius] * (len(wheels) - 2)
+    surface, d = Surface(sc.terrain), mujoco.MjData(model)
+    for k in range(0, len(q), 25):
+        d.qpos[:] = q[k]
+        mujoco.mj_kinematics(model, d)
+        c = d.xpos[bodies]
+        gap = c[:, 2] - np.array(radii) - surface.height(c[:, 0], c[:, 1])
+        assert np.all(np.abs(gap) < 0.01), (k, gap)

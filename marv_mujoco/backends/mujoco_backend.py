@@ -142,9 +142,37 @@ class MujocoBackend:
         self.initial_qpos = d.qpos.copy()
         self._warnings = d.warning.number.copy()
 
-    def _place_on_terrain(self, tractor_pose, gamma) -> None:
+    @property
+    def pose_on_terrain(self) -> bool:
+        """Whether the scene has a terrain the chain stands on (``standing_qpos``)."""
+        return self._surface is not None
+
+    def standing_qpos(self, qpos: np.ndarray, tractor_pose, gamma) -> np.ndarray:
+        """`qpos` with the chain stood on the terrain at a ground-plane pose (as the start is).
+
+        The scene pose of a kinematic run's instant (``scene_pose.qpos_track``):
+        the tractor's free joint and every hitch hinge solved on the surface;
+        the rest of `qpos` (wheels, UAV) is kept. The backend's own state is
+        not touched.
+
+        Args:
+            qpos: (nq,) the pose to start from.
+            tractor_pose: (x, y, psi_0) of the tractor's axle midpoint, m, rad, ground plane.
+            gamma: (N,) hitch angles, rad.
+
+        Returns:
+            (nq,) a new array; `qpos` itself where the scene has no terrain.
+        """
+        if self._surface is None:
+            return qpos
+        d = mujoco.MjData(self.model)
+        d.qpos[:] = qpos
+        self._place_on_terrain(tractor_pose, gamma, d)
+        return d.qpos.copy()
+
+    def _place_on_terrain(self, tractor_pose, gamma, d=None) -> None:
         """Stand the chain on the surface (``mujoco_terrain``): no gap, no penetration."""
-        m, d = self.model, self.data
+        m, d = self.model, self.data if d is None else d
         a = self._tractor_q
         psi = chain.headings(float(tractor_pose[2]), np.asarray(gamma, float))
         pos, quat = mujoco_terrain.place_tractor(

@@ -3,13 +3,15 @@
 MuJoCo runs log their full qpos at every control instant. For kinematic runs
 the pose is rebuilt in the same composed scene: the tractor's free joint from
 its logged pose, the hitch hinges from gamma, the UAV from its position and
-yaw, and the wheels turned by the distance they rolled. The video and the
+yaw, and the wheels turned by the distance they rolled. On a terrain the
+chain is stood on the ground at each instant, as the backend stands its start. The video and the
 UAV's camera (``perception``) both pose the scene this way. Pure numpy except
 ``scene_layout``, which reads a MuJoCo backend's model.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +33,9 @@ class Layout:
         wheel_radius: m, tractor tyres.
         track: m, tractor wheel track.
         trailer_wheel_radius: m.
+        stand: on a terrain, (qpos, tractor_pose, gamma) -> the qpos with the chain
+            stood on the ground there (``MujocoBackend.standing_qpos``); None on
+            the flat floor, where the template's heights hold everywhere.
     """
 
     template: np.ndarray
@@ -42,6 +47,7 @@ class Layout:
     wheel_radius: float
     track: float
     trailer_wheel_radius: float
+    stand: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray] | None = None
 
     @property
     def quat_slices(self) -> tuple[slice, slice]:
@@ -94,6 +100,9 @@ def qpos_track(log: dict, layout: Layout) -> np.ndarray:
     b = layout.uav_q
     q[:, b:b + 3] = log["uav_pos"]
     q[:, b + 3:b + 7] = _yaw_quat(log["uav_yaw"])
+    if layout.stand is not None:  # on terrain the chain climbs, rolls and pitches
+        for k in range(T):
+            q[k] = layout.stand(q[k], tr[k], log["gamma"][k])
     return q
 
 
@@ -117,7 +126,8 @@ def scene_layout(backend) -> Layout:
         tractor_wheels_q=tuple(q(j) for j in n.drive_wheel_joints),
         trailer_wheels_q=tuple(tuple(q(j) for j in pair) for pair in n.trailer_wheel_joints),
         wheel_radius=pioneer.wheel_radius, track=pioneer.track,
-        trailer_wheel_radius=robots.trailer().wheel_radius)
+        trailer_wheel_radius=robots.trailer().wheel_radius,
+        stand=backend.standing_qpos if backend.pose_on_terrain else None)
 
 
 def qpos_of_state(state, geom, layout: Layout) -> np.ndarray:
