@@ -143,3 +143,13 @@ def test_video_pose_of_a_kinematic_terrain_run_keeps_every_wheel_on_the_ground()
         c = d.xpos[bodies]
         gap = c[:, 2] - np.array(radii) - surface.height(c[:, 0], c[:, 1])
         assert np.all(np.abs(gap) < 0.01), (k, gap)
+
+
+def test_kinematic_run_is_the_same_with_or_without_payload():
+    """docs/models.md: the ideal chain has no mass, so a payload changes nothing there."""
+    from marv_mujoco.runner import simulate
+    sc = _slope()
+    loaded = scn.parse({**sc.raw, "trailers": [{"payload_mass": 10.0}] * 2})
+    assert loaded.trailers[0].payload_mass == 10.0
+    a, b = simulate(sc).log.arrays(), simulate(loaded).log.arrays()
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
