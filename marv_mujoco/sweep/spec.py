@@ -145,14 +145,17 @@ def key_type(src: str, where: str, key: str, base_doc: dict) -> str:
         n = len(base_doc.get(table, []))
         if i >= n:
             have = f"{table}[0] .. {table}[{n - 1}]" if n else "none"
+            hint = (f"; give the base one [[trailers]] entry per trailer, or sweep {PAYLOAD_KEY}"
+                    if table == "trailers" else "")
             raise _err(src, f"{where}.{key}", None,
-                       f"unknown dotted path: the base scenario has {n} {table} ({have})")
+                       f"unknown dotted path: the base scenario has {n} {table} ({have}){hint}")
     else:
         m = PLAIN_KEY.match(key)
         if not m or m.group(1) in ARRAY_TABLES:
             raise _err(src, f"{where}.{key}", None,
                        "unknown dotted path: expected table.key, obstacles[i].key, "
-                       f"friction_patches[i].key or {N_TRAILERS_KEY}")
+                       f"friction_patches[i].key, trailers[i].key, {N_TRAILERS_KEY} or "
+                       f"{PAYLOAD_KEY}")
         table, name = m.group(1), m.group(2)
     try:
         return scn.key_type(table, name)
