@@ -106,8 +106,10 @@ def test_heading_on_a_10_deg_slope_is_the_ground_plane_heading():
                          [(0.0, 0.0, -10.0), (90.0, -10.0, 0.0), (180.0, 0.0, 10.0)])
 def test_pose3d_roll_and_pitch_on_a_plane(heading_deg, roll_deg, pitch_deg):
     """A straight chain on a 10 deg slope rising along +x: nose up is pitch < 0, left up roll > 0."""
+    # 20 s at 0.15 m/s: the line stays on the 12 m grid (a longer run would leave it).
     sc = scenario({"slope_deg": 10.0, "size": [12.0, 12.0]}, gamma_deg=(0.0, 0.0),
-                  path={"kind": "line", "start": [0.0, 0.0], "heading_deg": heading_deg})
+                  path={"kind": "line", "start": [0.0, 0.0], "heading_deg": heading_deg},
+                  run={"name": "paper-circle", "jackknife_limit_deg": 95.0, "duration": 20.0})
     be, _ = placed(sc)
     p = be.pose3d()
     assert np.allclose(p.roll, roll_deg * DEG, atol=1e-6)

@@ -153,3 +153,14 @@ def test_kinematic_run_is_the_same_with_or_without_payload():
     assert loaded.trailers[0].payload_mass == 10.0
     a, b = simulate(sc).log.arrays(), simulate(loaded).log.arrays()
     assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_a_grid_the_path_leaves_is_refused_but_a_short_drive_on_it_is_not():
+    """Off the grid there is no ground in MuJoCo: a run must not drive the path off it."""
+    small = {"noise_amplitude": 0.01, "center": [2.0, 0.0], "size": [6.0, 6.0]}
+    with pytest.raises(scn.ScenarioError, match=r"terrain.size = \[6.0, 6.0\]: the path leaves"):
+        scn.parse({"path": {"kind": "circle", "radius": 2.0},
+                   "run": {"backend": "kinematic", "duration": 60.0}, "terrain": small})
+    # 2 s at 0.15 m/s stays on it: only the distance the run can drive counts.
+    scn.parse({"path": {"kind": "circle", "radius": 2.0},
+               "run": {"backend": "kinematic", "duration": 2.0}, "terrain": small})

@@ -283,6 +283,7 @@ def _check_start(source: str, sc: Scenario) -> None:
         or checks.cusp_switch(ctrl.cusp, sc.path_geometry) \
         or checks.start_clear(obstacles, *start, geom, surface) \
         or terrain_table.start_on_terrain(sc.terrain, start[0], start[1], geom) \
+        or terrain_table.path_on_grid(sc.terrain, sc.path_geometry, ctrl, init, run.duration) \
         or checks.uav_start_clear(run, surface, start[2])
     if problem:
         raise _err(source, *problem)

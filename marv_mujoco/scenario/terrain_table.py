@@ -212,6 +212,33 @@ def check_grid(src: str, spec: TerrainSpec) -> None:
     _check_grid_size(src, spec)
 
 
+def path_on_grid(spec: TerrainSpec, path, ctrl, init, duration: float) -> tuple | None:
+    """A problem (key, value, allowed) if the path leaves the grid.
+
+    A path point off the grid is ground MuJoCo does not have (the chain would
+    drive off the heightfield) and the kinematic backend only extends from the
+    grid's edge, so a given ``size`` / ``center`` must cover the path within
+    |V_e| duration of the start, either way (the default grid always does).
+    """
+    if not spec.has_grid:
+        return None
+    # The path within the distance the run can drive from its start, either way.
+    drive = abs(ctrl.path_speed) * duration
+    s = init.path_s + np.linspace(-drive, drive, 2 * min(2000, math.ceil(drive / 0.05)) + 1)
+    if not path.closed and math.isfinite(path.length):
+        s = np.clip(s, 0.0, path.length)
+    pts = np.array([(p.x, p.y) for p in (path.at(float(v)) for v in s)])
+    off = np.flatnonzero((np.abs(pts[:, 0] - spec.center[0]) > spec.size[0] / 2)
+                         | (np.abs(pts[:, 1] - spec.center[1]) > spec.size[1] / 2))
+    if not len(off):
+        return None
+    x, y = pts[off[0]]
+    return ("terrain.size", list(spec.size),
+            f"the path leaves the grid centred at {list(spec.center)} at ({x:.3f}, {y:.3f}): "
+            "the chain would drive off the ground; widen terrain.size, move terrain.center, "
+            "or leave both out (the default grid covers the path and the chain's reach)")
+
+
 def start_on_terrain(spec: TerrainSpec, tractor, gamma, geometry) -> tuple | None:
     """A problem (key, value, allowed) if the chain starts off the grid or on a kerb.
 
