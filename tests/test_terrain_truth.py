@@ -164,3 +164,11 @@ def test_a_grid_the_path_leaves_is_refused_but_a_short_drive_on_it_is_not():
     # 2 s at 0.15 m/s stays on it: only the distance the run can drive counts.
     scn.parse({"path": {"kind": "circle", "radius": 2.0},
                "run": {"backend": "kinematic", "duration": 2.0}, "terrain": small})
+
+
+def test_a_height_map_that_is_a_folder_is_named_so(tmp_path):
+    src = _field_scenario(tmp_path)
+    (tmp_path / "field.npy").unlink()
+    (tmp_path / "field.npy").mkdir()
+    with pytest.raises(scn.ScenarioError, match="terrain.file = .*field.npy'?: is a folder"):
+        scn.load(str(src))

@@ -152,6 +152,11 @@ def _check_file(src: str, path: str) -> None:
     p = Path(path)
     if p.suffix.lower() not in FILE_SUFFIXES:
         raise _err(src, "terrain.file", path, "must be a .png or .npy height map")
+    if p.is_dir():
+        raise _err(src, "terrain.file", path, "is a folder, not a height-map file")
+    if p.exists() and not p.is_file():
+        raise _err(src, "terrain.file", path,
+                   "is not a regular file (a FIFO, a device or a socket), not a height map")
     if not p.is_file():
         raise _err(src, "terrain.file", path,
                    "no such file (a path relative to the scenario file's folder)")
