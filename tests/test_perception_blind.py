@@ -63,7 +63,7 @@ def test_the_obstacle_top_is_seen_whatever_the_scenes_size(name):
 
 
 def test_a_camera_at_the_floor_is_an_error_not_an_empty_frame():
-    with pytest.raises(BlindCameraError, match="above the floor"):
+    with pytest.raises(BlindCameraError, match="above the ground"):
         _render(_scene({}), (OBSTACLE.x + 1.0, OBSTACLE.y, 0.003))
 
 

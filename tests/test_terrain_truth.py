@@ -172,3 +172,18 @@ def test_a_height_map_that_is_a_folder_is_named_so(tmp_path):
     (tmp_path / "field.npy").mkdir()
     with pytest.raises(scn.ScenarioError, match="terrain.file = .*field.npy'?: is a folder"):
         scn.load(str(src))
+
+
+def test_uav_camera_sees_a_slope_that_lies_below_z_0():
+    """The camera's clip planes stand on the ground under it, not on the plane z = 0."""
+    from marv_mujoco import metrics
+    from marv_mujoco.runner import simulate
+    doc = scn.read_scenario(scn.scenario_path("paper-circle-perceived"))
+    # 1.3 m down under the start: the camera flies near z = 0, 1.3 m above the ground.
+    doc["terrain"] = {"slope_deg": 10.0, "slope_origin": [9.4, 0.0]}
+    doc["run"] = {**doc.get("run", {}), "backend": "kinematic", "duration": 8.0}
+    sc = scn.parse(doc)
+    result = simulate(sc)
+    summary = metrics.run_summary(result, sc)
+    assert summary["status"] == "completed", summary["reason"]
+    assert summary["perception_obstacles_confirmed"] == 1

@@ -30,11 +30,17 @@ class CameraPlanes:
         camera: the camera's id.
         aspect: width / height of its image.
         geomgroup: (6,) the groups the camera draws (``MjvOption.geomgroup``).
+        ground: the terrain's height (x, y) -> m, arrays broadcast
+            (``terrain.Surface.height``); None: the flat floor z = 0.
     """
 
-    def __init__(self, model: mujoco.MjModel, camera: int, aspect: float, geomgroup):
+    def __init__(self, model: mujoco.MjModel, camera: int, aspect: float, geomgroup,
+                 ground=None):
         self.model, self.camera = model, camera
+        self._ground = ground
         t = math.tan(0.5 * math.radians(float(model.cam_fovy[camera])))
+        # Half the footprint's diagonal per metre of height, on level ground.
+        self._reach = t * math.sqrt(1.0 + aspect * aspect)
         # The farthest floor point in view lies along a corner ray: its length per
         # metre of height is |(aspect t, t, 1)|.
         self._corner = math.sqrt(1.0 + t * t * (1.0 + aspect * aspect))
@@ -43,24 +49,47 @@ class CameraPlanes:
         flags = np.asarray(geomgroup, bool)
         shown = (group >= 0) & (group < len(flags)) & flags[np.clip(group, 0, len(flags) - 1)]
         own = model.body_rootid[model.geom_bodyid] == root
-        plane = model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE
-        self._geoms = np.flatnonzero(shown & ~own & ~plane)
+        # The ground (a plane, or a terrain's heightfields) is judged by `ground`, not
+        # by a bounding sphere that spans the whole grid.
+        floor = np.isin(model.geom_type, (mujoco.mjtGeom.mjGEOM_PLANE,
+                                          mujoco.mjtGeom.mjGEOM_HFIELD))
+        self._geoms = np.flatnonzero(shown & ~own & ~floor)
+
+    def _ground_below(self, pos) -> tuple[float, float]:
+        """(under, lowest), m: the ground under the camera, and the lowest around its view.
+
+        The lowest ground is sampled over twice the footprint (5 x 5 points), so a
+        slope's downhill side in view stays inside the far plane. Both 0 on the
+        flat floor (``ground`` None).
+        """
+        if self._ground is None:
+            return 0.0, 0.0
+        x, y, z = (float(c) for c in pos)
+        under = float(self._ground(x, y))
+        r = 2.0 * self._reach * max(z - under, 0.0)
+        gx, gy = np.meshgrid(x + np.linspace(-r, r, 5), y + np.linspace(-r, r, 5))
+        return under, min(under, float(np.min(self._ground(gx, gy))))
 
     def height(self, data: mujoco.MjData) -> float:
-        """m, the camera above the floor (z = 0) after ``mj_kinematics``."""
-        return float(data.cam_xpos[self.camera, 2])
+        """m, the camera above the ground under it (the floor z = 0 without a terrain).
+
+        After ``mj_kinematics``.
+        """
+        pos = data.cam_xpos[self.camera]
+        return float(pos[2]) - self._ground_below(pos)[0]
 
     def planes(self, data: mujoco.MjData) -> tuple[float, float]:
         """(near, far), m from the camera, for the pose in `data` (after ``mj_kinematics``).
 
         The near plane lies at ``NEAR_FRACTION`` of the distance to the nearest
-        surface (a geom's bounding sphere, or the floor below), at least
+        surface (a geom's bounding sphere, or the ground below), at least
         ``MIN_NEAR``; the far plane ``FAR_MARGIN`` times beyond the farthest
-        floor point in the field of view.
+        ground point in the field of view (from the lowest ground around it).
         """
         pos = data.cam_xpos[self.camera]
-        z = float(pos[2])
-        nearest = z
+        under, lowest = self._ground_below(pos)
+        nearest = float(pos[2]) - under
+        z = float(pos[2]) - lowest
         if len(self._geoms):
             dist = np.linalg.norm(data.geom_xpos[self._geoms] - pos, axis=1) \
                 - self.model.geom_rbound[self._geoms]

@@ -77,7 +77,10 @@ class Perception:
         else:
             scene = MujocoBackend(sc, *initial_conditions(sc))
             model, self._live, self._layout = scene.model, None, scene_layout(scene)
-        self.renderer = CameraRenderer(model, CAMERA, w, h)
+        # On a terrain an obstacle's top is its height above the ground under its centre,
+        # and the detector back-projects onto that (``detect``'s ground).
+        self._ground = None if sc.terrain.flat else Surface(sc.terrain).height
+        self.renderer = CameraRenderer(model, CAMERA, w, h, self._ground)
         self.mask = SelfMask(self.intr, body_parts(self.geom), spec.self_mask_margin)
         # Pixel centres spread over the frame, edges included, to tell a frame the
         # self-mask hides entirely (9 x 7 rays: a few microseconds a frame).
@@ -87,9 +90,6 @@ class Perception:
         self._noise = streams.stream(sc.run.seed, streams.PIXEL_NOISE)
         self._drop = streams.stream(sc.run.seed, streams.FRAME_DROP)
         ang = np.linspace(0.0, 2.0 * math.pi, RIM_POINTS, endpoint=False)
-        # On a terrain an obstacle's top is its height above the ground under its centre,
-        # and the detector back-projects onto that (``detect``'s ground).
-        self._ground = None if sc.terrain.flat else Surface(sc.terrain).height
         base = [self._ground_at(o.x, o.y) for o in sc.obstacles]
         self._rims = np.array([[[o.x + o.radius * math.cos(a), o.y + o.radius * math.sin(a),
                                  o.height + b] for a in ang]

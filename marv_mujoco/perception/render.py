@@ -106,9 +106,11 @@ class CameraRenderer(OffscreenGL):
         camera: the model camera's name.
         width: px.
         height: px.
+        ground: the terrain's height (x, y) -> m (``CameraPlanes``); None: flat floor.
     """
 
-    def __init__(self, model: mujoco.MjModel, camera: str, width: int, height: int):
+    def __init__(self, model: mujoco.MjModel, camera: str, width: int, height: int,
+                 ground=None):
         m = self.model = model
         self.width, self.height = width, height
         m.vis.global_.offwidth = max(m.vis.global_.offwidth, width)
@@ -140,7 +142,8 @@ class CameraRenderer(OffscreenGL):
         self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self.cam.fixedcamid = m.camera(camera).id
         self.rect = mujoco.MjrRect(0, 0, width, height)
-        self.planes = CameraPlanes(m, self.cam.fixedcamid, width / height, self.opt.geomgroup)
+        self.planes = CameraPlanes(m, self.cam.fixedcamid, width / height, self.opt.geomgroup,
+                                   ground)
         self._buf = np.empty((height, width, 3), np.uint8)
 
     def _draw(self, qpos: np.ndarray, scn: mujoco.MjvScene) -> np.ndarray:
@@ -152,7 +155,7 @@ class CameraRenderer(OffscreenGL):
         z = self.planes.height(d)
         if not near < z < far:
             raise BlindCameraError(
-                f"the camera is {z:.3g} m above the floor, outside its clip planes "
+                f"the camera is {z:.3g} m above the ground, outside its clip planes "
                 f"({near:.3g}..{far:.3g} m): the frame cannot show the floor")
         self.ctx.make_current()
         with clip_planes(m, near, far):

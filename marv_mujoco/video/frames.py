@@ -15,6 +15,7 @@ import numpy as np
 
 from marv_mujoco.backends.scene_pose import Layout, qpos_track, scene_layout
 from marv_mujoco.scenario import Scenario
+from marv_mujoco.terrain import Surface
 
 from .options import CAMERAS, VideoOptions
 from .poses import frame_times, interpolate, smooth_chase
@@ -147,7 +148,8 @@ def open_renderer(sc: Scenario, opts: VideoOptions,
     """
     model, layout = scene_for(sc)
     quality = opts.quality or ("fast" if software else "high")
-    return FrameRenderer(model, opts.width, opts.height, quality), layout
+    ground = None if sc.terrain.flat else Surface(sc.terrain).height
+    return FrameRenderer(model, opts.width, opts.height, quality, ground=ground), layout
 
 
 def iter_frames(sc: Scenario, log: dict, opts: VideoOptions, software: bool = True):

@@ -105,10 +105,12 @@ class FrameRenderer(OffscreenGL):
             (MuJoCo's full look).
         inset_camera: model camera shown as picture-in-picture ("" for none).
         segmentation: render geom ids instead of colours (for tests).
+        ground: the terrain's height (x, y) -> m, for the inset's clip planes
+            (``perception.clip.CameraPlanes``); None: the flat floor.
     """
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, quality: str = "fast",
-                 inset_camera: str = "bebop/down", segmentation: bool = False):
+                 inset_camera: str = "bebop/down", segmentation: bool = False, ground=None):
         if quality not in QUALITIES:
             raise ValueError(f"quality = {quality!r}: allowed {', '.join(QUALITIES)}")
         m = self.model = model
@@ -142,7 +144,7 @@ class FrameRenderer(OffscreenGL):
             self.inset = inset_camera
             # The inset shows what the UAV's camera sees: the same clip planes.
             self.inset_planes = CameraPlanes(m, self.inset_cam.fixedcamid, width / height,
-                                             self.inset_opt.geomgroup)
+                                             self.inset_opt.geomgroup, ground)
         self.rgb = np.empty((height, width, 3), np.uint8)
 
     def _set_camera(self, view: View) -> None:
