@@ -169,8 +169,9 @@ def _file_samples(spec: TerrainSpec, nrow: int, ncol: int) -> np.ndarray:
     else:
         import imageio.v3 as iio
         raw = np.asarray(iio.imread(path), float)
-        if raw.ndim == 3:      # colour: the mean of the colour channels is the grey level
-            raw = raw[..., :3].mean(axis=2)
+        if raw.ndim == 3:      # colour: the mean of the colour channels is the grey level;
+            # grey + alpha: the grey channel (the alpha channel is no height).
+            raw = raw[..., :3].mean(axis=2) if raw.shape[2] >= 3 else raw[..., 0]
     lo, hi = float(raw.min()), float(raw.max())
     unit = (raw - lo) / (hi - lo) if hi > lo else np.zeros_like(raw)
     rows = np.rint(np.linspace(0, raw.shape[0] - 1, nrow)).astype(int)

@@ -187,3 +187,15 @@ def test_uav_camera_sees_a_slope_that_lies_below_z_0():
     summary = metrics.run_summary(result, sc)
     assert summary["status"] == "completed", summary["reason"]
     assert summary["perception_obstacles_confirmed"] == 1
+
+
+def test_grey_and_alpha_png_heights_come_from_the_grey_channel(tmp_path):
+    import imageio.v3 as iio
+
+    from marv_mujoco.terrain import TerrainSpec, _file_samples
+    grey = np.tile(np.arange(0, 200, 20, dtype=np.uint8), (10, 1))       # a ramp along x
+    alpha = np.tile(np.array([255, 0], np.uint8), (10, 5))               # varying opacity
+    iio.imwrite(tmp_path / "la.png", np.dstack([grey, alpha]))
+    spec = TerrainSpec(file=str(tmp_path / "la.png"), file_height_range=(0.0, 1.0),
+                       size=(9.0, 9.0), resolution=1.0)
+    assert np.allclose(_file_samples(spec, 10, 10)[0], np.linspace(0.0, 1.0, 10))
