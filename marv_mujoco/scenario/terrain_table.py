@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -93,12 +94,17 @@ def _kerbs(src: str, raw: Any) -> tuple[Kerb, ...]:
 
 
 def _resolve_file(src: str, name: str) -> Path:
-    """`name` relative to the scenario file's folder (the working folder for a document)."""
+    """`name` relative to the scenario file's folder (the working folder for a document).
+
+    Absolute, so that the resolved scenario names the same file from anywhere
+    (its copy in a run's folder loads again). A file read by ``io.read_scenario``
+    arrives absolute already.
+    """
     p = Path(name)
     if not p.is_absolute() and not src.startswith("<"):
         # "<file> with --flag": a set key; the file is still the first word.
         p = Path(src.split(" with ")[0]).parent / p
-    return p
+    return Path(os.path.abspath(p))
 
 
 def _check_ranges(src: str, spec: TerrainSpec) -> None:
@@ -124,9 +130,9 @@ def _check_ranges(src: str, spec: TerrainSpec) -> None:
         if getattr(spec, name) > MAX_HEIGHT:
             raise _err(src, f"terrain.{name}", getattr(spec, name), f"must be <= {MAX_HEIGHT:g} m")
     low, high = spec.file_height_range
-    if spec.file and not low <= high:
+    if spec.file and not (low <= high and max(abs(low), abs(high)) <= MAX_HEIGHT):
         raise _err(src, "terrain.file_height_range", [low, high],
-                   "expected [low, high] (m) with low <= high")
+                   f"expected [low, high] (m) with low <= high, each within +-{MAX_HEIGHT:g} m")
     if not spec.file and (low, high) != (0.0, 0.0):
         raise _err(src, "terrain.file_height_range", [low, high], "only with terrain.file")
     _check_grid_size(src, spec)
@@ -146,6 +152,11 @@ def _check_file(src: str, path: str) -> None:
     p = Path(path)
     if p.suffix.lower() not in FILE_SUFFIXES:
         raise _err(src, "terrain.file", path, "must be a .png or .npy height map")
+    if p.is_dir():
+        raise _err(src, "terrain.file", path, "is a folder, not a height-map file")
+    if p.exists() and not p.is_file():
+        raise _err(src, "terrain.file", path,
+                   "is not a regular file (a FIFO, a device or a socket), not a height map")
     if not p.is_file():
         raise _err(src, "terrain.file", path,
                    "no such file (a path relative to the scenario file's folder)")
@@ -159,10 +170,11 @@ def _check_file(src: str, path: str) -> None:
         raise _err(src, "terrain.file", path,
                    f"cannot be read as a {p.suffix.lower()} height map ({type(exc).__name__})") \
             from None
-    if not np.issubdtype(raw.dtype, np.number) or not (
+    real = np.issubdtype(raw.dtype, np.integer) or np.issubdtype(raw.dtype, np.floating)
+    if not real or not (
             raw.ndim == 2 or (p.suffix.lower() == ".png" and raw.ndim == 3)):
         raise _err(src, "terrain.file", path,
-                   f"must hold a 2-D grid of numbers (rows along +y), not shape {raw.shape} "
+                   f"must hold a 2-D grid of real numbers (rows along +y), not shape {raw.shape} "
                    f"of {raw.dtype}")
     if min(raw.shape[:2]) < 2:
         raise _err(src, "terrain.file", path, f"needs at least 2 x 2 samples, not {raw.shape}")
@@ -203,6 +215,33 @@ def with_default_grid(spec: TerrainSpec, given: set[str], path, ctrl, init,
 def check_grid(src: str, spec: TerrainSpec) -> None:
     """The (possibly defaulted) grid's sample count."""
     _check_grid_size(src, spec)
+
+
+def path_on_grid(spec: TerrainSpec, path, ctrl, init, duration: float) -> tuple | None:
+    """A problem (key, value, allowed) if the path leaves the grid.
+
+    A path point off the grid is ground MuJoCo does not have (the chain would
+    drive off the heightfield) and the kinematic backend only extends from the
+    grid's edge, so a given ``size`` / ``center`` must cover the path within
+    |V_e| duration of the start, either way (the default grid always does).
+    """
+    if not spec.has_grid:
+        return None
+    # The path within the distance the run can drive from its start, either way.
+    drive = abs(ctrl.path_speed) * duration
+    s = init.path_s + np.linspace(-drive, drive, 2 * min(2000, math.ceil(drive / 0.05)) + 1)
+    if not path.closed and math.isfinite(path.length):
+        s = np.clip(s, 0.0, path.length)
+    pts = np.array([(p.x, p.y) for p in (path.at(float(v)) for v in s)])
+    off = np.flatnonzero((np.abs(pts[:, 0] - spec.center[0]) > spec.size[0] / 2)
+                         | (np.abs(pts[:, 1] - spec.center[1]) > spec.size[1] / 2))
+    if not len(off):
+        return None
+    x, y = pts[off[0]]
+    return ("terrain.size", list(spec.size),
+            f"the path leaves the grid centred at {list(spec.center)} at ({x:.3f}, {y:.3f}): "
+            "the chain would drive off the ground; widen terrain.size, move terrain.center, "
+            "or leave both out (the default grid covers the path and the chain's reach)")
 
 
 def start_on_terrain(spec: TerrainSpec, tractor, gamma, geometry) -> tuple | None:

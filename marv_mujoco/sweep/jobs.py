@@ -12,6 +12,7 @@ import hashlib
 import itertools
 import json
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -53,6 +54,10 @@ def _resize(doc: dict, n: int) -> None:
     for k in ("hitch_offsets", "trailer_lengths"):
         vals = list(marv.get(k, getattr(default, k)))
         marv[k] = (vals + [vals[-1]] * n)[:n]
+    # One [[trailers]] load per trailer, the last one repeated, as the geometry.
+    loads = doc.get("trailers")
+    if isinstance(loads, list) and loads:
+        doc["trailers"] = [copy.deepcopy(t) for t in (loads + [loads[-1]] * n)[:n]]
     init = doc.get("initial", {})
     for k in ("gamma", "gamma_deg"):
         if init.get(k):
@@ -124,6 +129,8 @@ def expand(spec: SweepSpec) -> list[Job]:
                          key=lambda kv: kv[0] != N_TRAILERS_KEY)
         for k, v in ordered:
             apply(doc, k, v)
+        # A height map named in the sweep file is relative to it (a base's, to the base).
+        scn.anchor_files(doc, Path(spec.source).parent)
         doc.setdefault("run", {})["seed"] = seed
         index = len(jobs)
         try:
