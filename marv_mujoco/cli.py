@@ -286,7 +286,10 @@ def _cmd_run(args) -> int:
             print(json.dumps({k: summary[k] for k in HEADLINE_KEYS}, indent=1))
         if video is not None:
             _render(sc, result.log.arrays(), video, opts, gl_backend, args.quiet)
-    print(f"{summary['status']}: {summary['reason']}; outputs in {out}")
+    status, reason = summary["status"], summary["reason"]
+    # A failure's reason already opens with its status ("tipped: trailer 2 rolled ...").
+    line = reason if reason.startswith(f"{status}: ") else f"{status}: {reason}"
+    print(f"{line}; outputs in {out}")
     warning = overflow_warning(summary)
     if warning:  # a full map is not a failure of the run, but it is never silent
         print(f"marv-sim: {warning}", file=sys.stderr)

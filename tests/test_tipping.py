@@ -222,6 +222,8 @@ def test_the_kinematic_chain_on_a_slope_steeper_than_the_tip_angle_tips_exit_1(t
     assert s["status"] == "tipped"
     assert re.fullmatch(r"tipped: (tractor|trailer [12]) (rolled|pitched) 1[0-2]\.\d deg "
                         r"\(.+\) at t = \d+\.\d s \(run\.tip_angle 10 deg\)", s["reason"])
+    # The closing line says the status once, then the reason.
+    assert r.stdout.strip().splitlines()[-1] == f"{s['reason']}; outputs in {out}"
     with np.load(out / "trajectory.npz") as z:
         worst = np.degrees(np.fmax(np.abs(z["element_roll"]), np.abs(z["element_pitch"])))
         assert worst[:-1].max() <= 10.0 < worst[-1].max()  # it stopped at the first instant past
