@@ -228,6 +228,11 @@ class Judge:
                     ("down" if pose.pitch[i] > 0 else "up") + ")"
             return Verdict(RunStatus.TIPPED, f"tipped: {self.names[i]} {what} at t = {t:.1f} s "
                            f"(run.tip_angle {math.degrees(run.tip_angle):g} deg)", True)
+        if self.surface is None:
+            # On the flat floor the hitches have no roll hinge (composer): crossing a 2 mm
+            # friction patch's edge rolls the tractor and lifts a trailer wheel a few mm,
+            # which is the model's stiffness, not the chain tipping. Judge the angles only.
+            return None
         off = ~np.asarray(pose.wheel_contact, bool)
         if not off.any():  # the common case: every wheel down, no clock runs
             self.off_since = None

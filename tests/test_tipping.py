@@ -101,12 +101,13 @@ def instant(t, uav=(0.0, 0.0, 1.3)):
                                                                         0.0))
 
 
-def wheel_off(periods, start=1.0, element=1, side=1):
+def wheel_off(periods, start=1.0, element=1, side=1, terrain=True):
     """The verdicts of instants T_s apart from t = 0; one wheel off for `periods` + 1 of them.
 
-    The wheel is seen off from t = `start` to `start` + `periods` T_s, down after.
+    The wheel is seen off from t = `start` to `start` + `periods` T_s, down after; on a
+    1 deg slope (a terrain scene), or on the flat floor.
     """
-    judge = Judge(kinematic(), 40)
+    judge = Judge(kinematic(**({"terrain.slope_deg": 1.0} if terrain else {})), 40)
     verdicts = []
     for k in range(40):
         t = 0.1 * k
@@ -126,8 +127,14 @@ def test_a_wheel_off_the_ground_one_period_longer_than_allowed_tips_and_no_short
                        "t = 1.6 s (run.wheel_off_time 0.5 s)"
 
 
+def test_on_the_flat_floor_a_lifted_wheel_is_not_tipping():
+    """The flat scene's hitches have no roll hinge: a wheel lifts where a patch's edge rolls
+    the tractor. There only the angles are judged."""
+    assert wheel_off(20, terrain=False) == []
+
+
 def test_a_wheel_that_lands_starts_its_time_off_afresh():
-    judge = Judge(kinematic(), 40)
+    judge = Judge(kinematic(**{"terrain.slope_deg": 1.0}), 40)
     for k in range(20):  # off 0.4 s, down one instant, off 0.4 s, ...
         p = flat_pose3d(3)
         p.wheel_contact[0, 0] = k % 5 == 4

@@ -188,7 +188,8 @@ class RunSpec:
             atan(0.165 / 0.136) = 50.5 deg; an unloaded trailer's is 61.7 deg).
         wheel_off_time: s: a wheel off the ground for longer than this has tipped
             its body, and the run stops (0.5 s: 7.5 cm of travel at 0.15 m/s, longer
-            than a hop off a bump's crest).
+            than a hop off a bump's crest); judged on a [terrain] only (the flat
+            floor's hitches have no roll hinge: there only the angles count).
         uav_clearance: m: the least height of the UAV hull's bottom above the terrain
             under its centre; lower is a collision with the ground (0.05 m).
     """
