@@ -6,6 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from marv_mujoco import metrics
 from marv_mujoco import scenario as scn
 from marv_mujoco.controllers import chain
 from marv_mujoco.metrics import path_progress, run_summary, scalars
@@ -315,3 +316,25 @@ def test_hull_clearance_places_each_rectangle_with_its_own_heading():
             y = axles[e, 1] + u * s_ + v * c
             best = min(best, float(np.min(np.hypot(x - ox, y - oy))) - r)
     assert hull_obstacle_clearance(log, 2) == pytest.approx(best, abs=2e-3)
+
+
+@pytest.mark.parametrize(("row", "expected"), [
+    ({"status": "completed", "path_error_final_m": 0.0}, True),
+    ({"status": "completed", "path_error_final_m": "0.01"}, True),   # a CSV cell
+    ({"status": "completed", "path_error_final_m": None}, False),
+    ({"status": "completed", "path_error_final_m": ""}, False),
+    ({"status": "completed", "path_error_final_m": "None"}, False),
+    ({"status": "completed"}, False),
+    ({"status": "jackknife", "path_error_final_m": 0.0}, False),
+    ({"path_error_final_m": 0.0}, False),
+])
+def test_recovered_needs_a_completed_run_near_its_path(row, expected):
+    assert metrics.recovered(row) is expected
+
+
+def test_recovered_is_strictly_within_the_tolerance():
+    tol = metrics.RECOVERY_TOLERANCE
+    ok = {"status": "completed"}
+    assert metrics.recovered({**ok, "path_error_final_m": math.nextafter(tol, 0.0)})
+    assert not metrics.recovered({**ok, "path_error_final_m": tol})
+    assert not metrics.recovered({**ok, "path_error_final_m": str(tol * 1.01)})
