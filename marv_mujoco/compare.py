@@ -54,6 +54,25 @@ def _min_or_inf(values) -> float:
     return float(v.min()) if v.size else math.inf
 
 
+def common_span(a: dict, b: dict, key: str, columns) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Both runs' `key` columns at a's instants within their common time span.
+
+    Args:
+        a: trajectory arrays of one run (both logs non-empty).
+        b: trajectory arrays of the other; interpolated onto a's instants,
+            which is exact when both log at the same instants.
+        key: the log key.
+        columns: which of its columns.
+
+    Returns:
+        (t, a's values, b's values), the values (len t, len columns).
+    """
+    keep = a["t"] <= min(a["t"][-1], b["t"][-1]) + 1e-9
+    t = a["t"][keep]
+    other = np.stack([np.interp(t, b["t"], b[key][:, i]) for i in columns], axis=1)
+    return t, a[key][keep][:, list(columns)], other
+
+
 def poi_difference(a: dict, b: dict) -> dict:
     """Distance between the two runs' PoI over their common time span.
 
@@ -69,11 +88,8 @@ def poi_difference(a: dict, b: dict) -> dict:
     """
     if not (len(a["t"]) and len(b["t"])):
         return {"rms_m": math.nan, "max_m": math.nan, "common_span_s": 0.0, "samples": 0}
-    end = min(a["t"][-1], b["t"][-1])
-    keep = a["t"] <= end + 1e-9
-    t = a["t"][keep]
-    other = np.stack([np.interp(t, b["t"], b["poi"][:, i]) for i in (0, 1)], axis=1)
-    d = np.linalg.norm(a["poi"][keep, :2] - other, axis=1)
+    t, mine, other = common_span(a, b, "poi", (0, 1))
+    d = np.linalg.norm(mine - other, axis=1)
     return {"rms_m": float(np.sqrt(np.mean(d ** 2))), "max_m": float(d.max()),
             "common_span_s": float(t[-1] - t[0]), "samples": int(len(t))}
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from marv_mujoco import scenario as scn
-from marv_mujoco.compare import BACKENDS, poi_difference
+from marv_mujoco.compare import BACKENDS, common_span, poi_difference
 from marv_mujoco.status import RunStatus, exit_code
 
 # Each backend's columns in a paired row, from its summary.
@@ -36,11 +36,8 @@ def gamma_divergence_deg(a: dict, b: dict) -> float:
     """
     if not (len(a["t"]) and len(b["t"])) or a["gamma"].shape[1] == 0:
         return math.nan
-    keep = a["t"] <= min(a["t"][-1], b["t"][-1]) + 1e-9
-    t = a["t"][keep]
-    other = np.stack([np.interp(t, b["t"], b["gamma"][:, i])
-                      for i in range(b["gamma"].shape[1])], axis=1)
-    return float(np.degrees(np.abs(a["gamma"][keep] - other).max()))
+    _t, mine, other = common_span(a, b, "gamma", range(a["gamma"].shape[1]))
+    return float(np.degrees(np.abs(mine - other).max()))
 
 
 def slip_rms(log: dict) -> float:
