@@ -1,0 +1,141 @@
+"""Footprint geometry: the box offset's Jacobian on the box's boundary, and the nearest
+pair of two convex polygons (closest_points) checked against dense boundary sampling,
+at no gap, on ties and for a one-vertex polygon (a point). No MuJoCo."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from marv_mujoco.controllers import footprints
+from marv_mujoco.controllers.params import Obstacle
+
+# yaw 0 and binary fractions: a point on a face is on it exactly (no rounding in u, v).
+FLAT = Obstacle(2.0, -1.0, shape="box", size=(2.0, 1.0), yaw=0.0)  # hx = 1, hy = 0.5
+
+
+def _offset(o, p):
+    return np.array([float(v) for v in footprints.box_offset(o, p[0], p[1])])
+
+
+@pytest.mark.parametrize("point, inward", [
+    ((3.0, -0.8), [(-1.0, 0.0), (-1.0, 1.0)]),   # on the +u face
+    ((1.0, -1.2), [(1.0, 0.0), (1.0, -1.0)]),    # on the -u face
+    ((1.7, -0.5), [(0.0, -1.0), (1.0, -1.0)]),   # on the +v face
+    ((2.4, -1.5), [(0.0, 1.0), (-1.0, 1.0)]),    # on the -v face
+    ((3.0, -0.5), [(-1.0, 0.0), (0.0, -1.0), (-1.0, -1.0)]),  # a corner
+], ids=["+u", "-u", "+v", "-v", "corner"])
+def test_on_the_box_boundary_the_offset_jacobian_is_the_inside_one(point, inward):
+    """A point on a face is in the (closed) box: d = 0 there and stays 0 for every step
+    into the box, so d's one-sided derivative along such a step, and the Jacobian, is 0
+    ("m = 1 where the coordinate lies beyond its half side")."""
+    p = np.array(point)
+    assert list(_offset(FLAT, p)) == [0.0, 0.0]
+    J = footprints.box_offset_jacobian(FLAT, *point)
+    h = 1e-3
+    for s in np.array(inward, float):
+        fd = (_offset(FLAT, p + h * s) - _offset(FLAT, p)) / h
+        assert list(fd) == [0.0, 0.0]
+        assert J @ s == pytest.approx(fd, abs=1e-15)
+    assert J.tolist() == [[0.0, 0.0], [0.0, 0.0]]
+
+
+@pytest.mark.parametrize("point, want", [((3.25, -0.8), [[1, 0], [0, 0]]),
+                                         ((1.7, -0.25), [[0, 0], [0, 1]]),
+                                         ((3.25, -0.25), [[1, 0], [0, 1]])],
+                         ids=["beyond-u", "beyond-v", "beyond-corner"])
+def test_beyond_a_face_the_offset_jacobian_is_its_central_difference(point, want):
+    J = footprints.box_offset_jacobian(FLAT, *point)
+    assert J.tolist() == want
+    p, h = np.array(point), 1e-4
+    fd = np.stack([(_offset(FLAT, p + h * e) - _offset(FLAT, p - h * e)) / (2 * h)
+                   for e in np.eye(2)], -1)
+    np.testing.assert_allclose(J, fd, rtol=0, atol=1e-9)
+
+
+def _boundary(P, per_edge=200):
+    """Dense samples of the closed polygon P's boundary, (V * per_edge, 2)."""
+    t = np.linspace(0.0, 1.0, per_edge, endpoint=False)[:, None, None]
+    return (P + t * (np.roll(P, -1, axis=0) - P)).reshape(-1, 2)
+
+
+def _on_boundary(P, x):
+    """The distance from x to the closed polygon P's boundary, m."""
+    e = np.roll(P, -1, axis=0) - P
+    t = np.clip(np.sum((x - P) * e, -1) / np.sum(e * e, -1), 0.0, 1.0)
+    return float(np.hypot(*(P + t[:, None] * e - x).T).min())
+
+
+def test_closest_points_are_the_nearest_pair_of_the_sampled_boundaries():
+    """On both boundaries, as far apart as the gap, no farther than any sampled pair,
+    and the same distance and pair (swapped) with P and Q swapped."""
+    rng = np.random.default_rng(11)
+    checked = 0
+    while checked < 40:
+        a, b = (Obstacle(*rng.uniform(-1.5, 1.5, 2), shape="box",
+                         size=tuple(rng.uniform(0.2, 1.2, 2)), yaw=rng.uniform(-3, 3))
+                for _ in range(2))
+        P, Q = footprints.box_corners(a), footprints.box_corners(b)
+        gap = float(footprints.polygon_gap(P, Q))
+        if gap <= 0.01:
+            continue
+        p, q, dist = footprints.closest_points(P, Q)
+        assert dist == pytest.approx(gap, abs=1e-12)
+        assert math.hypot(*(p - q)) == pytest.approx(dist, abs=1e-12)
+        assert _on_boundary(P, p) < 1e-12 and _on_boundary(Q, q) < 1e-12
+        sp, sq = _boundary(P), _boundary(Q)
+        sampled = np.hypot(*(sp[:, None, :] - sq[None, :, :]).transpose(2, 0, 1)).min()
+        assert dist <= sampled + 1e-12
+        assert sampled - dist < 0.05  # the samples are 1/200 of an edge apart
+        q2, p2, dist2 = footprints.closest_points(Q, P)
+        assert dist2 == pytest.approx(dist, abs=1e-12)
+        assert math.hypot(*(p2 - q2)) == pytest.approx(dist, abs=1e-12)
+        checked += 1
+
+
+def _square(x, y, h):
+    return footprints.box_corners(Obstacle(x, y, shape="box", size=(2 * h, 2 * h)))
+
+
+@pytest.mark.parametrize("other", [(2.0, 0.0, 1.0), (2.0, 2.0, 1.0), (1.5, 0.5, 1.0),
+                                   (0.2, -0.1, 0.3)],
+                         ids=["edge-touching", "corner-touching", "overlapping", "inside"])
+def test_at_no_gap_the_distance_is_0_and_the_points_are_the_first_vertices(other):
+    """The docstring's rule: touching or overlapping polygons have no nearest pair to
+    give; the distance is 0 and the points are P's and Q's first vertices."""
+    P, Q = _square(0.0, 0.0, 1.0), _square(*other)
+    assert float(footprints.polygon_gap(P, Q)) <= 0.0
+    p, q, dist = footprints.closest_points(P, Q)
+    assert dist == 0.0
+    assert p.tolist() == P[0].tolist() and q.tolist() == Q[0].tolist()
+
+
+def test_of_equally_near_pairs_the_first_found_is_kept():
+    """Parallel faces have a segment of nearest pairs. closest_points keeps the first it
+    finds, P's vertices in order before Q's: the pair, and so the element's point that
+    chain_avoidance pushes at, does not hang on which tie comes last."""
+    P = footprints.box_corners(Obstacle(0.5, 0.5, shape="box", size=(1.0, 1.0)))  # [0,1]^2
+    Q = footprints.box_corners(Obstacle(2.5, 1.0, shape="box", size=(1.0, 1.0)))
+    # Both P's corner (1, 1) and Q's corner (2, 0.5) are 1 m from the other square.
+    p, q, dist = footprints.closest_points(P, Q)
+    assert dist == 1.0
+    assert (p.tolist(), q.tolist()) == ([1.0, 1.0], [2.0, 1.0])
+    q, p, dist = footprints.closest_points(Q, P)
+    assert dist == 1.0
+    assert (p.tolist(), q.tolist()) == ([1.0, 0.5], [2.0, 0.5])
+
+
+@pytest.mark.parametrize("pt, want", [((3.5, -0.8), (3.0, -0.8)), ((4.0, 1.0), (3.0, -0.5)),
+                                      ((2.25, -2.0), (2.25, -1.5))],
+                         ids=["off-a-face", "off-a-corner", "below"])
+def test_a_one_vertex_polygon_is_a_point_and_its_nearest_point_on_the_box(pt, want):
+    point, box = np.array([pt]), footprints.box_corners(FLAT)
+    gap = float(footprints.point_gap(FLAT, *pt))
+    p, q, dist = footprints.closest_points(point, box)
+    assert (p.tolist(), q.tolist()) == (list(pt), list(want))
+    assert dist == pytest.approx(gap, abs=1e-12)
+    q, p, dist = footprints.closest_points(box, point)
+    assert (p.tolist(), q.tolist()) == (list(pt), list(want))
+    assert dist == pytest.approx(gap, abs=1e-12)
