@@ -170,3 +170,21 @@ def test_the_hitch_jacobian_takes_integer_hitch_angles_as_angles():
     want = forward.hitch_jacobian(0.15, 0.0, np.zeros(2), geom)
     assert forward.hitch_jacobian(0.15, 0.0, [0, 0], geom) == pytest.approx(want, rel=1e-9)
     assert np.abs(want).max() > 0.1
+
+
+def test_the_uav_holds_its_shape_above_the_ground_under_the_axle():
+    """The formation's z_f is the ground under the tractor's axle (z0, not the PoI's):
+    raising that ground and the UAV by the same height leaves the shape error and the
+    UAV's reference as on the flat floor."""
+    cfg = config()
+    flat = uav_at_formation(cfg, marv_state())
+    lift = 0.375
+    raised = dataclasses.replace(
+        flat, marv=dataclasses.replace(flat.marv, z0=lift, poi_z=0.9),
+        uav=dataclasses.replace(flat.uav, pos=flat.uav.pos + [0.0, 0.0, lift]))
+    a = forward.step(flat, ControllerMemory(), cfg)
+    b = forward.step(raised, ControllerMemory(), cfg)
+    assert b.q[2] == lift and b.q_desired[2] == lift
+    np.testing.assert_allclose(b.q_tilde, a.q_tilde, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.q[3:], a.q[3:], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.uav_velocity_ref, a.uav_velocity_ref, rtol=0, atol=1e-12)

@@ -6,6 +6,7 @@ grid, and one period of ``lq.reverse_step`` at a steady turn, where it must
 command that turn and report the velocities it implies.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -364,3 +365,21 @@ def test_each_scheduled_turn_is_continued_from_its_neighbour_nearer_the_line():
             want[i] = lq.equilibrium(float(grid[i]), GEOM, want[i - 1 if i > mid else i + 1])
         assert np.array_equal(s.x_eq, np.array([want[i][0] for i in range(count)]))
         assert np.array_equal(s.c_eq, np.array([want[i][1] for i in range(count)]))
+
+
+def test_the_uav_holds_its_shape_above_the_ground_under_the_poi(sched):
+    """Reversing, the formation's z_f is the ground under the PoI (poi_z, not the
+    tractor's z0): raising that ground and the UAV by the same height leaves the shape
+    error and the UAV's reference as on the flat floor."""
+    _p, cfg = config_lq()
+    flat = steady_state(1 / R, sched)
+    lift = 0.375
+    raised = dataclasses.replace(
+        flat, marv=dataclasses.replace(flat.marv, poi_z=lift, z0=0.9),
+        uav=dataclasses.replace(flat.uav, pos=flat.uav.pos + [0.0, 0.0, lift]))
+    a = lq.reverse_step(flat, ControllerMemory(), cfg, sched)
+    b = lq.reverse_step(raised, ControllerMemory(), cfg, sched)
+    assert b.q[2] == lift and b.q_desired[2] == lift
+    assert np.abs(a.q_tilde[3:]).max() > 0.1  # the UAV is off its shape: the law acts
+    np.testing.assert_allclose(b.q_tilde, a.q_tilde, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.uav_velocity_ref, a.uav_velocity_ref, rtol=0, atol=1e-12)
