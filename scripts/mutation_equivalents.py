@@ -84,6 +84,15 @@ SPECIFIC = (
     (r"x_chain_avoid__[\s\S]*\n\+.*(else np\.zeros\(3\)|if \(task\.terms\) or True)",
      "a third zero is never read (only keep @ keep, and entries 0 and 1, are); U_c is "
      "exactly 0 when no term is in range, and sigma(0) = 0"),
+    # footprints.py
+    (r"x__closest_on_polygon__[\s\S]*\+.*np\.roll\(Q, \+1, axis=0\) - Q",
+     "the closed polygon's edges are the same segments either way round (Q[i] to Q[i+1], "
+     "or Q[i] to Q[i-1]); closest_points asks only for a vertex outside the other, convex "
+     "polygon (their gap is > 0), whose nearest boundary point is unique: only rounding "
+     "differs (6.7e-16 m at most over 148,000 vertices of random disjoint boxes)"),
+    (r"x__closest_on_polygon__[\s\S]*\+.*np\.sum\(\(pt - e0\) \* e, \+1\)"
+     r"|x__closest_on_polygon__[\s\S]*\+.*np\.sum\(e \* e, \+1\)",
+     "the products summed are (W, 2): axis +1 is axis -1"),
     # chain.py
     (r"x_centre_line__[\s\S]*\+.*out\[\.\.\., 0:(3 \* n \+ 1|2 \* n \+ 2):2, :\] = axles",
      "the slice's stop only has to lie past row 2n: 2n + 2, or 3n + 1 clamped at the "
