@@ -1,5 +1,6 @@
 """The controller interface: the paper's stack through it, a user's controller, loading errors."""
 
+import dataclasses
 import math
 import re
 import subprocess
@@ -65,6 +66,19 @@ def test_builtin_kinds_satisfy_the_protocol():
         assert isinstance(c, interface.Controller)
         assert c.signals <= interface.SIGNALS
 
+
+
+def test_the_signals_of_an_output_are_its_fields_that_the_log_knows():
+    """Neither commands and memory, nor a field the log has no key for, are signals."""
+    @dataclasses.dataclass(frozen=True)
+    class Output:
+        commands: object
+        memory: object
+        path_s: float
+        q_tilde: np.ndarray
+        torque: float
+
+    assert interface.output_signals(Output) == frozenset({"path_s", "q_tilde"})
 
 def example_source() -> str:
     text = DOC.read_text()
