@@ -5,6 +5,7 @@ at no gap, on ties and for a one-vertex polygon (a point). No MuJoCo."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -139,3 +140,81 @@ def test_a_one_vertex_polygon_is_a_point_and_its_nearest_point_on_the_box(pt, wa
     q, p, dist = footprints.closest_points(box, point)
     assert (p.tolist(), q.tolist()) == (list(pt), list(want))
     assert dist == pytest.approx(gap, abs=1e-12)
+
+
+# point_gap: signed distance, m (negative inside: minus the depth to the nearest side).
+DISC = Obstacle(2.0, -1.0, radius=0.5)
+
+
+def test_a_cylinders_point_gap_is_the_distance_to_its_centre_less_its_radius():
+    """Broadcast over a (2, 3) array of points; the centre is at -radius."""
+    x = np.array([[2.0, 2.5, 2.0], [5.0, 1.7, 2.0]])
+    y = np.array([[-1.0, -1.0, 0.5], [3.0, -1.4, -1.25]])
+    gap = footprints.point_gap(DISC, x, y)
+    assert gap.shape == (2, 3)
+    np.testing.assert_allclose(gap, [[-0.5, 0.0, 1.0], [4.5, 0.0, -0.25]], rtol=0, atol=1e-15)
+    assert float(footprints.point_gap(DISC, 2.0, -1.0)) == -0.5
+
+
+@pytest.mark.parametrize("pt, want", [
+    ((2.0, -1.0), -0.5),            # the centre: the long sides are 0.5 m away
+    ((2.8, -1.0), -0.2),            # inside, nearest the +u face
+    ((1.3, -1.3), -0.2),            # inside, nearest the -v face
+    ((3.0, -0.8), 0.0),             # on the +u face
+    ((2.25, -0.5), 0.0),            # on the +v face
+    ((3.0, -0.5), 0.0),             # on a corner
+    ((3.5, -0.8), 0.5),             # beside the +u face
+    ((2.25, -2.0), 0.5),            # below the -v face
+    ((4.0, 1.0), math.hypot(1.0, 1.5)),  # beyond the (+u, +v) corner
+    ((0.0, -3.0), math.hypot(1.0, 1.5)),  # beyond the (-u, -v) corner
+], ids=["centre", "inside-u", "inside-v", "on-u", "on-v", "on-corner", "beside-u",
+        "below-v", "beyond-corner", "beyond-far-corner"])
+def test_a_boxs_point_gap_inside_on_and_beyond_its_sides(pt, want):
+    assert float(footprints.point_gap(FLAT, *pt)) == pytest.approx(want, abs=1e-15)
+
+
+def test_a_yawed_boxs_point_gap_turns_with_it():
+    """FLAT turned a quarter: its long side lies along the world's y."""
+    box = Obstacle(2.0, -1.0, shape="box", size=(2.0, 1.0), yaw=math.pi / 2)
+    gap = footprints.point_gap(box, [2.0, 2.8, 2.0, 2.0], [-0.2, -1.0, 0.5, -1.0])
+    np.testing.assert_allclose(gap, [-0.2, 0.3, 0.5, -0.5], rtol=0, atol=1e-12)
+
+
+def _inside(P, x):
+    """Whether x lies strictly inside the counter-clockwise convex polygon P."""
+    e, w = np.roll(P, -1, axis=0) - P, x - P
+    return bool(np.all(e[:, 0] * w[:, 1] - e[:, 1] * w[:, 0] > 0.0))
+
+
+def test_a_boxs_point_gap_is_the_distance_to_its_outline_negative_inside():
+    """Random yawed boxes and points, checked against the distance to the corners' outline."""
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        o = Obstacle(*rng.uniform(-1, 1, 2), shape="box", size=tuple(rng.uniform(0.2, 2, 2)),
+                     yaw=rng.uniform(-3.2, 3.2))
+        P, pts = footprints.box_corners(o), rng.uniform(-2.5, 2.5, (40, 2))
+        gap = footprints.point_gap(o, pts[:, 0], pts[:, 1])
+        want = [(-1.0 if _inside(P, p) else 1.0) * _on_boundary(P, p) for p in pts]
+        np.testing.assert_allclose(gap, want, rtol=0, atol=1e-12)
+
+
+# log_tables then log_obstacles: the footprints come back (heights and `known` are not logged).
+_MIXED = (Obstacle(1.0, 2.0, radius=0.3),
+          Obstacle(-1.5, 0.5, shape="box", size=(1.2, 0.4), yaw=0.7),
+          Obstacle(3.0, -2.0, radius=0.25),
+          Obstacle(0.0, -4.0, shape="box", size=(0.5, 2.0), yaw=-2.1))
+
+
+@pytest.mark.parametrize("obstacles", [
+    _MIXED, _MIXED[::2], _MIXED[:1], _MIXED[1::2], (), (*_MIXED[::2], Obstacle(0.5, 0.5)),
+], ids=["mixed", "cylinders", "one-cylinder", "boxes", "none", "three-cylinders"])
+def test_log_tables_then_log_obstacles_gives_back_the_obstacles(obstacles):
+    """Every field: shape, centre, radius, size and yaw (the log's obstacle_boxes key only
+    with a box); height and known come back as their defaults."""
+    raised = tuple(replace(o, height=1.25, known=True) for o in obstacles)
+    arrays = footprints.log_tables(raised)
+    assert ("obstacle_boxes" in arrays) == any(o.is_box for o in obstacles)
+    back = footprints.log_obstacles(arrays)
+    assert back == obstacles
+    assert [type(v) for o in back for v in (o.x, o.y, o.radius, o.yaw, *o.size)] == \
+        [float] * 6 * len(obstacles)
