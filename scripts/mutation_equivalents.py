@@ -93,6 +93,24 @@ SPECIFIC = (
     (r"x__closest_on_polygon__[\s\S]*\+.*np\.sum\(\(pt - e0\) \* e, \+1\)"
      r"|x__closest_on_polygon__[\s\S]*\+.*np\.sum\(e \* e, \+1\)",
      "the products summed are (W, 2): axis +1 is axis -1"),
+    (r"x_point_gap__[\s\S]*\+.*np\.where\((\(u < 0\.0\) \| \(v < 0\.0\)"
+     r"|\(u (<= 0|< 1)\.0\) & \(v < 0\.0\)|\(u < 0\.0\) & \(v (<= 0|< 1)\.0\)), np\.maximum",
+     "the inside test need only hold where u and v are both < 0: where one of them, w, is "
+     ">= 0 and the other < 0, the outside distance hypot(max(u, 0), max(v, 0)) = hypot(w, 0) "
+     "is w exactly (C99 F.10.4.3) and so is max(u, v); widening the test to such points (or "
+     "for and, <= 0 or < 1 for < 0) changes no bit (2.1 million points of random and "
+     "grid-aligned boxes, faces and corners included)"),
+    (r"x_log_obstacles__[\s\S]*reshape\(-2, 3\)",
+     "numpy infers a negative dimension whatever its value"),
+    (r"x_log_obstacles__[\s\S]*\n-\s+float\)\.reshape\(-1, 3\)\n\+\s+(None)?\)\.reshape",
+     "the boxes' dtype coercion dropped: log_tables writes float arrays, the default is a "
+     "NaN (float) array, and np.isnan and float() read any real dtype alike"),
+    (r"x_log_obstacles__[\s\S]*\+.*np\.full\(\(len\(table\), 3\), None\)",
+     "asarray(..., float) turns the default's None entries into NaN: the same all-NaN rows"),
+    (r"x_log_obstacles__[\s\S]*\+.*if np\.isnan\(b\[1\]\) else",
+     "a row of obstacle_boxes is all NaN (a cylinder) or all finite (a box: the loader needs "
+     "both sides > 0, and log_tables writes a box's size and yaw): its width is NaN exactly "
+     "when its length is"),
     # chain.py
     (r"x_centre_line__[\s\S]*\+.*out\[\.\.\., 0:(3 \* n \+ 1|2 \* n \+ 2):2, :\] = axles",
      "the slice's stop only has to lie past row 2n: 2n + 2, or 3n + 1 clamped at the "
