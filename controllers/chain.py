@@ -416,21 +416,55 @@ def inverse_transmission(u_n: float, w_n: float, gamma,
     return u, w
 
 
-def poi_inverse_kinematics(vx: float, vy: float, psi_n: float, b: float) -> tuple[float, float]:
+def inverse_heading_rates(u_n, w_n, psi, links, *, cos=math.cos,
+                          sin=math.sin) -> tuple[list, list]:
+    """Speeds and yaw rates of every element from the last trailer's (corrected eq. (5)).
+
+    ``inverse_transmission`` on the headings instead of the hitch angles, for
+    (B,) arrays as well as floats: the planner rolls out many primitives at once.
+
+    Args:
+        u_n: last trailer forward speed, m/s (a float, or a (B,) array).
+        w_n: last trailer yaw rate, rad/s (likewise).
+        psi: (N+1,) headings, rad, tractor first (a sequence of floats, or of
+            (B,) arrays).
+        links: N (L_{i-1,0}, L_i) pairs, m (``MarvGeometry`` hitch_offsets and
+            trailer_lengths, zipped).
+        cos: the cosine to use (``np.cos`` for arrays).
+        sin: the sine to use.
+
+    Returns:
+        u (N+1,), m/s and w (N+1,), rad/s, tractor first.
+    """
+    n = len(links)
+    u, w = [u_n] * (n + 1), [w_n] * (n + 1)
+    for i in range(n, 0, -1):
+        g = psi[i - 1] - psi[i]
+        c, s = cos(g), sin(g)
+        l_prev, l_i = links[i - 1]
+        u[i - 1] = c * u[i] + l_i * s * w[i]
+        w[i - 1] = (s * u[i] - l_i * c * w[i]) / l_prev
+    return u, w
+
+
+def poi_inverse_kinematics(vx: float, vy: float, psi_n: float, b: float, *,
+                           cos=math.cos, sin=math.sin) -> tuple[float, float]:
     """Last-trailer (u_N, w_N) that give the PoI the world velocity (vx, vy).
 
     Eqs. (17)-(19) with the PoI behind the axle (alpha = pi, erratum 5 of docs/paper-errata.md).
 
     Args:
-        vx: PoI velocity x, m/s, world.
+        vx: PoI velocity x, m/s, world (a float, or a (B,) array).
         vy: PoI velocity y, m/s, world.
         psi_n: last trailer heading, rad.
         b: PoI offset, m.
+        cos: the cosine to use (``np.cos`` for arrays).
+        sin: the sine to use.
 
     Returns:
         (u_N, w_N): m/s, rad/s.
     """
-    c, s = math.cos(psi_n), math.sin(psi_n)
+    c, s = cos(psi_n), sin(psi_n)
     return vx * c + vy * s, (vx * s - vy * c) / b
 
 

@@ -122,11 +122,16 @@ class Maneuver:
 
     Attributes:
         segments: the segments in order.
+        free_cusps: a leg may begin away from where the one before it ends. A
+            planned manoeuvre's legs are each followed by their own reference
+            point (the tractor's axle forward, the PoI backward), so its legs
+            join where the chain is, not where one point is; a typed one joins.
         legs: derived, the same-direction runs.
         segment_ends: derived, (S,) manoeuvre progress at each segment's end, m.
     """
 
     segments: tuple[Segment, ...]
+    free_cusps: bool = False
     legs: tuple[Leg, ...] = field(init=False)
     segment_ends: np.ndarray = field(init=False, repr=False)
     closed = False
@@ -136,6 +141,8 @@ class Maneuver:
             raise ValueError("a manoeuvre needs at least one segment")
         for i, (a, b) in enumerate(zip(self.segments[:-1], self.segments[1:], strict=True)):
             gap = float(np.hypot(*(b.points[0] - a.points[-1])))
+            if self.free_cusps and a.direction != b.direction:
+                continue
             if gap > JOIN_TOLERANCE:
                 raise ValueError(f"segment {i + 1} starts {gap:.3f} m from the end of segment "
                                  f"{i} (at most {JOIN_TOLERANCE:g} m)")

@@ -1,0 +1,179 @@
+"""Motion primitives: the chain's exact kinematics while its reference point drives arcs.
+
+Forward, the tractor's axle drives the arc (the forward law's reference);
+backward, the PoI does (the paper's reversing law's). Either way the driven
+point moves exactly on the arc and every heading follows from the corrected
+eq. (5) (``chain.heading_rates`` forward, ``chain.inverse_heading_rates``
+backward), integrated by RK4 in the reference point's arc length. Both are
+the chain's stable direction: forward the trailers follow the tractor,
+backward the hitches follow the PoI, so a primitive's hitch angles settle
+towards the arc's steady state instead of jackknifing.
+
+Everything is batched over B primitives: (B,) arrays, samples along axis 1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from marv_mujoco.controllers import chain
+from marv_mujoco.controllers.params import MarvGeometry
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """B primitives sampled at K+1 points each (the first is the start).
+
+    Attributes:
+        ref: (B, K+1, 2) the driven point, m, world.
+        theta: (B, K+1) its travel heading, rad.
+        psi: (B, K+1, N+1) headings, rad, tractor first.
+        axles: (B, K+1, N+1, 2) axle midpoints, m, world.
+        poi: (B, K+1, 2) PoI, m, world.
+        u0: (B, K+1) tractor speed per metre of reference travel (signed).
+        w0: (B, K+1) tractor yaw rate per metre of reference travel, rad/m.
+        ds: m of reference travel between samples.
+    """
+
+    ref: np.ndarray
+    theta: np.ndarray
+    psi: np.ndarray
+    axles: np.ndarray
+    poi: np.ndarray
+    u0: np.ndarray
+    w0: np.ndarray
+    ds: float
+
+
+def arc(x, y, theta, kappa, s):
+    """Points at arc lengths s along arcs from (x, y) with travel heading theta, m.
+
+    Args:
+        x: (B,) start x, m.
+        y: (B,) start y, m.
+        theta: (B,) travel heading, rad.
+        kappa: (B,) curvature, 1/m (0: a line).
+        s: (K,) arc lengths, m.
+
+    Returns:
+        (B, K) x, (B, K) y and (B, K) travel headings.
+    """
+    x, y, theta, kappa = (np.asarray(a, float)[:, None] for a in (x, y, theta, kappa))
+    half = 0.5 * kappa * s
+    chord = s * np.sinc(half / math.pi)  # 2 sin(k s / 2) / k, exact on a line too
+    mid = theta + half
+    return x + chord * np.cos(mid), y + chord * np.sin(mid), theta + kappa * s
+
+
+def _links(geom: MarvGeometry) -> tuple[tuple[float, float], ...]:
+    return tuple(zip(geom.hitch_offsets, geom.trailer_lengths, strict=True))
+
+
+def _forward_rates(psi, kappa, links):
+    return chain.heading_rates(1.0, kappa, psi, links, cos=np.cos, sin=np.sin)
+
+
+def _backward_rates(psi, theta, b, links):
+    u_n, w_n = chain.poi_inverse_kinematics(np.cos(theta), np.sin(theta), psi[-1], b,
+                                            cos=np.cos, sin=np.sin)
+    return chain.inverse_heading_rates(u_n, w_n, psi, links, cos=np.cos, sin=np.sin)
+
+
+def _rk4(psi0, steps, ds, rates):
+    """Headings at every sample: RK4 of d psi / ds = rates(psi, k, stage offset)."""
+    out = [psi0]
+    psi = list(psi0)
+    for k in range(steps):
+        k1 = rates(psi, k, 0.0)
+        k2 = rates([p + 0.5 * ds * d for p, d in zip(psi, k1, strict=True)], k, 0.5)
+        k3 = rates([p + 0.5 * ds * d for p, d in zip(psi, k2, strict=True)], k, 0.5)
+        k4 = rates([p + ds * d for p, d in zip(psi, k3, strict=True)], k, 1.0)
+        psi = [p + ds / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+               for p, a, b, c, d in zip(psi, k1, k2, k3, k4, strict=True)]
+        out.append(psi)
+    return np.stack([np.stack(p, -1) for p in out], 1)
+
+
+def _axles_from_tractor(x0, y0, psi, geom):
+    """(B, K, N+1, 2) axle midpoints walked back from the tractor's, eq. (2)."""
+    c, s = np.cos(psi), np.sin(psi)
+    out = [np.stack([x0, y0], -1)]
+    for i, (lp, li) in enumerate(_links(geom), start=1):
+        prev = out[-1]
+        out.append(prev - np.stack([lp * c[..., i - 1] + li * c[..., i],
+                                    lp * s[..., i - 1] + li * s[..., i]], -1))
+    return np.stack(out, -2)
+
+
+def _poi(axles, psi, b):
+    return axles[..., -1, :] - b * np.stack([np.cos(psi[..., -1]), np.sin(psi[..., -1])], -1)
+
+
+def forward(x0, y0, psi, kappa, length: float, ds: float, geom: MarvGeometry) -> Rollout:
+    """The chain while its tractor's axle drives arcs forward.
+
+    Args:
+        x0: (B,) tractor axle x, m, world.
+        y0: (B,) tractor axle y, m, world.
+        psi: (B, N+1) headings, rad.
+        kappa: (B,) the axle's path curvature, 1/m.
+        length: m the axle travels.
+        ds: m, the largest step between samples.
+        geom: chain lengths.
+    """
+    steps = max(1, math.ceil(length / ds - 1e-9))
+    h = length / steps
+    psi = np.asarray(psi, float)
+    kappa = np.asarray(kappa, float)
+    s = h * np.arange(steps + 1)
+    x, y, th = arc(x0, y0, psi[:, 0], kappa, s)
+    heads = _rk4([psi[:, i] for i in range(psi.shape[1])], steps, h,
+                 lambda p, k, f: _forward_rates(p, kappa, _links(geom)))
+    heads[:, :, 0] = th  # the tractor's own heading is exact on its arc
+    axles = _axles_from_tractor(x, y, heads, geom)
+    ones = np.ones_like(x)
+    return Rollout(np.stack([x, y], -1), th, heads, axles, _poi(axles, heads, geom.poi_offset),
+                   ones, kappa[:, None] * ones, h)
+
+
+def backward(poi_x, poi_y, theta, psi, kappa, length: float, ds: float,
+             geom: MarvGeometry) -> Rollout:
+    """The chain while its PoI drives arcs backward (travel heading against the chain's).
+
+    Args:
+        poi_x: (B,) PoI x, m, world.
+        poi_y: (B,) PoI y, m, world.
+        theta: (B,) the PoI's travel heading, rad (about the last heading + pi).
+        psi: (B, N+1) headings, rad.
+        kappa: (B,) the PoI's path curvature, 1/m.
+        length: m the PoI travels.
+        ds: m, the largest step between samples.
+        geom: chain lengths.
+    """
+    steps = max(1, math.ceil(length / ds - 1e-9))
+    h = length / steps
+    psi = np.asarray(psi, float)
+    kappa, theta = np.asarray(kappa, float), np.asarray(theta, float)
+    b, links = geom.poi_offset, _links(geom)
+    s = h * np.arange(steps + 1)
+    x, y, th = arc(poi_x, poi_y, theta, kappa, s)
+
+    def rates(p, k, f):
+        return _backward_rates(p, theta + kappa * (h * (k + f)), b, links)[1]
+
+    heads = _rk4([psi[:, i] for i in range(psi.shape[1])], steps, h, rates)
+    c, sn = np.cos(heads), np.sin(heads)
+    axle = np.stack([x + b * c[..., -1], y + b * sn[..., -1]], -1)
+    out = [axle]
+    for i in range(len(links), 0, -1):
+        lp, li = links[i - 1]
+        axle = axle + np.stack([li * c[..., i] + lp * c[..., i - 1],
+                                li * sn[..., i] + lp * sn[..., i - 1]], -1)
+        out.append(axle)
+    axles = np.stack(out[::-1], -2)
+    u, w = _backward_rates([heads[..., i] for i in range(heads.shape[-1])], th, b, links)
+    return Rollout(np.stack([x, y], -1), th, heads, axles, np.stack([x, y], -1),
+                   u[0], w[0], h)
