@@ -1,6 +1,287 @@
-"""The search: hybrid A* over the chain (being written)."""
+"""Hybrid A* over the whole chain, with Dubins shots to the goal.
+
+A node is the chain (tractor axle, every heading) plus the driven point's
+travel heading and the direction it arrived in. From each node five arcs of
+one length (curvatures -k..k) are rolled out forward and five backward
+(``propagate``); each that keeps the clearance and the limits (``collision``)
+becomes a child, unless a cheaper node already holds its cell: the PoI's
+position cell, the last trailer's heading and the chain's total bend. Nodes
+are expanded cheapest first by cost so far plus the grid distance of the PoI
+to the goal (``heuristic``). From promising nodes a Dubins path of the driven
+point to the goal, ending on a straight of ``settle_length`` (where the
+hitches straighten), is rolled out and checked; the first that arrives
+within the tolerances ends the search. The result is rolled out again at
+2 cm and checked independently (``check``) before it is returned.
+
+Ties are broken by insertion order: the same problem gives the same plan,
+bit for bit, whatever the seed (the search draws nothing at random).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from marv_mujoco.controllers import chain
+
+from . import check, dubins, propagate
+from .collision import World, feasible
+from .heuristic import grid_distance
+from .problem import NoPlanError, Plan, Problem
+
+SEARCH_STEP = 0.05  # m of reference travel between the search's samples
+FINAL_STEP = 0.02  # m, the plan's samples
+POSITION_TOLERANCE = 0.03  # m, how close the planned PoI ends to the goal
+HEADING_TOLERANCE = 0.03  # rad
+TURNS = (-1.0, -0.5, 0.0, 0.5, 1.0)  # primitive curvatures, as fractions of the sharpest
+NO_TRAILER_CURVATURE = 2.0  # 1/m, the sharpest turn planned for a tractor alone
+SHOT_EVERY = 8  # expansions between Dubins shots from nodes that are not the best yet
+SHOT_STEP = 0.1  # m, the shots' first, coarse rollout (the plan is rolled out again at 2 cm)
+EXPAND_BATCH = 8  # nodes expanded together, cheapest first (one batched rollout)
+SHOTS = 3  # Dubins candidates tried per shot, shortest first
 
 
-def plan(problem, spec):
-    """Plan (not yet)."""
-    raise NotImplementedError
+@dataclass
+class _Node:
+    x0: float
+    y0: float
+    psi: np.ndarray
+    theta: float  # the driven point's travel heading (backward: the PoI's)
+    direction: int  # +1 / -1: how it was reached; 0 at the start
+    g: float
+    parent: int
+    move: tuple  # (direction, curvature, length) from the parent
+
+
+def sharpest_curvature(problem: Problem, spec) -> float:
+    """1/m: the sharpest primitive's curvature (``spec.turn_fraction`` of the steady limit)."""
+    if problem.geometry.n_trailers == 0:
+        return NO_TRAILER_CURVATURE
+    return spec.turn_fraction * chain.curvature_for_gamma_limit(problem.limits.gamma,
+                                                                problem.geometry)
+
+
+class _Search:
+    def __init__(self, problem: Problem, spec):
+        self.p, self.spec = problem, spec
+        self.geom = problem.geometry
+        self.kmax = sharpest_curvature(problem, spec)
+        self.length = 2.0 * spec.resolution
+        self.world = World.of(problem, spec.clearance)
+        self.h = grid_distance(problem, spec.clearance, spec.resolution)
+        hull_reach = float(np.max(problem.hull.reach))
+        self.reach = sum(problem.geometry.hitch_offsets) + sum(problem.geometry.trailer_lengths) \
+            + problem.geometry.poi_offset + 2 * hull_reach + spec.clearance
+        self.nodes: list[_Node] = []
+        self.best: dict[tuple, float] = {}
+        self.heap: list = []
+        g = problem.goal
+        self.goal_axle, _ = chain.place_by_poi((g.x, g.y), g.heading,
+                                               np.zeros(self.geom.n_trailers), self.geom)
+        self.expansions = 0
+        self.settle = max(1, self.geom.n_trailers) * spec.settle_length
+
+    # -- state helpers --------------------------------------------------------------
+    def poi(self, n: _Node) -> tuple[float, float]:
+        return chain.poi_of(n.x0, n.y0, n.psi, self.geom)
+
+    def key(self, n: _Node) -> tuple:
+        px, py = self.poi(n)
+        c, bins = self.spec.resolution, self.spec.heading_bins
+        return (math.floor(px / c), math.floor(py / c),
+                math.floor((n.psi[-1] % (2 * math.pi)) / (2 * math.pi) * bins),
+                math.floor((n.psi[0] - n.psi[-1]) / (4 * 2 * math.pi) * bins), n.direction)
+
+    def cost_to_go(self, n: _Node) -> float:
+        px, py = self.poi(n)
+        g = self.p.goal
+        turn = abs(math.remainder(n.psi[-1] - g.heading, 2 * math.pi)) / self.kmax
+        return max(self.h.at(px, py), math.hypot(px - g.x, py - g.y)) + 0.5 * turn
+
+    def push(self, n: _Node) -> None:
+        k = self.key(n)
+        if self.best.get(k, math.inf) <= n.g:
+            return
+        self.best[k] = n.g
+        self.nodes.append(n)
+        heapq.heappush(self.heap, (n.g + 1.5 * self.cost_to_go(n), len(self.nodes) - 1))
+
+    # -- rollouts -------------------------------------------------------------------
+    def rollout(self, n: _Node, direction: int, kappa, length: float, ds: float):
+        return self.rollout_many([n] * len(kappa), direction, kappa, length, ds)
+
+    def rollout_many(self, nodes, direction: int, kappa, length: float, ds: float):
+        """One rollout per (node, curvature) pair, nodes[i] with kappa[i]."""
+        psi = np.array([n.psi for n in nodes])
+        if direction > 0:
+            return propagate.forward(np.array([n.x0 for n in nodes]),
+                                     np.array([n.y0 for n in nodes]), psi, kappa, length, ds,
+                                     self.geom)
+        poi = np.array([self.poi(n) for n in nodes])
+        theta = np.array([n.theta if n.direction < 0 else n.psi[-1] + math.pi for n in nodes])
+        return propagate.backward(poi[:, 0], poi[:, 1], theta, psi, kappa, length, ds, self.geom)
+
+    def child(self, n: _Node, idx: int, r, k: int, direction: int, kappa: float,
+              length: float) -> _Node:
+        g = n.g + length * (1.0 if direction > 0 else self.spec.reverse_cost)
+        if n.direction and n.direction != direction:
+            g += self.spec.cusp_cost
+        return _Node(float(r.axles[k, -1, 0, 0]), float(r.axles[k, -1, 0, 1]), r.psi[k, -1].copy(),
+                     float(r.theta[k, -1]), direction, g, idx, (direction, kappa, length))
+
+    def expand(self, idxs: list[int]) -> None:
+        """Expand several nodes at once: one batched rollout per direction."""
+        nodes = [self.nodes[i] for i in idxs]
+        centres = np.array([(n.x0, n.y0) for n in nodes])
+        mid = centres.mean(axis=0)
+        spread = float(np.hypot(*(centres - mid).T).max())
+        world = self.world.near(mid, self.reach + self.length + spread)
+        turns = self.kmax * np.array(TURNS)
+        kappa = np.tile(turns, len(nodes))
+        owners = np.repeat(np.arange(len(nodes)), len(turns))
+        for direction in (1, -1):
+            r = self.rollout_many([nodes[o] for o in owners], direction, kappa, self.length,
+                                  SEARCH_STEP)
+            for k in np.nonzero(feasible(r, world))[0]:
+                o = int(owners[k])
+                self.push(self.child(nodes[o], idxs[o], r, int(k), direction, float(kappa[k]),
+                                     self.length))
+
+    # -- the goal -------------------------------------------------------------------
+    def arrived(self, psi, poi) -> bool:
+        g = self.p.goal
+        if math.hypot(poi[0] - g.x, poi[1] - g.y) > POSITION_TOLERANCE:
+            return False
+        if abs(math.remainder(psi[-1] - g.heading, 2 * math.pi)) > HEADING_TOLERANCE:
+            return False
+        gam = np.abs(psi[:-1] - psi[1:])
+        return not (g.parked and gam.size and gam.max() > self.spec.goal_gamma)
+
+    def shots(self, n: _Node):
+        """Candidate move lists from n to the goal, shortest first (at most two per direction)."""
+        g, r = self.p.goal, 1.0 / self.kmax
+        settle = self.settle
+        out = []
+        px, py = self.poi(n)
+        theta = n.theta if n.direction < 0 else n.psi[-1] + math.pi
+        back = g.heading + math.pi
+        pre = (g.x - settle * math.cos(back), g.y - settle * math.sin(back), back)
+        for length, pieces in dubins.paths((px, py, theta), pre, r)[:2]:
+            out.append((length, [(-1, k, s) for k, s in pieces] + [(-1, 0.0, settle)]))
+        ax, ay = self.goal_axle
+        fs = 2.0 * settle
+        pre = (ax - fs * math.cos(g.heading), ay - fs * math.sin(g.heading), g.heading)
+        for length, pieces in dubins.paths((n.x0, n.y0, float(n.psi[0])), pre, r)[:2]:
+            out.append((length, [(1, k, s) for k, s in pieces] + [(1, 0.0, fs)]))
+        return [m for m in sorted(out, key=lambda e: e[0]) if self.open_path(n, m[1])][:SHOTS]
+
+    def open_path(self, n: _Node, moves) -> bool:
+        """Whether the driven point's path stays in the heuristic's open cells."""
+        if moves[0][0] > 0:
+            pose = (n.x0, n.y0, float(n.psi[0]))
+        else:
+            px, py = self.poi(n)
+            pose = (px, py, n.theta if n.direction < 0 else float(n.psi[-1]) + math.pi)
+        for _d, k, length in moves:
+            for s in np.arange(SHOT_STEP, length + 1e-9, SHOT_STEP):
+                x, y, _th = dubins.drive(pose, [(k, s)])
+                if not math.isfinite(self.h.at(x, y)):
+                    return False
+            pose = dubins.drive(pose, [(k, length)])
+        return True
+
+    def try_shot(self, idx: int):
+        n = self.nodes[idx]
+        for _length, moves in self.shots(n):
+            cur, ok = n, True
+            for direction, kappa, length in moves:
+                r = self.rollout(cur, direction, np.array([kappa]), length, SHOT_STEP)
+                world = self.world.near(r.axles[0, len(r.axles[0]) // 2, 0],
+                                        self.reach + 0.5 * length)
+                if not feasible(r, world)[0]:
+                    ok = False
+                    break
+                cur = self.child(cur, -1, r, 0, direction, kappa, length)
+            if ok and self.arrived(cur.psi, self.poi(cur)):
+                return moves
+        return None
+
+    def moves_to(self, idx: int) -> list:
+        out = []
+        while idx > 0:
+            out.append(self.nodes[idx].move)
+            idx = self.nodes[idx].parent
+        return out[::-1]
+
+
+def _merge(moves: list) -> list:
+    """Consecutive moves of one direction and curvature as one."""
+    out = []
+    for m in moves:
+        if out and out[-1][0] == m[0] and out[-1][1] == m[1]:
+            out[-1] = (m[0], m[1], out[-1][2] + m[2])
+        else:
+            out.append(m)
+    return out
+
+
+def plan(problem: Problem, spec) -> Plan:
+    """Plan the chain from the problem's start to its goal.
+
+    Args:
+        problem: start, goal, obstacles, chain and limits.
+        spec: the ``scenario.planner_table.PlannerSpec``.
+
+    Returns:
+        The plan, checked at 2 cm by ``check.verify``.
+
+    Raises:
+        NoPlanError: the start breaks the clearance or a limit, the budget ran
+            out, or no plan exists at this resolution (an enclosed goal, say).
+    """
+    t0 = time.perf_counter()
+    s = _Search(problem, spec)
+    st = problem.start
+    psi = np.array(st.psi, float)
+    start = _Node(st.x, st.y, psi, float(psi[-1]) + math.pi, 0, 0.0, -1, ())
+    first = check.rollout_plan(problem, [], FINAL_STEP)
+    problems = check.violations(first, problem, spec.clearance)
+    if problems:
+        raise NoPlanError(f"the start breaks the plan's limits: {problems[0]}")
+    s.nodes.append(start)
+    s.best[s.key(start)] = 0.0
+    s.heap.append((s.cost_to_go(start), 0))
+    best_h = math.inf
+    rejected = 0
+    while s.heap:
+        if time.perf_counter() - t0 > spec.budget:
+            raise NoPlanError(f"no plan within the budget of {spec.budget:g} s "
+                              f"({s.expansions} nodes expanded)")
+        batch = []
+        while s.heap and len(batch) < EXPAND_BATCH:
+            _f, idx = heapq.heappop(s.heap)
+            n = s.nodes[idx]
+            if s.best.get(s.key(n), math.inf) < n.g:
+                continue
+            s.expansions += 1
+            batch.append(idx)
+            h = s.cost_to_go(n)
+            if h < best_h or s.expansions % SHOT_EVERY == 0:
+                best_h = min(best_h, h)
+                shot = s.try_shot(idx)
+                if shot is not None:
+                    moves = _merge(s.moves_to(idx) + shot)
+                    out = check.rollout_plan(problem, moves, FINAL_STEP)
+                    if not check.violations(out, problem, spec.clearance):
+                        return check.to_plan(out, moves, time.perf_counter() - t0,
+                                             s.expansions)
+                    rejected += 1
+        if batch:
+            s.expand(batch)
+    extra = f"; {rejected} candidate(s) failed the 2 cm check" if rejected else ""
+    raise NoPlanError(f"no plan reaches the goal: all {s.expansions} reachable cells searched "
+                      f"(the goal may be enclosed){extra}")

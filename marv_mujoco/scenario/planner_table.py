@@ -31,8 +31,10 @@ class PlannerSpec:
             that the transients of a turn's start fit under it too; 0..1.
         parked: the goal wants every hitch straight (|gamma_i| <= goal_gamma) at arrival.
         goal_gamma: rad, the straightness a parked arrival needs.
-        settle_length: m, the straight the PoI drives into the goal, so that the
-            hitches settle (a parked arrival needs it).
+        settle_length: m per trailer (one for a tractor alone) of the straight the
+            PoI drives into the goal, so that the hitches settle (a parked
+            arrival needs it): backing straight from 30 deg on every hitch
+            leaves under 3 deg after about 1, 2, 2.6 and 3.2 m for N = 1..4.
         bounds: m, (x_min, x_max, y_min, y_max) of the map: every hull corner stays
             inside by the clearance. Empty: the box around the start, the goal and
             the obstacles, grown by `margin`.
@@ -56,7 +58,7 @@ class PlannerSpec:
     turn_fraction: float = 0.7
     parked: bool = True
     goal_gamma: float = 3.0 * DEG
-    settle_length: float = 1.0
+    settle_length: float = 0.9
     bounds: tuple[float, ...] = ()
     margin: float = 3.0
     cusp_cost: float = 1.0

@@ -1,0 +1,101 @@
+"""The planner's feasibility test of rollouts: clearance, bounds, hitch angles, tractor limits.
+
+The search's own check, vectorised over primitives and samples; the final
+plan is re-checked independently (``check.py``) by ``chain.Hull`` at 2 cm.
+Between two samples a hull corner moves by at most a few centimetres; half
+of the largest such move is added to the clearance, so that a gap that
+opens only between samples is not trusted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from marv_mujoco.controllers import chain, footprints
+
+from .problem import Problem
+from .propagate import Rollout
+
+
+@dataclass(frozen=True)
+class World:
+    """The obstacles and limits of a problem, as arrays.
+
+    Attributes:
+        problem: the problem.
+        clearance: m.
+        discs: (M, 3) cylinders' x, y, radius, m.
+        boxes: (Q, 4, 2) boxes' corners, m, world.
+        box_centres: (Q, 2) m.
+        box_radii: (Q,) m, each box's bounding radius.
+    """
+
+    problem: Problem
+    clearance: float
+    discs: np.ndarray
+    boxes: np.ndarray
+    box_centres: np.ndarray
+    box_radii: np.ndarray
+
+    @classmethod
+    def of(cls, problem: Problem, clearance: float) -> World:
+        """The arrays of a problem's obstacles."""
+        cyl = [o for o in problem.obstacles if not o.is_box]
+        box = [o for o in problem.obstacles if o.is_box]
+        discs = np.array([(o.x, o.y, o.radius) for o in cyl], float).reshape(-1, 3)
+        corners = np.array([footprints.box_corners(o) for o in box], float).reshape(-1, 4, 2)
+        return cls(problem, clearance, discs, corners,
+                   np.array([(o.x, o.y) for o in box], float).reshape(-1, 2),
+                   np.array([footprints.bounding_radius(o) for o in box], float))
+
+    def near(self, centre, radius: float) -> World:
+        """Only the obstacles that may come within `radius` of `centre` (m)."""
+        c = np.asarray(centre, float)
+        dk = np.hypot(*(self.discs[:, :2] - c).T) - self.discs[:, 2] < radius
+        db = np.hypot(*(self.box_centres - c).T) - self.box_radii < radius
+        return World(self.problem, self.clearance, self.discs[dk], self.boxes[db],
+                     self.box_centres[db], self.box_radii[db])
+
+
+def hull_corners(axles: np.ndarray, psi: np.ndarray, hull: chain.Hull) -> np.ndarray:
+    """(..., P, 4, 2) corners of every hull rectangle, m, world."""
+    return footprints.rect_corners(axles[..., hull.element, :], psi[..., hull.element], hull.rect)
+
+
+def gaps(r: Rollout, world: World) -> np.ndarray:
+    """(B, K+1) the smallest gap of any hull rectangle to any obstacle or bound, m."""
+    p = world.problem
+    hull = p.hull
+    corners = hull_corners(r.axles, r.psi, hull)
+    x0, x1, y0, y1 = p.bounds
+    cx, cy = corners[..., 0], corners[..., 1]
+    out = np.minimum.reduce([cx - x0, x1 - cx, cy - y0, y1 - cy]).min(axis=(-2, -1))
+    if len(world.discs):
+        d = world.discs[:, :2] - r.axles[..., hull.element, None, :]  # (B, K, P, M, 2)
+        c = np.cos(r.psi[..., hull.element])[..., None]
+        s = np.sin(r.psi[..., hull.element])[..., None]
+        along, across = c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]
+        rect = np.repeat(hull.rect[:, None, :], len(world.discs), axis=1).reshape(-1, 3)
+        shape = along.shape
+        dist = chain.rect_distances(along.reshape(*shape[:-2], -1),
+                                    across.reshape(*shape[:-2], -1), rect).reshape(shape)
+        out = np.minimum(out, (dist - world.discs[:, 2]).min(axis=(-2, -1)))
+    for q in world.boxes:
+        out = np.minimum(out, footprints.polygon_gap(corners, q).min(axis=-1))
+    return out
+
+
+def feasible(r: Rollout, world: World) -> np.ndarray:
+    """(B,) whether each rollout keeps the clearance, the hitch-angle and tractor limits."""
+    lim = world.problem.limits
+    corners = hull_corners(r.axles, r.psi, world.problem.hull)
+    step = np.hypot(*np.diff(corners, axis=1).T).max() if corners.shape[1] > 1 else 0.0
+    ok = (gaps(r, world) >= world.clearance + 0.5 * step).all(axis=1)
+    gam = np.abs(r.psi[..., :-1] - r.psi[..., 1:])
+    ok &= (gam <= lim.gamma).all(axis=(1, 2)) if gam.size else ok
+    half = 0.5 * lim.track * np.abs(r.w0)
+    ok &= ((np.abs(r.u0) + half) * lim.speed <= lim.wheel_speed).all(axis=1)
+    ok &= (np.abs(r.w0) * lim.speed <= lim.turn_rate).all(axis=1)
+    return ok
