@@ -18,6 +18,8 @@ from marv_mujoco.controllers import chain, footprints
 from .problem import Problem
 from .propagate import Rollout
 
+NEAR = 0.2  # m beyond the clearance (more than half any step between samples)
+
 
 @dataclass(frozen=True)
 class World:
@@ -82,8 +84,28 @@ def gaps(r: Rollout, world: World) -> np.ndarray:
         dist = chain.rect_distances(along.reshape(*shape[:-2], -1),
                                     across.reshape(*shape[:-2], -1), rect).reshape(shape)
         out = np.minimum(out, (dist - world.discs[:, 2]).min(axis=(-2, -1)))
-    for q in world.boxes:
-        out = np.minimum(out, footprints.polygon_gap(corners, q).min(axis=-1))
+    if len(world.boxes):
+        out = np.minimum(out, _box_gaps(corners, world))
+    return out
+
+
+def _box_gaps(corners: np.ndarray, world: World) -> np.ndarray:
+    """(B, K+1) the smallest gap of the hull rectangles to the boxes, m.
+
+    A rectangle whose bounding circle is clear of a box's by more than the
+    clearance plus NEAR is not tested exactly: its circle gap, a lower
+    bound of the true one, stands in (it cannot decide feasibility).
+    """
+    centre = corners.mean(axis=-2)  # (B, K, P, 2)
+    radius = np.hypot(*(corners[..., 0, :] - centre).T).T
+    out = np.full(corners.shape[:2], np.inf)
+    for q, c, rq in zip(world.boxes, world.box_centres, world.box_radii, strict=True):
+        bound = np.hypot(*(centre - c).T).T - radius - rq
+        near = bound < world.clearance + NEAR
+        gap = bound.copy()
+        if near.any():
+            gap[near] = footprints.polygon_gap(corners[near], q)
+        out = np.minimum(out, gap.min(axis=-1))
     return out
 
 
