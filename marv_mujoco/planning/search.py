@@ -42,6 +42,8 @@ NO_TRAILER_CURVATURE = 2.0  # 1/m, the sharpest turn planned for a tractor alone
 SHOT_EVERY = 8  # expansions between Dubins shots from nodes that are not the best yet
 SHOT_STEP = 0.1  # m, the shots' first, coarse rollout (the plan is rolled out again at 2 cm)
 EXPAND_BATCH = 8  # nodes expanded together, cheapest first (one batched rollout)
+SHOT_RADIUS = 3.0  # m beyond the settling straight within which every node shoots
+SHOT_CELL = 0.5  # m, near the goal a node shoots if no node of its cell has
 SHOTS = 3  # Dubins candidates tried per shot, shortest first
 
 
@@ -83,6 +85,7 @@ class _Search:
         self.goal_axle, _ = chain.place_by_poi((g.x, g.y), g.heading,
                                                np.zeros(self.geom.n_trailers), self.geom)
         self.expansions = 0
+        self.shot_cells: set[tuple] = set()
         self.settle = max(1, self.geom.n_trailers) * spec.settle_length
 
     # -- state helpers --------------------------------------------------------------
@@ -97,10 +100,24 @@ class _Search:
                 math.floor((n.psi[0] - n.psi[-1]) / (4 * 2 * math.pi) * bins), n.direction)
 
     def cost_to_go(self, n: _Node) -> float:
+        """The grid distance of the PoI, or the shorter Dubins path into the goal if longer.
+
+        The Dubins term (the PoI backward into the settling straight, or
+        forward) sees the heading the chain must arrive with, which the grid
+        distance does not: without it the search fills the goal's
+        neighbourhood with nodes facing the wrong way.
+        """
         px, py = self.poi(n)
         g = self.p.goal
-        turn = abs(math.remainder(n.psi[-1] - g.heading, 2 * math.pi)) / self.kmax
-        return max(self.h.at(px, py), math.hypot(px - g.x, py - g.y)) + 0.5 * turn
+        r, settle = 1.0 / self.kmax, self.settle
+        back = g.heading + math.pi
+        nh = math.inf
+        for th, gh in ((float(n.psi[-1]) + math.pi, back), (float(n.psi[-1]), g.heading)):
+            pre = (g.x - settle * math.cos(gh), g.y - settle * math.sin(gh), gh)
+            found = dubins.paths((px, py, th), pre, r)
+            if found:
+                nh = min(nh, found[0][0] + settle)
+        return max(self.h.at(px, py), nh if math.isfinite(nh) else 0.0)
 
     def push(self, n: _Node) -> None:
         k = self.key(n)
@@ -108,7 +125,7 @@ class _Search:
             return
         self.best[k] = n.g
         self.nodes.append(n)
-        heapq.heappush(self.heap, (n.g + 1.5 * self.cost_to_go(n), len(self.nodes) - 1))
+        heapq.heappush(self.heap, (n.g + 2.0 * self.cost_to_go(n), len(self.nodes) - 1))
 
     # -- rollouts -------------------------------------------------------------------
     def rollout(self, n: _Node, direction: int, kappa, length: float, ds: float):
@@ -210,6 +227,18 @@ class _Search:
                 return moves
         return None
 
+    def new_shot_cell(self, n: _Node, h: float) -> bool:
+        """Whether n is near the goal, in a coarse cell (SHOT_CELL, 12 headings) not shot from."""
+        if h >= self.settle + SHOT_RADIUS:
+            return False
+        px, py = self.poi(n)
+        cell = (math.floor(px / SHOT_CELL), math.floor(py / SHOT_CELL),
+                math.floor((n.psi[-1] % (2 * math.pi)) / (math.pi / 6)), n.direction)
+        if cell in self.shot_cells:
+            return False
+        self.shot_cells.add(cell)
+        return True
+
     def moves_to(self, idx: int) -> list:
         out = []
         while idx > 0:
@@ -270,7 +299,7 @@ def plan(problem: Problem, spec) -> Plan:
             s.expansions += 1
             batch.append(idx)
             h = s.cost_to_go(n)
-            if h < best_h or s.expansions % SHOT_EVERY == 0:
+            if h < best_h or s.expansions % SHOT_EVERY == 0 or s.new_shot_cell(n, h):
                 best_h = min(best_h, h)
                 shot = s.try_shot(idx)
                 if shot is not None:
