@@ -16,6 +16,7 @@ from marv_mujoco.controllers.params import (
 from .rules import (
     _BELOW_ONE,
     _CHOICES,
+    _DEG_ENTRIES,
     _INT_RANGES,
     _LENGTHS,
     _NON_NEGATIVE,
@@ -155,7 +156,12 @@ def _build(src: str, table: str, cls, data: Any, prefix: str):
                        f"{name}_deg; give one")
         v = _coerce(src, full, value, str(types[name]))
         if scale != 1.0:
-            if isinstance(v, tuple):
+            entry = _DEG_ENTRIES.get((table, name))
+            if entry is not None:  # one entry in degrees, the others in their own units
+                if len(v) <= entry:
+                    raise _err(src, full, value, f"expected at least {entry + 1} numbers")
+                v = (*v[:entry], v[entry] * scale, *v[entry + 1:])
+            elif isinstance(v, tuple):
                 v = tuple(c * scale for c in v)
             elif isinstance(v, float):
                 v = v * scale

@@ -24,6 +24,7 @@ from .parse import parse
 from .rules import (
     _CHOICES,
     _CONTROL_KEYS,
+    _PLANNED_TABLE,
     _SETUP_TABLES,
     _TABLES,
 )
@@ -276,7 +277,8 @@ def to_dict(sc: Scenario) -> dict:
             "decoys": [conv(d) for d in sc.decoys], "controller": conv(sc.controller_spec),
             # Written only when set, so a flat, unloaded scenario's copy reads as before.
             **({"terrain": conv(sc.terrain)} if sc.terrain != TerrainSpec() else {}),
-            **({"trailers": [conv(t) for t in sc.trailers]} if sc.trailers else {})}
+            **({"trailers": [conv(t) for t in sc.trailers]} if sc.trailers else {}),
+            **({_PLANNED_TABLE: conv(sc.planner)} if sc.path.kind == "planned" else {})}
 
 
 

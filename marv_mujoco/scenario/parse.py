@@ -18,7 +18,7 @@ from marv_mujoco.models import robots
 from marv_mujoco.sensing import SensingSpec, with_preset
 from marv_mujoco.terrain import Surface
 
-from . import checks, terrain_table
+from . import checks, planned, terrain_table
 from .coerce import (
     _build,
     _build_array,
@@ -31,6 +31,7 @@ from .coerce import (
     _key,
 )
 from .perception import MAX_RESOLUTION, Decoy, PerceptionSpec
+from .planner_table import PlannerSpec
 from .rules import (
     _ARRAYS,
     _CONTROL_KEYS,
@@ -79,6 +80,8 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
     if init.gamma and len(init.gamma) != ctrl.geometry.n_trailers:
         raise _err(source, "initial.gamma", list(init.gamma),
                    f"needs {ctrl.geometry.n_trailers} entries, one per trailer")
+    spec = parts.get("planner", PlannerSpec())
+    planned.check_keys(source, path, run, init, spec, data.get("planner"))
     obstacles, patches, decoys = _build_arrays(source, data)
     _check_perception(source, parts.get("perception", PerceptionSpec()), ctrl, decoys)
     _check_log_size(source, run, ctrl, parts.get("perception"), len(obstacles), periods)
@@ -86,13 +89,14 @@ def parse(data: dict, source: str = "<memory>") -> Scenario:
     try:
         sc = Scenario(run, ctrl, path, init, obstacles, source, data, friction_patches=patches,
                       decoys=decoys, controller_spec=parts.get("controller", ControllerSpec()),
-                      **setup)
+                      planner=spec, **setup)
     except ValueError as exc:  # the path cannot be built
         if path.kind == "segments":
             raise _err(source, "path.segments", len(path.segments), str(exc)) from None
         raise _err(source, "path.waypoints", [list(w) for w in path.waypoints], str(exc)) from None
     sc = _with_terrain(source, data, sc)
     _check_start(source, sc)
+    planned.check_ends(sc)
     return sc
 
 
@@ -214,10 +218,10 @@ def _check_run(source: str, run: RunSpec, ctrl: ControllerParams) -> float:
 
 def _check_path(source: str, path: PathSpec, ctrl: ControllerParams) -> None:
     """The path's kind against the speed's sign, and a polyline's waypoints."""
-    if path.kind == "segments" and ctrl.path_speed < 0:
+    if path.kind in ("segments", planned.KIND) and ctrl.path_speed < 0:
         raise _err(source, "control.path_speed", ctrl.path_speed,
-                   'must be > 0 with path.kind = "segments": it is the cruise speed, and each '
-                   "segment's direction says which way the MARV drives")
+                   f'must be > 0 with path.kind = "{path.kind}": it is the cruise speed, and '
+                   "each segment's direction says which way the MARV drives")
     if path.kind == "polyline" and len(path.waypoints) < 2:
         raise _err(source, "path.waypoints", [list(w) for w in path.waypoints],
                    "a polyline needs at least 2 waypoints")

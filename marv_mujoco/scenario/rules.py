@@ -28,6 +28,7 @@ from marv_mujoco.status import RunStatus
 from marv_mujoco.terrain import TerrainSpec
 
 from .perception import SOURCES, Decoy, PerceptionSpec
+from .planner_table import PlannerSpec
 from .tables import (
     BACKENDS,
     ControllerSpec,
@@ -77,6 +78,7 @@ _TABLES: dict[str, tuple[type, str | None]] = {
     "decoys": (Decoy, None),
     "terrain": (TerrainSpec, None),
     "trailers": (TrailerLoad, None),
+    "planner": (PlannerSpec, None),
 }
 # Tables of the run set-up beside the controller's (resolved into Scenario fields).
 _SETUP_TABLES = ("sensing", "limits", "wind", "ground", "perception")
@@ -84,6 +86,11 @@ _ARRAYS = ("obstacles", "friction_patches", "decoys")
 # Built by scenario.terrain_table, not field by field: nested arrays, files, defaults
 # that depend on the path.
 _TERRAIN_TABLES = ("terrain", "trailers")
+# A table of a planned path only (``scenario.planned``): written back only with one.
+_PLANNED_TABLE = "planner"
+# Tuple fields whose ``_deg`` key gives only the entry at this index in degrees
+# ([initial] pose_deg = [x, y, heading_deg]).
+_DEG_ENTRIES = {("initial", "pose"): 2}
 _CONTROL_KEYS = {"path_speed": float, "sample_time": float}
 
 # Fields that must be > 0, by table. Everything else only has to be finite.
@@ -116,6 +123,8 @@ _POSITIVE = {
                    "roundness", "obstacle_height", "confirm_after", "gate", "smoothing",
                    "max_tracks", "max_detections"},
     "decoys": {"size"},
+    "planner": {"resolution", "heading_bins", "budget", "turn_fraction", "replan_path_error",
+                "replan_gamma_error"},
     "terrain": {"size", "resolution", "noise_wavelength", "rut_spacing", "rut_width"},
     "terrain.kerbs": {"size", "height"},
 }
@@ -132,7 +141,9 @@ _NON_NEGATIVE = {"run": {"stall_fraction", "wheel_off_time", "uav_clearance"},
                                 "forget_after", "pixel_noise", "drop_rate"},
                  "decoys": {"rgb"},
                  "terrain": {"slope", "noise_amplitude", "rut_depth"},
-                 "trailers": {"payload_mass"}}
+                 "trailers": {"payload_mass"},
+                 "planner": {"clearance", "gamma_margin", "goal_gamma", "settle_length",
+                             "margin", "cusp_cost", "reverse_cost", "max_replans"}}
 _WHY_BELOW_ONE = {"drop_rate": "a probability per control period",
                   "command_drop_rate": "a probability per control period",
                   "U_d": "the potential of eq. (20) never exceeds 1, so U > U_d could never "
@@ -142,7 +153,8 @@ _BELOW_ONE = {"sensing": {"drop_rate", "command_drop_rate"}, "run": {"stall_frac
               "potential": {"U_d"}}
 # Entries of the tuple fields whose length the annotation does not fix.
 _LENGTHS = {("formation", "K1f"): 6, ("formation", "K2f"): 6}
-_CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline", "segments"),
+_CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline", "segments",
+                              "planned"),
             ("segments", "kind"): ("line", "arc", "polyline"),
             ("segments", "direction"): (maneuver.FORWARD, maneuver.BACKWARD),
             ("run", "backend"): BACKENDS,

@@ -26,6 +26,8 @@ def _initial_chain(path, init: InitialSpec, ctrl: ControllerParams, surface=None
     formation's z is relative to the terrain.
     """
     geom = ctrl.geometry
+    if init.pose:
+        return _posed_chain(path, init, ctrl, surface)
     pt = path.at(init.path_s)
     nx, ny = -math.sin(pt.phi), math.cos(pt.phi)
     ref = np.array([pt.x + init.lateral_offset * nx, pt.y + init.lateral_offset * ny])
@@ -46,6 +48,26 @@ def _initial_chain(path, init: InitialSpec, ctrl: ControllerParams, surface=None
     if surface is not None:
         uav_pos[2] += float(surface.height(ref[0], ref[1]))
     return np.array([p[0], p[1], psi[0]]), gamma, uav_pos, yaw
+
+
+def _posed_chain(path, init: InitialSpec, ctrl: ControllerParams, surface=None):
+    """`_initial_chain` from an absolute ``[initial] pose`` (a planned path's start).
+
+    The UAV starts on its formation point over the reference element of the
+    path's first leg (the PoI where it reverses), facing the way that element does.
+    """
+    geom = ctrl.geometry
+    x, y, heading = init.pose
+    gamma = np.asarray(init.gamma if init.gamma else (0.0,) * geom.n_trailers, float)
+    psi = chain.headings(heading, gamma)
+    travel = maneuver.direction(path, 0.0, ctrl.path_speed)
+    ref = np.array([x, y]) if travel > 0 else np.array(chain.poi_of(x, y, psi, geom))
+    phi = float(psi[0] if travel > 0 else psi[-1])
+    q = formation.desired_formation(ref[0], ref[1], phi, travel, ctrl.shape)
+    uav_pos = formation.inverse_transform(q)[3:]
+    if surface is not None:
+        uav_pos[2] += float(surface.height(ref[0], ref[1]))
+    return np.array([x, y, psi[0]]), gamma, uav_pos, phi
 
 
 def initial_conditions(sc: Scenario):

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from typing import Any
 
+import numpy as np
+
 from marv_mujoco.actuation import ActuatorLimits
-from marv_mujoco.controllers import maneuver
+from marv_mujoco.controllers import chain, maneuver
 from marv_mujoco.controllers.params import (
     DEG,
     ControllerParams,
@@ -20,6 +23,7 @@ from marv_mujoco.status import RunStatus
 from marv_mujoco.terrain import TerrainSpec
 
 from .perception import Decoy, PerceptionSpec
+from .planner_table import PlannerSpec
 
 # The built-in scenarios are the files of the scenarios folder; paper-circle,
 # the paper's experiment and the default, first.
@@ -41,6 +45,8 @@ MAX_LOG_BYTES = 2 ** 31
 # A run name is one path component on every platform: Windows' reserved device
 # names and characters, and at most this many bytes of UTF-8.
 MAX_NAME_BYTES = 100
+STAND_IN_LENGTH = 1e-3  # m, the shortest stand-in line of a planned path (``Scenario``)
+
 class ScenarioError(ValueError):
     """A scenario that cannot be run; the message names file, key, value and what is allowed."""
 
@@ -99,8 +105,9 @@ class PathSpec:
     """The path as written in the scenario.
 
     Attributes:
-        kind: circle, line, figure-eight, polyline or segments (a manoeuvre with
-            cusps, ``controllers.maneuver``).
+        kind: circle, line, figure-eight, polyline, segments (a manoeuvre with
+            cusps, ``controllers.maneuver``) or planned (the runner plans a
+            manoeuvre from ``[initial] pose`` to ``[run] goal``, ``[planner]``).
         center: (x, y), m, circle and figure-eight.
         radius: m, circle.
         half_width: m, figure-eight lobe size.
@@ -149,12 +156,16 @@ class InitialSpec:
         lateral_offset: m, the reference element's start offset to the left of the path.
         heading_offset: rad, added to the chain's heading.
         gamma: (N,) initial hitch angles, rad (empty: straight).
+        pose: (x, y, heading) of the tractor's axle midpoint, m, m, rad, world
+            (``pose_deg``: the heading in degrees); a planned path's start, and
+            only its (empty otherwise).
     """
 
     path_s: float = 0.0
     lateral_offset: float = 0.0
     heading_offset: float = 0.0
     gamma: tuple[float, ...] = ()
+    pose: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -247,6 +258,13 @@ class Scenario:
         controller_spec: which controller drives (``[controller]``).
         terrain: the ground's shape (``[terrain]``; default the flat floor).
         trailers: each trailer's load, in chain order (``[[trailers]]``; empty: none).
+        planner: how a planned path is made (``[planner]``; read by planned paths only).
+        planned: the manoeuvre a planner made for a planned path (``with_plan``);
+            None before the run plans.
+        path_geometry: for a planned path, `planned`, or before it is planned a
+            straight backward line from the start's PoI to the goal: a stand-in
+            for the checks made at load time (its end, the terrain's grid), never
+            driven (the runner plans first, ``planned_run``).
     """
 
     run: RunSpec
@@ -266,10 +284,32 @@ class Scenario:
     controller_spec: ControllerSpec = field(default_factory=ControllerSpec)
     terrain: TerrainSpec = field(default_factory=TerrainSpec)
     trailers: tuple[TrailerLoad, ...] = ()
+    planner: PlannerSpec = field(default_factory=PlannerSpec)
+    planned: Any = field(default=None, repr=False, compare=False)
     path_geometry: Any = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         # Built once here, and again by dataclasses.replace: it always follows `path`.
-        object.__setattr__(self, "path_geometry", self.path.build())
+        if self.path.kind != "planned":
+            geometry = self.path.build()
+        else:
+            geometry = self.planned if self.planned is not None else self._stand_in()
+        object.__setattr__(self, "path_geometry", geometry)
+
+    def with_plan(self, path: maneuver.Maneuver) -> Scenario:
+        """The planned scenario driving `path` (a planner's ``Plan.maneuver``)."""
+        return replace(self, planned=path)
+
+    def _stand_in(self) -> maneuver.Maneuver:
+        """A planned path before it is planned: backward from the start's PoI to the goal."""
+        pose, geom = self.initial.pose, self.controller.geometry
+        gamma = self.initial.gamma or (0.0,) * geom.n_trailers
+        psi = chain.headings(pose[2], np.asarray(gamma, float))
+        poi = chain.poi_of(pose[0], pose[1], psi, geom)
+        end = tuple(self.run.goal)
+        if math.dist(poi, end) < STAND_IN_LENGTH:  # a line needs two points apart
+            end = (poi[0] - STAND_IN_LENGTH * math.cos(psi[-1]),
+                   poi[1] - STAND_IN_LENGTH * math.sin(psi[-1]))
+        return maneuver.Maneuver((maneuver.line_segment(poi, end, maneuver.BACKWARD),))
 
 
