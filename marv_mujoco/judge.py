@@ -112,6 +112,21 @@ class Judge:
         before = self.progress[self.k - 1] if self.k else 0.0
         self.progress[self.k] = before + ds * math.copysign(1.0, self.speed)
 
+    def follow(self, path) -> None:
+        """Judge the progress along another path from here on (a planned run's new plan).
+
+        Progress so far is kept (the stall window runs on); the new path is
+        measured from its start, progress 0.
+        """
+        self.path = path
+        self.end = maneuver.end_progress(path, self.speed)
+        self.s_last, self.short = 0.0, False
+
+    def recent_progress(self, rows: int) -> float:
+        """Progress over the last `rows` instants judged, m (inf before that many)."""
+        k = self.k - 1
+        return float(self.progress[k] - self.progress[k - rows]) if k >= rows else math.inf
+
     def last_progress(self) -> float:
         """Path progress up to the last instant judged, m, in the direction of V_e.
 

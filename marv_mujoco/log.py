@@ -38,6 +38,7 @@ CHAIN_TASK = 'with [avoidance] elements = "all"'
 PERCEPTION = "with [perception] enabled"
 TERRAIN = "with [terrain]"   # a terrain other than the flat floor (``backends.base.Pose3D``)
 CONTROLLER = "every run whose controller reports it"  # ``controllers.interface`` signals
+PLANNED = 'with [path] kind = "planned"'  # written by the runner (``planned_run``)
 
 
 @dataclass(frozen=True)
@@ -290,6 +291,8 @@ SCHEMA: tuple[Key, ...] = (
        "down +; z-y-x Euler angles after the heading psi)", source=TERRAIN),
     _k("wheel_contact", ("N+1", 2), "", "each element's left and right wheel touches the "
        "ground", dtype="bool", source=TERRAIN),
+    _k("plan_version", (), "1", "the plan the controller follows: 0 the first, one more per "
+       "replan (summary: replans)", source=PLANNED),
 )
 BY_NAME = {k.name: k for k in SCHEMA}
 
@@ -314,12 +317,12 @@ def row_bytes(n_trailers: int, n_obstacles: int, nq: int | None,
               widths: tuple[int, int] = (0, 0)) -> int:
     """Bytes of one row of the log, at most.
 
-    Every run's keys, the chain task's, a terrain's, the MuJoCo backend's when nq
-    is given, and perception's (widths (D, K); zero-width without perception).
+    Every run's keys, the chain task's, a terrain's, a plan's, the MuJoCo backend's
+    when nq is given, and perception's (widths (D, K); zero-width without perception).
     """
     total = 0
     for k in SCHEMA:
-        if k.source in (EVERY_RUN, CONTROLLER, CHAIN_TASK, PERCEPTION, TERRAIN) or (
+        if k.source in (EVERY_RUN, CONTROLLER, CHAIN_TASK, PERCEPTION, TERRAIN, PLANNED) or (
                 nq is not None and k.source in (MUJOCO, MUJOCO_WIND)):
             size = int(np.prod(row_shape(k, n_trailers, n_obstacles, nq, widths),
                                dtype=np.int64))
@@ -336,8 +339,8 @@ def schema_markdown() -> str:
     """The Markdown table of docs/outputs.md, one line per key of ``SCHEMA``."""
     lines = ["| key | shape | unit | meaning | written by |", "|---|---|---|---|---|"]
     for k in SCHEMA:
-        unit = k.unit or "bool"
-        lines.append(f"| `{k.name}` | {_shape_text(k)} | {unit} | {k.meaning} | {k.source} |")
+        lines.append(f"| `{k.name}` | {_shape_text(k)} | {k.unit or 'bool'} | {k.meaning} | "
+                     f"{k.source} |")
     return "\n".join(lines) + "\n"
 
 
@@ -350,28 +353,29 @@ class LogError(ValueError):
     """A trajectory file that is not a log of this tool (the message says what is wrong)."""
 
 
-def row_sources(chain_task: bool = False, perception=None,
-                terrain: bool = False) -> frozenset[str]:
+def row_sources(chain_task: bool = False, perception=None, terrain: bool = False,
+                planned: bool = False) -> frozenset[str]:
     """The sources whose keys a run writes on every row (the controller's own aside).
 
     The one answer to "which keys does this run's log hold", for the writer
-    (``TrajectoryLog``) and the reader (``load``) alike. The TERRAIN keys are
-    the backend's (``extra``, as the MuJoCo backend's), written by the runner.
+    (``TrajectoryLog``) and the reader (``load``) alike. The TERRAIN keys (the
+    backend's ``extra``, as the MuJoCo backend's) and the PLANNED key come from the runner.
 
     Args:
         chain_task: ``[avoidance] elements = "all"``.
         perception: the ``[perception]`` table, or None.
         terrain: the run has a terrain other than the flat floor.
+        planned: the run plans its path.
     """
     on = perception is not None and perception.enabled
-    return frozenset({EVERY_RUN, CONTROLLER} | ({CHAIN_TASK} if chain_task else set())
-                     | ({PERCEPTION} if on else set()) | ({TERRAIN} if terrain else set()))
+    flags = {CHAIN_TASK: chain_task, PERCEPTION: on, TERRAIN: terrain, PLANNED: planned}
+    return frozenset({EVERY_RUN, CONTROLLER, *(s for s, f in flags.items() if f)})
 
 
 def scenario_sources(sc) -> frozenset[str]:
     """``row_sources`` of a scenario's run, and BOXES where it has a box."""
     rows = row_sources(sc.controller.avoidance.elements == "all", sc.perception,
-                       not sc.terrain.flat)
+                       not sc.terrain.flat, sc.path.kind == "planned")
     return rows | {BOXES} if any(o.is_box for o in sc.obstacles) else rows
 
 
@@ -391,8 +395,7 @@ def validate(arrays: dict[str, np.ndarray], n_trailers: int, n_obstacles: int,
         n_obstacles: M of its scenario.
         widths: (D, K) of its ``[perception]`` table.
         sources: the sources whose keys it must hold (``row_sources``) besides the
-            static ones; a key of a controller's signal depends on the controller
-            and is never required.
+            static ones; a controller's signal's key is never required.
 
     Returns:
         One line per problem; empty for a sound log.
@@ -408,10 +411,8 @@ def validate(arrays: dict[str, np.ndarray], n_trailers: int, n_obstacles: int,
         problems.append("unknown keys " + ", ".join(unknown))
     t = arrays.get("t")
     rows = len(t) if isinstance(t, np.ndarray) and t.ndim == 1 else None
-    for name, a in arrays.items():
-        key = BY_NAME.get(name)
-        if key is None:
-            continue
+    for name, a in ((n, a) for n, a in arrays.items() if n in BY_NAME):
+        key = BY_NAME[name]
         nq = a.shape[-1] if name == "qpos" and a.ndim == 2 else None
         want = row_shape(key, n_trailers, n_obstacles, nq, widths)
         if key.source not in _ONCE:
@@ -588,8 +589,7 @@ class TrajectoryLog:
         """The rows logged so far, plus static and backend-specific keys."""
         out = {k: v[: self.n].copy() for k, v in self.data.items()}
         out.update(self.static)
-        # An interrupt inside record() can leave a backend key one row ahead of
-        # self.n; only complete rows are returned.
+        # Complete rows only: an interrupt in record() can leave an extra key a row ahead.
         out.update({k: v[: self.n].copy() for k, v in self.extra.items()})
         return out
 

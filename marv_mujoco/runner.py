@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import partial
 
 import numpy as np
@@ -25,6 +25,8 @@ from marv_mujoco.guard import ControllerError, Guard, read_only
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
 from marv_mujoco.perception import BlindCameraError
+from marv_mujoco.planned_run import PLANNED, Replanner
+from marv_mujoco.planning.problem import ChainStart, NoPlanError
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
 from marv_mujoco.sensing import Sensor, believed_obstacles
 from marv_mujoco.status import RunStatus, Terminated
@@ -43,6 +45,8 @@ class RunResult:
         log: everything logged up to the end.
         wall_time: s spent in the loop.
         backend: the backend that ran (for what only it can write, e.g. its model).
+        plans: a planned run's plans, in order (``planned_run.PlanRecord``); empty
+            for every other path.
     """
 
     status: RunStatus
@@ -50,6 +54,7 @@ class RunResult:
     log: TrajectoryLog
     wall_time: float
     backend: object = None
+    plans: tuple = field(default=())
 
 
 def make_backend(sc: Scenario, surface: Surface | None = None):
@@ -170,6 +175,8 @@ class Plant:
             (m, m, the backend's contacts).
         judges_pose: whether :meth:`check` reads the backend's ``pose3d`` for the
             judge's tipping checks (not for the kinematic backend on the flat floor).
+        plan_version: the version of the plan the controller follows (``plan_version``
+            in the log); None on a path that is not planned.
     """
 
     def __init__(self, sc: Scenario, backend=None, controller=None):
@@ -199,6 +206,14 @@ class Plant:
         # The ideal chain on the flat floor never tips: its pose is not read (flat runs'
         # cost and results stay as they were).
         self.judges_pose = not (sc.terrain.flat and self.backend.name == "kinematic")
+        self.plan_version = 0 if sc.path.kind == PLANNED else None
+
+    def follow(self, path, version: int) -> None:
+        """Follow a new plan's manoeuvre from its start: the truth's and the judge's path."""
+        self.config = replace(self.config, path=path, start_s=0.0)
+        self.truth = _Truth(path, self.geometry, 0.0, self.truth.speed, self.truth.switch)
+        self.judge.follow(path)
+        self.plan_version = version
 
     def sense(self) -> tuple[SystemState, SystemState, bool]:
         """Observe the backend and measure it: (true state, measured state, fresh).
@@ -266,6 +281,8 @@ class Plant:
         extra = self.backend.extra_log()
         if self.terrain:
             extra = {**extra, **terrain_row(self.backend.pose3d())}
+        if self.plan_version is not None:
+            extra = {**extra, "plan_version": float(self.plan_version)}
         return extra
 
     def final(self) -> tuple[RunStatus, str]:
@@ -291,7 +308,70 @@ def _record(log: TrajectoryLog, plant: Plant, perceived: bool, reports_s: bool, 
                            out.path_s if reports_s else plant.path_s))
 
 
-def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunResult:
+def _first_plan(sc: Scenario, replanner: Replanner | None) -> tuple[Scenario, str | None]:
+    """The scenario driving its first plan, and None; or itself and why no plan was found.
+
+    A planned run plans from its start (``[initial] pose``) around what its
+    controller knows then: the believed obstacles, or with perceived obstacles
+    only the ``known`` ones (the map is empty). Any other scenario is returned as it is.
+    """
+    if replanner is None:
+        return sc, None
+    tractor, gamma, _uav, _yaw = initial_conditions(sc)
+    believed = believed_obstacles(sc.sensing, sc.obstacles, sc.run.seed)
+    obstacles = tuple(o for o in believed if o.known) if sc.perception.perceived else believed
+    try:
+        plan = replanner.first(ChainStart.from_pose(tractor, gamma), obstacles)
+    except NoPlanError as exc:
+        return sc, f"no_plan: no plan at the start: {exc}"
+    return sc.with_plan(plan.maneuver), None
+
+
+def _replan(replanner: Replanner, plant: Plant, guard: Guard, cfg, mem, k: int, confirmed):
+    """(config, memory): a new plan's, with fresh controller memory, where the plan broke.
+
+    Raises:
+        NoPlanError: the replan found none (``planned_run.Replanner.replan``).
+    """
+    marv = plant.measured.marv
+    why = replanner.why(k, marv, plant.path_s, confirmed,
+                        plant.judge.recent_progress(replanner.stall_rows))
+    if why is None:
+        return cfg, mem
+    # Around what the controller knows now: the believed obstacles, or the map's and known.
+    plan = replanner.replan(marv, cfg.obstacles, plant.measured.t, k, why)
+    cfg = replace(cfg, path=plan.maneuver, start_s=0.0)
+    plant.follow(plan.maneuver, replanner.version)
+    return cfg, guard.reset(cfg)
+
+
+def _new_log(sc: Scenario, plant: Plant) -> TrajectoryLog:
+    """The run's empty log, with the obstacles as its controller believes them."""
+    log = TrajectoryLog(plant.n_steps + 1, sc.controller.geometry, sc.obstacles,
+                        sc.controller.avoidance.elements == "all", sc.perception,
+                        plant.controller.signals)
+    log.set_believed_obstacles(plant.believed, known=not sc.perception.perceived)
+    return log
+
+
+def _truths(plant: Plant) -> tuple[bool, bool]:
+    """(own_truth, reports_s): the runner computes the path progress; the log has the controller's.
+
+    A built-in controller's path progress is the truth unless the sensing layer
+    altered what it saw, or it reports none; any other's is only its claim, and
+    a claim must not decide the status or the summary (judged on the plant).
+    The log's path_s is the one the judge used, so the summary's goal, segments and
+    progress agree with the status (under sensing faults the controller's is measured).
+    """
+    controller = plant.controller
+    trusted = controller_kinds.is_builtin(controller)
+    own_truth = plant.sensing_faults or not trusted or \
+        not {"path_s", "path_error"} <= controller.signals
+    return own_truth, trusted and "path_s" in controller.signals and not own_truth
+
+
+def simulate(sc: Scenario, backend=None, progress=None, controller=None,
+             planner=None) -> RunResult:
     """Run a scenario in closed loop.
 
     Args:
@@ -300,21 +380,24 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
         progress: optional callable(fraction) called every simulated second.
         controller: a controller instance (``controllers.interface``) instead of the
             scenario's ``[controller] kind``; it is checked against the protocol.
+        planner: ``(problem, spec) -> Plan`` instead of ``planning.plan`` (``planned_run``).
 
     Returns:
         The result; a run that fails (``judge``), whose controller fails (status
-        error, ``guard``) or that is interrupted keeps its log.
+        error, ``guard``), that finds no plan (status no_plan) or that is
+        interrupted keeps its log.
     """
     if controller is not None:
         interface.check(controller)
-    plant = Plant(sc, backend, controller)
+    replanner = Replanner(sc, planner) if sc.path.kind == PLANNED else None
+    planned_sc, no_plan = _first_plan(sc, replanner)
+    plant = Plant(planned_sc, backend, controller)
     backend, cfg, n_steps = plant.backend, plant.config, plant.n_steps
-    controller = plant.controller
-    log = TrajectoryLog(n_steps + 1, sc.controller.geometry, sc.obstacles,
-                        sc.controller.avoidance.elements == "all", sc.perception,
-                        controller.signals)
-    perceived = sc.perception.perceived
-    log.set_believed_obstacles(plant.believed, known=not perceived)
+    controller, perceived = plant.controller, sc.perception.perceived
+    log = _new_log(sc, plant)
+    plans = () if replanner is None else replanner.records
+    if no_plan is not None:  # nothing to follow: the run ends before its first period
+        return RunResult(RunStatus.NO_PLAN, no_plan, log, 0.0, backend, tuple(plans))
     perception = None
     if sc.perception.enabled:
         from marv_mujoco.perception.pipeline import Perception
@@ -326,15 +409,7 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
         cfg = cfg.with_obstacles(known)
     prow = None
     guard = Guard(controller, log.signal_shapes(perceived))
-    # A built-in controller's path progress is the truth unless the sensing layer
-    # altered what it saw, or it reports none; any other's is only its claim, and
-    # a claim must not decide the status or the summary (judged on the plant).
-    trusted = controller_kinds.is_builtin(controller)
-    own_truth = plant.sensing_faults or not trusted or \
-        not {"path_s", "path_error"} <= controller.signals
-    # The log's path_s is the one the judge used, so the summary's goal, segments and
-    # progress agree with the status (under sensing faults the controller's is measured).
-    reports_s = trusted and "path_s" in controller.signals and not own_truth
+    own_truth, reports_s = _truths(plant)
     record = partial(_record, log, plant, perceived, reports_s)
     t0 = time.perf_counter()
     try:
@@ -347,6 +422,8 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
                 if perceived and perception.obstacles() is not seen:
                     seen = perception.obstacles()
                     cfg = cfg.with_obstacles(seen + known)
+            if replanner is not None:
+                cfg, mem = _replan(replanner, plant, guard, cfg, mem, k, seen)
             out = guard.step(state, mem, cfg)
             mem = out.memory
             # The run is judged on the plant, not on the measurement.
@@ -364,10 +441,12 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None) -> RunR
         status, reason = RunStatus.DIVERGED, f"diverged: {exc}"
     except (ControllerError, BlindCameraError) as exc:  # never a silent "nothing seen"
         status, reason = RunStatus.ERROR, str(exc)
+    except NoPlanError as exc:  # a replan found none: what was driven so far is kept
+        status, reason = RunStatus.NO_PLAN, f"no_plan: {exc}"
     except KeyboardInterrupt as exc:
         what = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
         status, reason = RunStatus.INTERRUPTED, f"{what} at t = {log.last_time():.1f} s"
     finally:
         if perception is not None:
             perception.close()
-    return RunResult(status, reason, log, time.perf_counter() - t0, backend)
+    return RunResult(status, reason, log, time.perf_counter() - t0, backend, tuple(plans))

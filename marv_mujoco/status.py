@@ -23,6 +23,7 @@ class RunStatus(Enum):
     TIPPED = "tipped"
     STALLED = "stalled"
     MISSED_GOAL = "missed_goal"
+    NO_PLAN = "no_plan"
     INVALID = "invalid"
     ERROR = "error"
     INTERRUPTED = "interrupted"
@@ -42,7 +43,8 @@ class RunStatus(Enum):
         """The run failed: every status but completed and interrupted.
 
         Jackknife, divergence, collision, tipping, stall and a missed goal are failures of
-        the vehicles; invalid and error are runs that could not be judged.
+        the vehicles, no plan one of the planner; invalid and error are runs that could
+        not be judged.
         """
         return self not in (RunStatus.COMPLETED, RunStatus.INTERRUPTED)
 
@@ -70,6 +72,10 @@ MEANINGS = MappingProxyType({
     RunStatus.MISSED_GOAL: "the scenario has a run.goal and the PoI ended its path outside "
                            "run.goal_tolerance or run.goal_heading_tolerance of it, or the run "
                            "ended before the path did",
+    RunStatus.NO_PLAN: 'a planned path ([path] kind = "planned") found no plan: the planner '
+                       "failed or ran past planner.budget, at the start or at a replan, or the "
+                       "run needed more than planner.max_replans replans (the reason says "
+                       "which, and when); everything driven so far is kept",
     RunStatus.INVALID: "the scenario was refused before the run (a sweep's row)",
     RunStatus.ERROR: "the controller raised, or returned what the interface does not allow "
                      "(the reason names the controller, the time and the fault), or the UAV "
@@ -115,9 +121,9 @@ class ExitCode(IntEnum):
 
 EXIT_MEANINGS = MappingProxyType({
     ExitCode.OK: "done; a run completed",
-    ExitCode.RUN_FAILED: "a run failed: jackknife, divergence, collision, tipping, stall or a "
-                         "missed goal (all its files are written; status and reason say what "
-                         "happened and when)",
+    ExitCode.RUN_FAILED: "a run failed: jackknife, divergence, collision, tipping, stall, a "
+                         "missed goal or no plan (all its files are written; status and "
+                         "reason say what happened and when)",
     ExitCode.BAD_INPUT: "bad input: one line names the file, the key or flag, the value and "
                         "what is allowed; nothing was written",
     ExitCode.RUN_ERROR: "a run stopped on an error (status error): its controller raised or "
