@@ -255,7 +255,7 @@ def _cmd_run(args) -> int:
     from tqdm import tqdm
 
     from marv_mujoco import log as trajectory_log
-    from marv_mujoco.metrics import HEADLINE_KEYS, overflow_warning
+    from marv_mujoco.metrics import HEADLINE_KEYS, as_run, overflow_warning
     from marv_mujoco.models import robots
     from marv_mujoco.outputs import write_run
     from marv_mujoco.runner import simulate
@@ -285,7 +285,8 @@ def _cmd_run(args) -> int:
         if not args.quiet:
             print(json.dumps({k: summary[k] for k in HEADLINE_KEYS}, indent=1))
         if video is not None:
-            _render(sc, result.log.arrays(), video, opts, gl_backend, args.quiet)
+            _render(as_run(sc, result.plans), result.log.arrays(), video, opts, gl_backend,
+                    args.quiet)
     status, reason = summary["status"], summary["reason"]
     # A failure's reason already opens with its status ("tipped: trailer 2 rolled ...").
     line = reason if reason.startswith(f"{status}: ") else f"{status}: {reason}"

@@ -15,6 +15,7 @@ import numpy as np
 from marv_mujoco.controllers import chain, footprints, maneuver
 from marv_mujoco.judge import goal_met
 from marv_mujoco.models import robots
+from marv_mujoco.planned_run import PLANNED, deviation
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
 
@@ -34,7 +35,7 @@ class FinishedRun(Protocol):
 HEADLINE_KEYS = ("status", "max_abs_gamma_deg", "min_poi_obstacle_distance_m",
                  "path_progress_m", "path_error_rms_m", "realtime_factor")
 # Wall-clock measurements: they vary between identical runs.
-TIMING_KEYS = ("wall_time_s", "realtime_factor")
+TIMING_KEYS = ("wall_time_s", "realtime_factor", "planning_time_first_s", "planning_time_total_s")
 # Labels and nested or per-episode entries: not one number per run.
 NON_SCALAR_KEYS = ("status", "reason", "scenario", "backend", "controller", "ablation",
                    "figures", "collision_events", "path_error_after_avoidance_min_m",
@@ -63,7 +64,8 @@ def recovered(row: dict[str, Any]) -> bool:
         and float(err) < RECOVERY_TOLERANCE
 
 
-def path_progress(path_s: np.ndarray, length: float, speed: float) -> float:
+def path_progress(path_s: np.ndarray, length: float, speed: float,
+                  plan_version: np.ndarray | None = None) -> float:
     """Arc length travelled along the path in the direction of V_e, m.
 
     Closed paths are unwrapped: a step of more than half a lap is a wrap.
@@ -73,6 +75,8 @@ def path_progress(path_s: np.ndarray, length: float, speed: float) -> float:
         length: path length, m, of a closed path (inf for an open one: its
             steps are never wraps).
         speed: V_e, m/s (only its sign is used).
+        plan_version: (T,) a planned run's ``plan_version``: a step onto a new
+            plan (its progress starts at 0) adds nothing.
 
     Returns:
         Signed progress, m (positive when moving as V_e asks).
@@ -80,6 +84,8 @@ def path_progress(path_s: np.ndarray, length: float, speed: float) -> float:
     if len(path_s) < 2:
         return 0.0
     ds = np.diff(path_s)
+    if plan_version is not None:
+        ds = np.where(np.diff(plan_version) != 0, 0.0, ds)
     if math.isfinite(length):
         ds = (ds + 0.5 * length) % length - 0.5 * length
     return float(np.sum(ds) * math.copysign(1.0, speed))
@@ -238,7 +244,7 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     # Only a closed path wraps: on an open one (a manoeuvre's cusp jumps included) every
     # step counts as it is.
     progress = path_progress(log["path_s"], path_length if sc.path_geometry.closed
-                             else math.inf, sc.controller.path_speed)
+                             else math.inf, sc.controller.path_speed, log.get("plan_version"))
     rate_cmd = np.abs(log["tractor_command"][:, 1])
     return {
         "sim_time_s": sim_time,
@@ -268,9 +274,63 @@ def _trajectory_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
         "max_abs_tractor_speed_command_m_s": float(np.abs(log["tractor_command"][:, 0]).max())
         if len(t) else 0.0,
         **fault_fractions(log),
-        **goal_summary(log, sc),
-        **segment_summary(log, sc),
+        **goal_summary(_last_plan_rows(log), sc),
+        **segment_summary(_last_plan_rows(log), sc),
     }
+
+
+def _last_plan_rows(log: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """A planned run's rows that followed its last plan (its progress, goal and segments).
+
+    Every other run's log is returned as it is.
+    """
+    version = log.get("plan_version")
+    if version is None or not len(version):
+        return log
+    keep = version == version[-1]
+    return {k: log[k][keep] for k in ("t", "path_s", "poi", "trailer_poses")}
+
+
+def as_run(sc: Scenario, plans) -> Scenario:
+    """The scenario as it was run: a planned one drives its last plan (a stand-in before).
+
+    Args:
+        sc: the scenario.
+        plans: the run's plans (``runner.RunResult.plans``), in order.
+    """
+    return sc.with_plan(plans[-1].plan.maneuver) if plans else sc
+
+
+def planning_summary(log: dict[str, np.ndarray], sc: Scenario, plans) -> dict:
+    """A planned run's plans: replans, planning time, the first plan, and how far it strayed.
+
+    Args:
+        log: the trajectory arrays (``plan_version``, ``poi``).
+        sc: the scenario (empty unless its path is planned).
+        plans: the run's ``planned_run.PlanRecord`` s, in order (empty: no plan found).
+
+    Returns:
+        ``replans``; ``planning_time_first_s`` and ``planning_time_total_s`` (s of
+        wall-clock time); ``plan_length_m`` (the first plan's reference-point travel)
+        and ``plan_cusps`` (its changes of direction); ``plan_deviation_max_m``
+        (the largest distance of the executed PoI from the PoI samples of the plan
+        it followed). None where there is no plan (or no row).
+    """
+    if sc.path.kind != PLANNED:
+        return {}
+    first = plans[0].plan if plans else None
+    worst = None
+    version = log.get("plan_version")
+    if plans and version is not None and len(version):
+        worst = max(float(deviation(r.plan, log["poi"][version == r.version, :2]).max(
+            initial=0.0)) for r in plans)
+    return {"replans": max(0, len(plans) - 1),
+            "planning_time_first_s": first.planning_time if first else None,
+            "planning_time_total_s": sum(r.plan.planning_time for r in plans) if plans
+            else None,
+            "plan_length_m": first.length if first else None,
+            "plan_cusps": first.cusps if first else None,
+            "plan_deviation_max_m": worst}
 
 
 def goal_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
@@ -478,6 +538,8 @@ def run_summary(result: FinishedRun, sc: Scenario, log: dict[str, np.ndarray] | 
         contacts where the backend measured them, and the wall time.
     """
     log = result.log.arrays() if log is None else log
+    plans = getattr(result, "plans", ())
+    sc = as_run(sc, plans)
     trajectory = _trajectory_summary(log, sc)
     wall = result.wall_time
     return {
@@ -493,6 +555,7 @@ def run_summary(result: FinishedRun, sc: Scenario, log: dict[str, np.ndarray] | 
                      for k in ("gain_adjustment", "avoidance", "dynamic_compensation")},
         **contact_summary(log, sc.controller.sample_time),
         **perception_summary(log, sc),
+        **planning_summary(log, sc, plans),
     }
 
 

@@ -14,7 +14,7 @@ from marv_mujoco.controllers.avoidance import influence_radius
 from marv_mujoco.controllers.paths import path_polyline
 from marv_mujoco.jsonio import json_text
 from marv_mujoco.log import save_npz
-from marv_mujoco.metrics import run_summary
+from marv_mujoco.metrics import as_run, run_summary
 from marv_mujoco.status import RunStatus
 
 # Files a run may write besides summary.json (figure names come from plots).
@@ -48,7 +48,7 @@ def write_run(result, sc, out_dir: Path, plots: bool = True) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "summary.json").unlink(missing_ok=True)
     arrays = result.log.arrays()
-    path = sc.path_geometry
+    path = as_run(sc, getattr(result, "plans", ())).path_geometry  # a planned run's last plan
     summary = run_summary(result, sc, arrays)
     save_npz(out_dir / "trajectory.npz", arrays)
     if hasattr(result.backend, "save_model"):
