@@ -1,0 +1,315 @@
+"""A planned path in the loop: its scenario keys, the first plan, replans, no_plan and the log.
+
+The planner is a stand-in here (a straight backward line from the chain's PoI to
+the goal, ``straight_planner``), so these tests check the loop, not the search.
+"""
+
+import copy
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import tomli_w
+
+from marv_mujoco import planning
+from marv_mujoco import scenario as scn
+from marv_mujoco.cli import main
+from marv_mujoco.controllers import chain, maneuver
+from marv_mujoco.controllers.params import DEG, Obstacle
+from marv_mujoco.planned_run import Replanner
+from marv_mujoco.planning.from_scenario import problem_from_scenario
+from marv_mujoco.planning.problem import ChainStart, NoPlanError, Plan
+from marv_mujoco.runner import simulate
+from marv_mujoco.status import RunStatus
+
+# The default chain (N = 2) straight along +x from the origin has its PoI at (-1.69, 0).
+POI = (-1.69, 0.0)
+DOC = {
+    "run": {"name": "planned", "backend": "kinematic", "duration": 15.0,
+            "goal": [POI[0] - 1.5, 0.0], "goal_heading_deg": 0.0},
+    "control": {"path_speed": 0.15},
+    "path": {"kind": "planned"},
+    "initial": {"pose_deg": [0.0, 0.0, 0.0]},
+    "planner": {"clearance": 0.1, "gamma_margin_deg": 50.0, "replan_gamma_error_deg": 20.0,
+                "bounds": [-8.0, 4.0, -4.0, 4.0]},
+    "obstacles": [{"x": -2.5, "y": 2.5, "radius": 0.2}],
+}
+
+
+def doc(**tables):
+    """DOC with some tables' keys set (a value None removes the key)."""
+    d = copy.deepcopy(DOC)
+    for table, keys in tables.items():
+        for k, v in keys.items():
+            if v is None:
+                d[table].pop(k, None)
+            else:
+                d.setdefault(table, {})[k] = v
+    return d
+
+
+def straight_planner(problem, spec, shift=(0.0, 0.0)):
+    """A plan that reverses the PoI straight to the goal, the chain as it starts.
+
+    Args:
+        problem: the planning problem.
+        spec: the [planner] table (unused).
+        shift: m, the whole plan moved by this much (a plan the chain is not on).
+    """
+    st, g = problem.start, problem.goal
+    psi = np.asarray(st.psi, float)
+    poi = np.array(chain.poi_of(st.x, st.y, psi, problem.geometry)) + shift
+    end = np.array([g.x, g.y]) + shift
+    d = float(np.linalg.norm(end - poi))
+    u = (end - poi) / d
+    s = np.linspace(0.0, d, int(d / 0.02) + 2)
+    axles = chain.axle_positions(st.x, st.y, psi, problem.geometry) + shift
+    return Plan(segments=(maneuver.line_segment(tuple(poi), tuple(end), maneuver.BACKWARD),),
+                s=s, direction=-np.ones_like(s), axles=axles[None] + s[:, None, None] * u,
+                psi=np.repeat(psi[None], len(s), 0), poi=poi[None] + s[:, None] * u,
+                planning_time=0.01, expansions=1)
+
+
+class Counting:
+    """A planner that answers with `plans[i]` on its i-th call (the last one after)."""
+
+    def __init__(self, *plans):
+        self.plans, self.problems = plans, []
+
+    def __call__(self, problem, spec):
+        self.problems.append(problem)
+        make = self.plans[min(len(self.problems), len(self.plans)) - 1]
+        return make(problem, spec)
+
+
+def shifted(problem, spec):
+    return straight_planner(problem, spec, shift=(0.0, 0.5))
+
+
+def refuse(problem, spec):
+    raise NoPlanError("the goal is enclosed")
+
+
+# --- the scenario ---------------------------------------------------------------------------
+
+def test_planned_scenario_parses_pose_and_planner_keys_in_degrees():
+    d = doc(initial={"pose_deg": [1.0, -2.0, 90.0]}, run={"goal": [1.0, -6.0]},
+            planner={"bounds": [-5.0, 5.0, -9.0, 5.0]})
+    sc = scn.parse(d, "t.toml")
+    assert sc.initial.pose == pytest.approx((1.0, -2.0, math.pi / 2))  # x, y stay metres
+    assert sc.planner.gamma_margin == pytest.approx(50 * DEG)
+    assert sc.planner.replan_gamma_error == pytest.approx(20 * DEG)
+    assert sc.planner.bounds == (-5.0, 5.0, -9.0, 5.0)
+    tractor, gamma, _uav, yaw = scn.initial_conditions(sc)
+    assert tractor == pytest.approx((1.0, -2.0, math.pi / 2)) and yaw == pytest.approx(math.pi / 2)
+    # The stand-in path runs backward from the start's PoI to the goal.
+    start = sc.path_geometry.at(0.0)
+    assert (start.x, start.y) == pytest.approx((1.0, -2.0 - 1.69))
+    # The resolved scenario loads back to itself, [planner] included.
+    import tomllib
+    assert scn.parse(tomllib.loads(scn.dumps(sc)), sc.source) == sc
+    assert "planner" not in scn.to_dict(scn.load("parking"))  # other paths write none
+
+
+BAD = [
+    ({"planner": {"budget": 0.0}}, "planner.budget = 0.0: must be > 0"),
+    ({"planner": {"clearance": -0.1}}, "planner.clearance = -0.1: must be >= 0"),
+    ({"planner": {"clearance": math.inf}}, "planner.clearance = inf: expected a finite"),
+    ({"planner": {"resolution": 0.0}}, "planner.resolution = 0.0: must be > 0"),
+    ({"planner": {"bounds": [1.0, 0.0, 0.0, 1.0]}}, "planner.bounds = [1.0, 0.0, 0.0, 1.0]: "
+     "expected [x_min, x_max, y_min, y_max]"),
+    ({"planner": {"turn_fraction": 1.5}}, "planner.turn_fraction = 1.5: must be within 0..1"),
+    ({"run": {"goal": [-2.5, 2.5]}}, "run.goal = [-2.5, 2.5]: lies inside obstacles[0]"),
+    ({"run": {"goal": [-20.0, 0.0]}}, "run.goal = [-20.0, 0.0]: lies outside planner.bounds"),
+    ({"run": {"goal": None, "goal_heading_deg": None}}, "run.goal = None: path.kind = "
+     '"planned" needs run.goal'),
+    ({"run": {"goal_heading_deg": None}}, 'run.goal_heading = None: path.kind = "planned" '
+     "needs run.goal_heading"),
+    ({"initial": {"pose_deg": None}}, 'initial.pose = None: path.kind = "planned" needs pose'),
+    ({"initial": {"path_s": 1.0}}, "initial.path_s = 1.0: must be 0"),
+    ({"initial": {"pose_deg": [3.9, 0.0, 0.0]}}, "initial.pose = [3.9, 0.0, 0.0]: puts the "
+     "chain's collision hull outside planner.bounds"),
+    ({"initial": {"pose_deg": [-2.5, 2.4, 0.0]}}, "obstacles[0] = {"),  # start in collision
+    ({"control": {"path_speed": -0.15}}, 'control.path_speed = -0.15: must be > 0 with '
+     'path.kind = "planned"'),
+]
+
+
+@pytest.mark.parametrize(("change", "message"), BAD, ids=[m.split(":")[0] for _c, m in BAD])
+def test_bad_planned_input_is_one_line_exit_2(tmp_path, capsys, change, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(tomli_w.dumps(doc(**change)))
+    rc = main(["run", str(path), "--quiet", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    assert message in err, err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("table", [{"planner": {"budget": 1.0}}, {"initial": {"pose": [0, 0, 0]}}])
+def test_planned_keys_refused_on_another_path(table):
+    d = {"path": {"kind": "line"}, **table}
+    with pytest.raises(scn.ScenarioError, match='only with path.kind = "planned"'):
+        scn.parse(d, "t.toml")
+
+
+def test_console_script_refuses_a_zero_budget_in_one_line(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text(tomli_w.dumps(doc(planner={"budget": 0.0})))
+    r = subprocess.run([sys.executable, "-m", "marv_mujoco.cli", "run", str(path), "--quiet",
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    assert "planner.budget = 0.0: must be > 0" in r.stderr
+
+
+# --- the problem ----------------------------------------------------------------------------
+
+def test_problem_from_scenario_limits_bounds_and_obstacles():
+    sc = scn.parse(doc(planner={"bounds": None, "margin": 2.0}), "t.toml")
+    start = ChainStart.from_pose(sc.initial.pose, (0.0, 0.0))
+    p = problem_from_scenario(sc, sc.obstacles, start)
+    assert p.limits.gamma == pytest.approx(sc.run.jackknife_limit - 50 * DEG)
+    assert p.limits.speed == 0.15 and p.limits.track == pytest.approx(0.33)
+    assert p.limits.turn_rate == sc.limits.tractor_rotation_speed
+    assert (p.goal.x, p.goal.y, p.goal.heading) == (POI[0] - 1.5, 0.0, 0.0)
+    x0, x1, y0, y1 = p.bounds  # the start, the goal and the obstacle, grown by the margin
+    assert x0 == pytest.approx(POI[0] - 1.5 - 2.0) and x1 == pytest.approx(2.0)
+    assert y0 == pytest.approx(-2.0) and y1 == pytest.approx(2.5 + 0.2 + 2.0)
+    assert set(p.hull.element) == {0, 1, 2}
+
+
+def test_perceived_first_plan_knows_only_the_prior_map():
+    d = doc(perception={"obstacles": "perceived"})
+    d["obstacles"].append({"x": -2.5, "y": -2.5, "radius": 0.2, "known": True})
+    planner = Counting(straight_planner)
+    r = simulate(scn.parse(d, "t.toml"), planner=planner)
+    assert r.status is RunStatus.COMPLETED, r.reason
+    assert [(o.x, o.y) for o in planner.problems[0].obstacles] == [(-2.5, -2.5)]
+    oracle = Counting(straight_planner)
+    simulate(scn.parse(doc(), "t.toml"), planner=oracle)
+    assert [(o.x, o.y) for o in oracle.problems[0].obstacles] == [(-2.5, 2.5)]
+
+
+# --- in the loop ----------------------------------------------------------------------------
+
+def test_planned_run_follows_its_plan_and_logs_the_version(tmp_path, monkeypatch):
+    monkeypatch.setattr(planning, "plan", straight_planner)  # the runner's default planner
+    path = tmp_path / "ok.toml"
+    path.write_text(tomli_w.dumps(doc()))
+    rc = main(["run", str(path), "--quiet", "--no-plots", "--out", str(tmp_path / "out")])
+    assert rc == 0
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["status"] == "completed" and s["goal_reached"] is True
+    assert s["replans"] == 0 and s["plan_cusps"] == 0
+    assert s["plan_length_m"] == pytest.approx(1.5)
+    assert s["planning_time_first_s"] == s["planning_time_total_s"] == 0.01
+    assert 0.0 <= s["plan_deviation_max_m"] < 0.02  # on the plan, samples 2 cm apart
+    assert s["path_progress_m"] == pytest.approx(1.5, abs=0.01)
+    z = np.load(tmp_path / "out" / "trajectory.npz")
+    assert z["plan_version"].shape == z["t"].shape and not z["plan_version"].any()
+    loaded = scn.load(str(tmp_path / "out" / "scenario.toml"))
+    assert loaded.path.kind == "planned"
+
+
+def test_unplanned_run_has_no_plan_keys(paper_short):
+    s, arrays = paper_short
+    assert "plan_version" not in arrays
+    assert not {"replans", "plan_length_m", "plan_deviation_max_m"} & s.keys()
+
+
+@pytest.fixture(scope="module")
+def paper_short():
+    from marv_mujoco.metrics import run_summary
+    sc = scn.with_run(scn.load("parking"), "test", backend="kinematic", duration=2.0)
+    r = simulate(sc)
+    return run_summary(r, sc), r.log.arrays()
+
+
+def test_no_plan_at_the_start_ends_the_run_exit_1(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(planning, "plan", refuse)
+    path = tmp_path / "enclosed.toml"
+    path.write_text(tomli_w.dumps(doc()))
+    rc = main(["run", str(path), "--quiet", "--out", str(tmp_path / "out")])
+    assert rc == 1
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert s["status"] == "no_plan" and "the goal is enclosed" in s["reason"]
+    assert s["replans"] == 0 and s["plan_length_m"] is None
+    assert (tmp_path / "out" / "trajectory.npz").exists()
+    assert capsys.readouterr().out.startswith("no_plan: ")
+
+
+def test_replan_on_path_error_counts_and_versions():
+    sc = scn.parse(doc(), "t.toml")
+    planner = Counting(shifted, straight_planner)  # the first plan lies 0.5 m off the chain
+    r = simulate(sc, planner=planner)
+    assert r.status is RunStatus.COMPLETED, r.reason
+    v = r.log.arrays()["plan_version"]
+    assert v[0] == 0 and v[-1] == 1 and np.all(np.diff(v) >= 0)
+    assert [p.version for p in r.plans] == [0, 1] and "replan_path_error" in r.plans[1].why
+    assert r.plans[1].row == int(np.argmax(v == 1)) == 1  # the first instant that could see it
+    # The replan starts where the chain is (its measured state).
+    assert planner.problems[1].start.x == pytest.approx(r.log.arrays()["tractor_pose"][1, 0])
+    from marv_mujoco.metrics import run_summary
+    s = run_summary(r, sc)
+    assert s["replans"] == 1 and s["planning_time_total_s"] == pytest.approx(0.02)
+    # Row 0 followed the shifted plan, 0.5 m off; each row is measured against its own plan.
+    assert s["plan_deviation_max_m"] == pytest.approx(0.5, abs=0.011)
+
+
+def test_replanning_off_plans_once():
+    sc = scn.parse(doc(planner={"replan": False}, run={"duration": 3.0}), "t.toml")
+    r = simulate(sc, planner=Counting(shifted, straight_planner))
+    assert len(r.plans) == 1 and not r.log.arrays()["plan_version"].any()
+
+
+def test_no_plan_at_a_replan_keeps_what_was_driven():
+    sc = scn.parse(doc(), "t.toml")
+    r = simulate(sc, planner=Counting(shifted, refuse))
+    assert r.status is RunStatus.NO_PLAN
+    assert r.reason.startswith("no_plan: replanning (the PoI is 0.")
+    assert "the goal is enclosed" in r.reason
+    assert r.log.n == 1  # the instant before the replan
+
+
+def test_past_max_replans_is_no_plan():
+    sc = scn.parse(doc(planner={"max_replans": 2}), "t.toml")
+    planner = Counting(shifted)  # every plan lies off the chain
+    r = simulate(sc, planner=planner)
+    assert r.status is RunStatus.NO_PLAN and "planner.max_replans = 2" in r.reason
+    assert len(r.plans) == 3 and len(planner.problems) == 3
+
+
+def test_over_budget_is_no_plan():
+    def slow(problem, spec):
+        p = straight_planner(problem, spec)
+        return Plan(p.segments, p.s, p.direction, p.axles, p.psi, p.poi, planning_time=9.0)
+
+    r = simulate(scn.parse(doc(planner={"budget": 1.0}), "t.toml"), planner=slow)
+    assert r.status is RunStatus.NO_PLAN and "planner.budget = 1 s" in r.reason
+
+
+def test_replan_triggers_obstacle_gamma_and_stall():
+    from marv_mujoco.controllers.state import MarvState
+
+    sc = scn.parse(doc(planner={"replan_path_error": 1.0}), "t.toml")
+    rp = Replanner(sc, straight_planner)
+    rp.first(ChainStart.from_pose((0.0, 0.0, 0.0), (0.0, 0.0)), ())
+
+    def marv(gamma):
+        psi = chain.headings(0.0, np.asarray(gamma, float))
+        return MarvState(x0=0.0, y0=0.0, psi=tuple(psi), u0=0.0, w0=0.0,
+                         psi_rate=(0.0, 0.0, 0.0))
+
+    ok = marv((0.0, 0.0))
+    assert rp.why(5, ok, 0.0, (), math.inf) is None
+    on_path = Obstacle(POI[0] - 1.0, 0.0, 0.1)  # across what is left of the plan
+    assert "newly confirmed obstacle" in rp.why(5, ok, 0.0, (on_path,), math.inf)
+    assert rp.why(5, ok, 1.4, (Obstacle(POI[0] - 1.0, 3.0, 0.1),), math.inf) is None
+    assert "gamma_2 is 30.0 deg" in rp.why(5, marv((0.0, 30 * DEG)), 0.0, (), math.inf)
+    assert rp.why(rp.stall_rows - 1, ok, 0.0, (), 0.0) is None  # too soon after the plan
+    assert "a stall" in rp.why(rp.stall_rows, ok, 0.0, (), 0.0)
+    assert rp.why(5, ok, math.nan, (on_path,), 0.0) is None  # before the first check
