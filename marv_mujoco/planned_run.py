@@ -10,7 +10,8 @@ replans from the measured state when (``[planner] replan`` on):
   PoI samples, or a hitch angle differs from the planned one at the current
   progress by more than ``replan_gamma_error``;
 * the reference element advanced less than ``run.stall_fraction`` of
-  ``|V_e|`` over half of ``run.stall_time`` (so before the judge's own stall).
+  ``|V_e|`` over half of ``run.stall_time`` (so before the judge's own stall),
+  farther than ``planner.resolution`` from the plan's end.
 
 A planner that finds no plan (``planning.NoPlanError``), or that takes longer
 than ``planner.budget``, and a run past ``planner.max_replans``, end the run
@@ -170,7 +171,9 @@ class Replanner:
             return (f"gamma_{i + 1} is {math.degrees(dg[i]):.1f} deg from the plan's "
                     f"(planner.replan_gamma_error {math.degrees(spec.replan_gamma_error):g} "
                     "deg)")
-        if row - self.records[-1].row >= self.stall_rows and recent < self.stall_need:
+        # The controllers slow onto a plan's end: a slow last primitive is no stall.
+        if row - self.records[-1].row >= self.stall_rows and recent < self.stall_need \
+                and plan.length - progress > spec.resolution:
             return (f"the chain advanced {recent:.3f} m along the plan in "
                     f"{0.5 * self.sc.run.stall_time:g} s (a stall)")
         return None

@@ -260,6 +260,41 @@ def test_replan_on_path_error_counts_and_versions():
     assert s["plan_deviation_max_m"] == pytest.approx(0.5, abs=0.011)
 
 
+def veering(problem, spec):
+    """The straight plan whose PoI samples drift sideways, 0.5 m by its end."""
+    p = straight_planner(problem, spec)
+    poi = p.poi + np.outer(p.s / p.s[-1], (0.0, 0.5))
+    return Plan(p.segments, p.s, p.direction, p.axles, p.psi, poi, planning_time=0.01)
+
+
+def split(problem, spec):
+    """The straight plan in two segments, split halfway."""
+    p = straight_planner(problem, spec)
+    a, b = p.segments[0].points[0], p.segments[0].points[-1]
+    mid = tuple(0.5 * (a + b))
+    segs = (maneuver.line_segment(tuple(a), mid, maneuver.BACKWARD),
+            maneuver.line_segment(mid, tuple(b), maneuver.BACKWARD))
+    return Plan(segs, p.s, p.direction, p.axles, p.psi, p.poi, planning_time=0.01)
+
+
+@pytest.mark.parametrize("sensing", [{}, {"delay_steps": 1}], ids=["controller", "truth"])
+def test_progress_adds_up_over_plans(sensing):
+    # A short stall window: the judge's progress must not fall back where a plan starts.
+    d = doc(run={"stall_time": 2.0, "duration": 25.0}, **({"sensing": sensing} if sensing else {}))
+    sc = scn.parse(d, "t.toml")
+    r = simulate(sc, planner=Counting(veering, split))
+    assert r.status is RunStatus.COMPLETED, r.reason
+    a = r.log.arrays()
+    k = r.plans[1].row
+    assert a["path_s"][k - 1] > 0.8 and a["path_s"][k] < 0.1  # the new plan starts at 0
+    from marv_mujoco.metrics import run_summary
+    s = run_summary(r, sc)
+    assert s["replans"] == 1 and s["path_progress_m"] == pytest.approx(1.5, abs=0.02)
+    assert s["goal_reached"] is True and s["segments_reached"] == 2
+    # The last plan's first segment ended after it was made, not where an older plan passed.
+    assert s["segment_end_times_s"][0] > a["t"][k]
+
+
 def test_replanning_off_plans_once():
     sc = scn.parse(doc(planner={"replan": False}, run={"duration": 3.0}), "t.toml")
     r = simulate(sc, planner=Counting(shifted, straight_planner))
@@ -312,4 +347,5 @@ def test_replan_triggers_obstacle_gamma_and_stall():
     assert "gamma_2 is 30.0 deg" in rp.why(5, marv((0.0, 30 * DEG)), 0.0, (), math.inf)
     assert rp.why(rp.stall_rows - 1, ok, 0.0, (), 0.0) is None  # too soon after the plan
     assert "a stall" in rp.why(rp.stall_rows, ok, 0.0, (), 0.0)
+    assert rp.why(rp.stall_rows, ok, 1.3, (), 0.0) is None  # slowing onto the plan's end
     assert rp.why(5, ok, math.nan, (on_path,), 0.0) is None  # before the first check
