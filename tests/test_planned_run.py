@@ -349,3 +349,10 @@ def test_replan_triggers_obstacle_gamma_and_stall():
     assert "a stall" in rp.why(rp.stall_rows, ok, 0.0, (), 0.0)
     assert rp.why(rp.stall_rows, ok, 1.3, (), 0.0) is None  # slowing onto the plan's end
     assert rp.why(5, ok, math.nan, (on_path,), 0.0) is None  # before the first check
+
+
+def test_environments_refuse_a_planned_path():
+    from marv_mujoco.envs.formation_env import MarvFormationEnv
+
+    with pytest.raises(scn.ScenarioError, match="path.kind = 'planned': the environments"):
+        MarvFormationEnv(scn.parse(doc(), "t.toml"))
