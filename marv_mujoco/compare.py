@@ -17,7 +17,7 @@ import numpy as np
 from marv_mujoco import atomic, scenario
 from marv_mujoco.controllers.paths import path_polyline
 from marv_mujoco.jsonio import json_text
-from marv_mujoco.metrics import chain_obstacle_clearance
+from marv_mujoco.metrics import as_run, chain_obstacle_clearance
 from marv_mujoco.outputs import write_run
 from marv_mujoco.plots import (
     COLORS,
@@ -235,7 +235,7 @@ def run_compare(sc, out_dir: Path) -> int:
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    logs, reports = {}, {}
+    logs, reports, plans = {}, {}, {}
     for backend in BACKENDS:
         sb = scenario.with_run(sc, "marv-sim compare", backend=backend)
         result = simulate(sb)
@@ -244,14 +244,15 @@ def run_compare(sc, out_dir: Path) -> int:
             # Ctrl-C: keep this run's outputs, but a comparison needs both runs, so
             # stop here (no comparison.json marks it incomplete).
             raise KeyboardInterrupt
-        logs[backend] = result.log.arrays()
+        logs[backend], plans[backend] = result.log.arrays(), result.plans
         reports[backend] = backend_report(result, summary, backend, sb)
     ok = all(reports[b]["status"] == RunStatus.COMPLETED.value for b in BACKENDS)
     rep = {"scenario": sc.run.name, "duration_s": sc.run.duration, "both_completed": ok,
            "poi_difference": poi_difference(logs["kinematic"], logs["mujoco"]),
            "backends": reports}
     with plt.rc_context(dict(STYLE)):
-        figs = [_plot_xy(logs, sc, out_dir / "compare_xy.png"),
+        # A planned run's path: the first backend's last plan.
+        figs = [_plot_xy(logs, as_run(sc, plans[BACKENDS[0]]), out_dir / "compare_xy.png"),
                 _plot_gamma(logs, sc, out_dir / "compare_gamma.png")]
     rep["figures"] = [f.name for f in figs]
     text = markdown(rep)
