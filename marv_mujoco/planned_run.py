@@ -87,6 +87,7 @@ class Replanner:
         self.planner = default_planner if planner is None else planner
         self.records: list[PlanRecord] = []
         self.obstacles: tuple = ()  # what the current plan was made around
+        self.gamma = np.zeros((0, 0))  # the current plan's hitch angles, rad
         self.hull = chain.Hull(robots.chain_hull(sc.controller.geometry.n_trailers))
         self.geometry = sc.controller.geometry
         steps = sc.run.stall_time / sc.controller.sample_time
@@ -134,6 +135,7 @@ class Replanner:
             raise NoPlanError(f"the planner took {plan.planning_time:.2f} s, over "
                               f"planner.budget = {self.spec.budget:g} s")
         self.obstacles = obstacles
+        self.gamma = plan.gamma  # (K, N), read every period
         self.records.append(PlanRecord(len(self.records), t, row, plan, why))
         return plan
 
@@ -164,7 +166,7 @@ class Replanner:
         if off > spec.replan_path_error:
             return (f"the PoI is {off:.3f} m from the plan (planner.replan_path_error "
                     f"{spec.replan_path_error:g} m)")
-        dg = np.abs(np.remainder(chain.hitch_angles(psi) - plan.gamma[k] + math.pi,
+        dg = np.abs(np.remainder(chain.hitch_angles(psi) - self.gamma[k] + math.pi,
                                  2 * math.pi) - math.pi)
         if dg.size and float(dg.max()) > spec.replan_gamma_error:
             i = int(np.argmax(dg))
