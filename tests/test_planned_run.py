@@ -356,3 +356,29 @@ def test_environments_refuse_a_planned_path():
 
     with pytest.raises(scn.ScenarioError, match="path.kind = 'planned': the environments"):
         MarvFormationEnv(scn.parse(doc(), "t.toml"))
+
+
+PERCEIVED = {
+    "run": {"name": "planned-pillar", "backend": "kinematic", "duration": 40.0,
+            "goal": [-9.0, 0.0], "goal_heading_deg": 0.0},
+    "control": {"path_speed": 0.15},
+    "path": {"kind": "planned"},
+    "initial": {"pose_deg": [0.0, 0.0, 0.0]},
+    "perception": {"enabled": True, "obstacles": "perceived"},
+    "planner": {"bounds": [-12.0, 2.0, -4.0, 4.0]},
+    "obstacles": [{"x": -5.5, "y": 0.0, "radius": 0.15}],  # on the first plan's line
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("camera", [True, False], ids=["camera", "blind"])
+def test_a_confirmed_pillar_on_the_plan_replans(camera):
+    d = copy.deepcopy(PERCEIVED)
+    d["perception"]["enabled"] = camera
+    r = simulate(scn.parse(d, "t.toml"), planner=Counting(straight_planner))
+    if not camera:  # nothing is seen, nothing replans: the plan drives into the pillar
+        assert r.status is RunStatus.COLLISION and len(r.plans) == 1
+        return
+    assert len(r.plans) >= 2 and "newly confirmed obstacle at (-5.50" in r.plans[1].why
+    v = r.log.arrays()["plan_version"]
+    assert v[r.plans[1].row] == 1 and not v[:r.plans[1].row].any()
