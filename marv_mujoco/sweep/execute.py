@@ -14,6 +14,8 @@ from marv_mujoco.status import RunStatus
 from .jobs import Job
 from .paired import Pair, run_pair
 
+PLANNING_TIMES = ("planning_time_first_s", "planning_time_total_s")  # s, summary keys
+
 
 @dataclass(frozen=True)
 class RunContext:
@@ -101,6 +103,8 @@ def run_job(job: Job, ctx: RunContext) -> dict[str, Any]:
                 "reason": f"{type(exc).__name__}: {exc} (at {Path(where.filename).name}:"
                           f"{where.lineno})", "wall_time_s": time.perf_counter() - t0}
     row = {**head, "backend": sc.run.backend, **scalars(summary)}
+    # A planned run's planner times: wall-clock, like wall_time_s, so they vary between reruns.
+    row.update({k: summary[k] for k in PLANNING_TIMES if summary.get(k) is not None})
     # An open path has an end, not laps, whatever its length (a finite one is not closed).
     row.update(outcome(summary, result.status.value, sc.path_geometry.closed))
     row.update(status=result.status.value, reason=result.reason,

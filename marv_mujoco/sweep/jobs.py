@@ -20,6 +20,7 @@ import numpy as np
 from marv_mujoco import scenario as scn
 from marv_mujoco.controllers.params import MarvGeometry
 
+from . import mapdraw
 from .spec import BASE_KEY, N_TRAILERS_KEY, PAYLOAD_KEY, Distribution, SweepSpec, canonical
 
 
@@ -118,7 +119,7 @@ def expand(spec: SweepSpec) -> list[Job]:
     rng = np.random.default_rng(spec.seed)
     samples = [tuple((k, draw(d, rng)) for k, d in spec.random) for _ in range(spec.samples)]
     grid_points = list(itertools.product(*[[(k, v) for v in vals] for k, vals in spec.grid]))
-    jobs = []
+    jobs, cache = [], mapdraw.Cache()
     for point, sample, rep in itertools.product(grid_points, samples or [()],
                                                 range(spec.repetitions)):
         values = tuple(point) + tuple(sample)
@@ -128,12 +129,16 @@ def expand(spec: SweepSpec) -> list[Job]:
         ordered = sorted([kv for kv in (*spec.fixed, *values) if kv[0] != BASE_KEY],
                          key=lambda kv: kv[0] != N_TRAILERS_KEY)
         for k, v in ordered:
-            apply(doc, k, v)
+            if k not in mapdraw.MAP_KEYS:
+                apply(doc, k, v)
         # A height map named in the sweep file is relative to it (a base's, to the base).
         scn.anchor_files(doc, Path(spec.source).parent)
         doc.setdefault("run", {})["seed"] = seed
         index = len(jobs)
+        drawn = {k: v for k, v in ordered if k in mapdraw.MAP_KEYS}
         try:
+            if drawn:  # last: the draw depends on the chain and the planner as set
+                mapdraw.apply_map(doc, drawn, cache, f"{spec.source} (run {index})")
             sc = scn.parse(doc, f"{spec.source} (run {index})")
         except scn.ScenarioError as exc:
             jobs.append(Job(index, scenario_key(doc, seed), values, seed, None, str(exc)))

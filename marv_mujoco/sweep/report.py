@@ -16,7 +16,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from marv_mujoco import atomic  # noqa: E402
 
-from . import divergence  # noqa: E402
+from . import divergence, planning_report  # noqa: E402
+from .mapdraw import DRAW_KEY  # noqa: E402
 from .spec import BACKEND_KEY, SweepSpec, canonical  # noqa: E402
 from .stats import (  # noqa: E402
     backend_pairs,
@@ -198,7 +199,10 @@ def write_report(spec: SweepSpec, rows: list[dict], out: Path) -> Path:
           "Status: " + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())), ""]
     if spec.fixed:
         md += ["Fixed: " + ", ".join(f"`{k}` = {v}" for k, v in spec.fixed), ""]
+    md += planning_report.section(spec, rows, _table)
     for key in spec.swept_keys:
+        if key == DRAW_KEY:
+            continue  # a draw's seed names a map: no factor to rate
         gs = groups(rows, key, _categorical(spec, key))
         fig = f"rates_{_slug(key)}.png"
         _rate_figure(key, gs, out / fig)

@@ -26,9 +26,10 @@ A sweep file (TOML)::
 Keys are dotted paths into the scenario file: ``table.key``,
 ``obstacles[i].key``, ``friction_patches[i].key``, and the derived
 ``marv.n_trailers`` (resizes the chain, repeating the last trailer's
-geometry) and ``marv.payload_mass`` (every trailer's ``[[trailers]]``
-payload_mass, kg). With both [grid] and [random], every grid point is run with every
-sample.
+geometry), ``marv.payload_mass`` (every trailer's ``[[trailers]]``
+payload_mass, kg) and ``map.draw`` / ``map.density`` / ``map.method`` (a
+generated map on a planned base, ``sweep.mapdraw``). With both [grid] and
+[random], every grid point is run with every sample.
 """
 
 from __future__ import annotations
@@ -43,9 +44,11 @@ from typing import Any
 
 from marv_mujoco import scenario as scn
 
+from . import mapdraw
+
 N_TRAILERS_KEY = "marv.n_trailers"
 PAYLOAD_KEY = "marv.payload_mass"  # every trailer's [[trailers]] payload_mass, kg
-DERIVED_KEYS = (N_TRAILERS_KEY, PAYLOAD_KEY)
+DERIVED_KEYS = (N_TRAILERS_KEY, PAYLOAD_KEY, *mapdraw.MAP_KEYS)
 BASE_KEY = "sweep.base"  # the grid key of a list of base scenarios
 MAX_JOBS = 100_000  # runs of one sweep: every job is built before the first runs
 MAX_TRAILERS = 8
@@ -138,6 +141,8 @@ def key_type(src: str, where: str, key: str, base_doc: dict) -> str:
         return "int"
     if key == PAYLOAD_KEY:
         return "float"
+    if key in mapdraw.KEY_TYPES:
+        return mapdraw.KEY_TYPES[key]
     key = canonical(key)
     m = ARRAY_KEY.match(key)
     if m:
@@ -178,6 +183,8 @@ def check_value(src: str, where: str, key: str, value: Any, type_str: str) -> An
         raise _err(src, f"{where}.{key}", value, f"must be an integer in 1..{MAX_TRAILERS}")
     if key == PAYLOAD_KEY and not 0.0 <= v <= scn.MAX_MAGNITUDE:
         raise _err(src, f"{where}.{key}", value, "must be a mass in kg, >= 0")
+    if key in mapdraw.MAP_KEYS and mapdraw.allowed(key, v):
+        raise _err(src, f"{where}.{key}", value, mapdraw.allowed(key, v))
     return v
 
 
@@ -343,6 +350,10 @@ def parse(doc: dict, source: str, base_dir: Path) -> SweepSpec:
     _check_once(source, [k for k, _ in fixed] + [k for k, _ in grid] + [k for k, _ in rand])
     if "grid" in doc and len(grid) == listed:
         raise _err(source, "grid", {}, "empty grid: name at least one key")
+    given = [k for k, _ in fixed] + [k for k, _ in grid] + [k for k, _ in rand]
+    if any(k in mapdraw.MAP_KEYS for k in given) and mapdraw.DRAW_KEY not in given:
+        raise _err(source, mapdraw.DRAW_KEY, None, "the map.* keys need map.draw (the draw's "
+                   "seed) in [set], [grid] or [random]")
     if rand and samples < 1:
         raise _err(source, "sweep.samples", samples, "must be >= 1 when [random] is given")
     if samples and not rand:
