@@ -200,7 +200,7 @@ def test_a_list_key_takes_any_of_its_choices(tmp_path):
 
 
 @pytest.mark.parametrize("name", ["ablation", "kinematic-vs-physics", "trailers", "clearance",
-                                  "perception"])
+                                  "perception", "clearance-planned", "planning-mujoco"])
 @pytest.mark.slow
 def test_every_built_in_study_expands_into_runnable_scenarios(name):
     from importlib import resources
