@@ -375,7 +375,7 @@ def row_sources(chain_task: bool = False, perception=None, terrain: bool = False
 def scenario_sources(sc) -> frozenset[str]:
     """``row_sources`` of a scenario's run, and BOXES where it has a box."""
     rows = row_sources(sc.controller.avoidance.elements == "all", sc.perception,
-                       not sc.terrain.flat, sc.path.kind == "planned")
+                       not sc.terrain.flat, sc.path.planned)
     return rows | {BOXES} if any(o.is_box for o in sc.obstacles) else rows
 
 

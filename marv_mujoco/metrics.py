@@ -15,7 +15,7 @@ import numpy as np
 from marv_mujoco.controllers import chain, footprints, maneuver
 from marv_mujoco.judge import goal_met
 from marv_mujoco.models import robots
-from marv_mujoco.planned_run import PLANNED, deviation
+from marv_mujoco.planned_run import deviation
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
 
@@ -316,7 +316,7 @@ def planning_summary(log: dict[str, np.ndarray], sc: Scenario, plans) -> dict:
         (the largest distance of the executed PoI from the PoI samples of the plan
         it followed). None where there is no plan (or no row).
     """
-    if sc.path.kind != PLANNED:
+    if not sc.path.planned:
         return {}
     first = plans[0].plan if plans else None
     worst = None

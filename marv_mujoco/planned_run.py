@@ -30,7 +30,6 @@ from marv_mujoco.models import robots
 from marv_mujoco.planning.from_scenario import chain_start, problem_from_scenario
 from marv_mujoco.planning.problem import ChainStart, NoPlanError, Plan
 
-PLANNED = "planned"
 # m: a confirmed obstacle this close to one the plan was made around is that one.
 SAME_OBSTACLE = 0.25
 

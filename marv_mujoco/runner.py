@@ -25,7 +25,7 @@ from marv_mujoco.guard import ControllerError, Guard, read_only
 from marv_mujoco.judge import Judge
 from marv_mujoco.models import robots
 from marv_mujoco.perception import BlindCameraError
-from marv_mujoco.planned_run import PLANNED, Replanner
+from marv_mujoco.planned_run import Replanner
 from marv_mujoco.planning.problem import ChainStart, NoPlanError
 from marv_mujoco.scenario import Scenario, check_backend_support, initial_conditions
 from marv_mujoco.sensing import Sensor, believed_obstacles
@@ -206,7 +206,7 @@ class Plant:
         # The ideal chain on the flat floor never tips: its pose is not read (flat runs'
         # cost and results stay as they were).
         self.judges_pose = not (sc.terrain.flat and self.backend.name == "kinematic")
-        self.plan_version = 0 if sc.path.kind == PLANNED else None
+        self.plan_version = 0 if sc.path.planned else None
 
     def follow(self, path, version: int) -> None:
         """Follow a new plan's manoeuvre from its start: the truth's and the judge's path."""
@@ -389,7 +389,7 @@ def simulate(sc: Scenario, backend=None, progress=None, controller=None,
     """
     if controller is not None:
         interface.check(controller)
-    replanner = Replanner(sc, planner) if sc.path.kind == PLANNED else None
+    replanner = Replanner(sc, planner) if sc.path.planned else None
     planned_sc, no_plan = _first_plan(sc, replanner)
     plant = Plant(planned_sc, backend, controller)
     backend, cfg, n_steps = plant.backend, plant.config, plant.n_steps

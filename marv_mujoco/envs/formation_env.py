@@ -146,7 +146,7 @@ class MarvFormationEnv(gym.Env):
             raise ScenarioError(f"{sc.source}: obstacles[{boxes[0]}].shape = \"box\": the "
                                 "environments (and the batched kinematic backend) take "
                                 "cylinders only; use marv_mujoco.runner.simulate")
-        if sc.controller_spec.kind != "paper" or sc.path.kind in ("segments", "planned"):
+        if sc.controller_spec.kind != "paper" or sc.path.kind == "segments" or sc.path.planned:
             # The action replaces the paper stack's PoI velocity on one reversing path (a
             # planned one is planned by the runner only).
             raise ScenarioError(f"{sc.source}: controller.kind = {sc.controller_spec.kind!r}, "

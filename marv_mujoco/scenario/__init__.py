@@ -11,9 +11,10 @@ the ground's shape ``[terrain]`` with ``[[terrain.kerbs]]`` (``marv_mujoco.terra
 and the trailers' loads ``[[trailers]]`` (``terrain_table``).
 
 The package's parts: ``tables`` (the dataclasses of a resolved scenario and
-its limits), ``perception`` (the [perception] and [[decoys]] tables),
-``rules`` (per-field signs, ranges and choices), ``coerce`` (one field at a
-time, and the one-line error), ``checks`` and ``parse`` (the cross-field
+its limits), ``perception`` and ``planner_table`` (the [perception] and
+[[decoys]] tables, the [planner] table), ``rules`` (per-field signs, ranges
+and choices), ``coerce`` (one field at a time, and the one-line error),
+``checks``, ``planned`` (a planned path's) and ``parse`` (the cross-field
 checks, and the document resolved), ``start`` (initial conditions) and ``io``
 (files, keys set by name, writing back).
 """

@@ -278,7 +278,7 @@ def to_dict(sc: Scenario) -> dict:
             # Written only when set, so a flat, unloaded scenario's copy reads as before.
             **({"terrain": conv(sc.terrain)} if sc.terrain != TerrainSpec() else {}),
             **({"trailers": [conv(t) for t in sc.trailers]} if sc.trailers else {}),
-            **({_PLANNED_TABLE: conv(sc.planner)} if sc.path.kind == "planned" else {})}
+            **({_PLANNED_TABLE: conv(sc.planner)} if sc.path.planned else {})}
 
 
 

@@ -218,7 +218,7 @@ def _check_run(source: str, run: RunSpec, ctrl: ControllerParams) -> float:
 
 def _check_path(source: str, path: PathSpec, ctrl: ControllerParams) -> None:
     """The path's kind against the speed's sign, and a polyline's waypoints."""
-    if path.kind in ("segments", planned.KIND) and ctrl.path_speed < 0:
+    if (path.kind == "segments" or path.planned) and ctrl.path_speed < 0:
         raise _err(source, "control.path_speed", ctrl.path_speed,
                    f'must be > 0 with path.kind = "{path.kind}": it is the cruise speed, and '
                    "each segment's direction says which way the MARV drives")

@@ -18,10 +18,9 @@ from .coerce import _err
 from .planner_table import PlannerSpec
 from .rules import _PLANNED_TABLE
 from .start import initial_conditions
-from .tables import InitialSpec, PathSpec, RunSpec, Scenario
+from .tables import PLANNED, InitialSpec, PathSpec, RunSpec, Scenario
 
-KIND = "planned"
-_NEEDS = 'path.kind = "planned"'
+_NEEDS = f'path.kind = "{PLANNED}"'
 
 
 def check_keys(src: str, path: PathSpec, run: RunSpec, init: InitialSpec,
@@ -36,7 +35,7 @@ def check_keys(src: str, path: PathSpec, run: RunSpec, init: InitialSpec,
         spec: [planner] as built (its defaults without the table).
         table: the document's [planner] table, or None.
     """
-    if path.kind != KIND:
+    if not path.planned:
         _check_unplanned(src, init, table)
         return
     _check_goal_given(src, run)
@@ -94,7 +93,7 @@ def check_ends(sc: Scenario) -> None:
     The start's collision with an obstacle is the loader's common check
     (``checks.start_clear``); here the goal's, and both ends against the bounds.
     """
-    if sc.path.kind != KIND:
+    if not sc.path.planned:
         return
     _check_goal_clear(sc)
     _check_in_bounds(sc)

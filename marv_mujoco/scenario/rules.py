@@ -31,6 +31,7 @@ from .perception import SOURCES, Decoy, PerceptionSpec
 from .planner_table import PlannerSpec
 from .tables import (
     BACKENDS,
+    PLANNED,
     ControllerSpec,
     InitialSpec,
     PathSpec,
@@ -154,7 +155,7 @@ _BELOW_ONE = {"sensing": {"drop_rate", "command_drop_rate"}, "run": {"stall_frac
 # Entries of the tuple fields whose length the annotation does not fix.
 _LENGTHS = {("formation", "K1f"): 6, ("formation", "K2f"): 6}
 _CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline", "segments",
-                              "planned"),
+                              PLANNED),
             ("segments", "kind"): ("line", "arc", "polyline"),
             ("segments", "direction"): (maneuver.FORWARD, maneuver.BACKWARD),
             ("run", "backend"): BACKENDS,

@@ -45,6 +45,7 @@ MAX_LOG_BYTES = 2 ** 31
 # A run name is one path component on every platform: Windows' reserved device
 # names and characters, and at most this many bytes of UTF-8.
 MAX_NAME_BYTES = 100
+PLANNED = "planned"  # the path kind the runner plans (``PathSpec.planned``)
 STAND_IN_LENGTH = 1e-3  # m, the shortest stand-in line of a planned path (``Scenario``)
 
 class ScenarioError(ValueError):
@@ -127,6 +128,11 @@ class PathSpec:
     waypoints: tuple[tuple[float, float], ...] = ()
     closed: bool = False
     segments: tuple[SegmentSpec, ...] = ()
+
+    @property
+    def planned(self) -> bool:
+        """The runner plans this path (``kind = "planned"``)."""
+        return self.kind == PLANNED
 
     def build(self):
         """The path object of ``controllers.paths``."""
@@ -290,7 +296,7 @@ class Scenario:
 
     def __post_init__(self):
         # Built once here, and again by dataclasses.replace: it always follows `path`.
-        if self.path.kind != "planned":
+        if not self.path.planned:
             geometry = self.path.build()
         else:
             geometry = self.planned if self.planned is not None else self._stand_in()
