@@ -382,3 +382,15 @@ def test_a_confirmed_pillar_on_the_plan_replans(camera):
     assert len(r.plans) >= 2 and "newly confirmed obstacle at (-5.50" in r.plans[1].why
     v = r.log.arrays()["plan_version"]
     assert v[r.plans[1].row] == 1 and not v[:r.plans[1].row].any()
+
+
+def test_the_uav_starts_over_the_first_legs_reference_element():
+    sc = scn.parse(doc(), "t.toml")
+    forward = maneuver.Maneuver((maneuver.line_segment((0.0, 0.0), (2.0, 0.0),
+                                                       maneuver.FORWARD),), free_cusps=True)
+    for path, ref in ((None, POI), (forward, (0.0, 0.0))):
+        planned = sc if path is None else sc.with_plan(path)
+        tractor, _gamma, uav, _yaw = scn.initial_conditions(planned)
+        assert tractor == pytest.approx((0.0, 0.0, 0.0))  # the chain starts at its pose
+        other = (0.0, 0.0) if path is None else POI
+        assert math.dist(uav[:2], ref) < math.dist(uav[:2], other)
