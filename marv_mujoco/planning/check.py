@@ -48,7 +48,7 @@ def rollout_plan(problem: Problem, moves, ds: float) -> Rolled:
     Args:
         problem: the problem.
         moves: the moves in order.
-        ds: m, the largest step of the driven point between samples.
+        ds: m, the largest step of any axle midpoint or the PoI between samples.
     """
     geom = problem.geometry
     st = problem.start
@@ -60,14 +60,20 @@ def rollout_plan(problem: Problem, moves, ds: float) -> Rolled:
     s_list, d_list, refs = [0.0], [first_dir], []
     s = 0.0
     for direction, kappa, length in moves:
-        if direction > 0:
-            r = propagate.forward(np.array([x0]), np.array([y0]), psi[None], np.array([kappa]),
-                                  length, ds, geom)
-        else:
-            th = theta if last < 0 else float(psi[-1]) + math.pi
-            px, py = pois[-1]
-            r = propagate.backward(np.array([px]), np.array([py]), np.array([th]), psi[None],
-                                   np.array([kappa]), length, ds, geom)
+        step = ds
+        for _ in range(4):  # finer until no axle (nor the PoI) moves more than ds a sample
+            if direction > 0:
+                r = propagate.forward(np.array([x0]), np.array([y0]), psi[None],
+                                      np.array([kappa]), length, step, geom)
+            else:
+                th = theta if last < 0 else float(psi[-1]) + math.pi
+                px, py = pois[-1]
+                r = propagate.backward(np.array([px]), np.array([py]), np.array([th]), psi[None],
+                                       np.array([kappa]), length, step, geom)
+            moved = float(np.hypot(*np.diff(r.axles[0], axis=0).T).max())
+            if moved <= ds * (1 + 1e-9):
+                break
+            step *= 0.98 * ds / moved
         refs.append(r.ref[0])
         k = r.psi.shape[1] - 1
         axles += list(r.axles[0, 1:])

@@ -281,6 +281,9 @@ def plan(problem: Problem, spec) -> Plan:
     problems = check.violations(first, problem, spec.clearance)
     if problems:
         raise NoPlanError(f"the start breaks the plan's limits: {problems[0]}")
+    if not math.isfinite(s.h.at(*s.poi(start))):
+        raise NoPlanError("the goal is enclosed: no path of free cells leads to it from the "
+                          "start's PoI")
     s.nodes.append(start)
     s.best[s.key(start)] = 0.0
     s.heap.append((s.cost_to_go(start), 0))
