@@ -313,8 +313,9 @@ def planning_summary(log: dict[str, np.ndarray], sc: Scenario, plans) -> dict:
         ``replans``; ``planning_time_first_s`` and ``planning_time_total_s`` (s of
         wall-clock time); ``plan_length_m`` (the first plan's reference-point travel)
         and ``plan_cusps`` (its changes of direction); ``plan_deviation_max_m``
-        (the largest distance of the executed PoI from the PoI samples of the plan
-        it followed). None where there is no plan (or no row).
+        (the largest distance of the executed reference point, the PoI reversing and
+        the tractor's axle forward, from the plan it followed: ``planned_run.deviation``).
+        None where there is no plan (or no row).
     """
     if not sc.path.planned:
         return {}
@@ -322,8 +323,10 @@ def planning_summary(log: dict[str, np.ndarray], sc: Scenario, plans) -> dict:
     worst = None
     version = log.get("plan_version")
     if plans and version is not None and len(version):
-        worst = max(float(deviation(r.plan, log["poi"][version == r.version, :2]).max(
-            initial=0.0)) for r in plans)
+        rows = [version == r.version for r in plans]
+        worst = max(float(deviation(r.plan, log["poi"][k, :2], log["tractor_pose"][k, :2],
+                                    log["path_s"][k]).max(initial=0.0))
+                    for r, k in zip(plans, rows, strict=True))
     return {"replans": max(0, len(plans) - 1),
             "planning_time_first_s": first.planning_time if first else None,
             "planning_time_total_s": sum(r.plan.planning_time for r in plans) if plans

@@ -6,9 +6,11 @@ replans from the measured state when (``[planner] replan`` on):
 
 * a newly confirmed perceived obstacle comes within ``planner.clearance`` of
   the swept hull of what is left of the plan;
-* the measured PoI lies farther than ``replan_path_error`` from the plan's
-  PoI samples, or a hitch angle differs from the planned one at the current
-  progress by more than ``replan_gamma_error``;
+* the measured reference point (the PoI where the plan reverses, the
+  tractor's axle where it drives forward) lies farther than
+  ``replan_path_error`` from the plan's samples of it, or a hitch angle
+  differs from the planned one at the current progress by more than
+  ``replan_gamma_error``;
 * the reference element advanced less than ``run.stall_fraction`` of
   ``|V_e|`` over half of ``run.stall_time`` (so before the judge's own stall),
   farther than ``planner.resolution`` from the plan's end.
@@ -161,9 +163,10 @@ class Replanner:
                         f"from the plan's swept hull (planner.clearance {spec.clearance:g} m)")
         psi = np.asarray(marv.psi, float)
         poi = chain.poi_of(marv.x0, marv.y0, psi, self.geometry)
-        off = deviation(plan, np.asarray([poi]))[0]
+        off = deviation(plan, [poi], [(marv.x0, marv.y0)], [progress])[0]
         if off > spec.replan_path_error:
-            return (f"the PoI is {off:.3f} m from the plan (planner.replan_path_error "
+            what = "tractor's axle" if plan.direction[k] > 0 else "PoI"
+            return (f"the {what} is {off:.3f} m from the plan (planner.replan_path_error "
                     f"{spec.replan_path_error:g} m)")
         dg = np.abs(np.remainder(chain.hitch_angles(psi) - self.gamma[k] + math.pi,
                                  2 * math.pi) - math.pi)
@@ -180,18 +183,34 @@ class Replanner:
         return None
 
 
-def deviation(plan: Plan, poi: np.ndarray, chunk: int = 256) -> np.ndarray:
-    """(R,) m, each PoI's distance to the nearest of the plan's PoI samples.
+def _nearest(points: np.ndarray, samples: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """(R,) m, each point's distance to the nearest sample (blocks bound the memory)."""
+    out = np.empty(len(points))
+    for a in range(0, len(points), chunk):
+        d = points[a:a + chunk, None, :] - samples[None, :, :]
+        out[a:a + chunk] = np.sqrt(np.min(np.einsum("rkc,rkc->rk", d, d), axis=1))
+    return out
+
+
+def deviation(plan: Plan, poi, axle, s) -> np.ndarray:
+    """(R,) m, the executed reference point's distance to the plan's samples of it.
+
+    The reference point is the one each leg is followed by: the PoI where the
+    plan reverses at the row's progress, the tractor's axle where it drives
+    forward (an unknown progress, nan, takes the PoI).
 
     Args:
         plan: the plan (its samples lie 2 cm apart or closer).
-        poi: (R, 2) PoI positions, m, world.
-        chunk: rows per block (bounds the (chunk, K) distance matrix's memory).
+        poi: (R, 2) executed PoI positions, m, world.
+        axle: (R, 2) executed tractor axle midpoints, m, world.
+        s: (R,) m, each row's progress along the plan.
     """
     poi = np.asarray(poi, float).reshape(-1, 2)
-    ref = np.asarray(plan.poi, float)[:, :2]
-    out = np.empty(len(poi))
-    for a in range(0, len(poi), chunk):
-        d = poi[a:a + chunk, None, :] - ref[None, :, :]
-        out[a:a + chunk] = np.sqrt(np.min(np.einsum("rkc,rkc->rk", d, d), axis=1))
+    axle = np.asarray(axle, float).reshape(-1, 2)
+    s = np.asarray(s, float).reshape(-1)
+    k = np.minimum(np.searchsorted(plan.s, np.nan_to_num(s, nan=0.0)), len(plan.s) - 1)
+    forward = (plan.direction[k] > 0) & np.isfinite(s)
+    out = _nearest(poi, np.asarray(plan.poi, float)[:, :2])
+    if forward.any():
+        out[forward] = _nearest(axle[forward], np.asarray(plan.axles, float)[:, 0, :2])
     return out

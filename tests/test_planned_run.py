@@ -394,3 +394,39 @@ def test_the_uav_starts_over_the_first_legs_reference_element():
         assert tractor == pytest.approx((0.0, 0.0, 0.0))  # the chain starts at its pose
         other = (0.0, 0.0) if path is None else POI
         assert math.dist(uav[:2], ref) < math.dist(uav[:2], other)
+
+
+def forward_planner(problem, spec):
+    """Drive the tractor's axle 1 m forward, straight; the plan's PoI samples lie 0.5 m off."""
+    st = problem.start
+    psi = np.asarray(st.psi, float)
+    a = np.array([st.x, st.y])
+    u = np.array([math.cos(psi[0]), math.sin(psi[0])])
+    s = np.linspace(0.0, 1.0, 51)
+    axles = chain.axle_positions(st.x, st.y, psi, problem.geometry)[None] \
+        + s[:, None, None] * u
+    poi = np.array(chain.poi_of(st.x, st.y, psi, problem.geometry)) + s[:, None] * u + (0, 0.5)
+    return Plan((maneuver.line_segment(tuple(a), tuple(a + u), maneuver.FORWARD),), s,
+                np.ones_like(s), axles, np.repeat(psi[None], len(s), 0), poi)
+
+
+def test_forward_legs_are_measured_at_the_tractors_axle():
+    from marv_mujoco.controllers.state import MarvState
+    from marv_mujoco.planned_run import deviation
+
+    sc = scn.parse(doc(), "t.toml")
+    rp = Replanner(sc, forward_planner)
+    plan = rp.first(ChainStart.from_pose((0.0, 0.0, 0.0), (0.0, 0.0)), ())
+    marv = MarvState(x0=0.3, y0=0.0, psi=(0.0, 0.0, 0.0), u0=0.1, w0=0.0,
+                     psi_rate=(0.0, 0.0, 0.0))
+    assert rp.why(5, marv, 0.3, (), math.inf) is None  # the axle is on the plan
+    off = replace_y(marv, 0.4)
+    assert "the tractor's axle is 0.400 m from the plan" in rp.why(5, off, 0.3, (), math.inf)
+    poi = (POI[0] + 0.3, 0.0)
+    d = deviation(plan, [poi, poi], [(0.3, 0.0), (0.3, 0.0)], [0.3, math.nan])
+    assert d == pytest.approx([0.0, 0.5], abs=1e-9)  # unknown progress: the PoI
+
+
+def replace_y(marv, y):
+    import dataclasses
+    return dataclasses.replace(marv, y0=y)
