@@ -430,3 +430,15 @@ def test_forward_legs_are_measured_at_the_tractors_axle():
 def replace_y(marv, y):
     import dataclasses
     return dataclasses.replace(marv, y0=y)
+
+
+def test_the_planner_in_the_loop_reaches_the_goal():
+    """planning.plan itself, followed by the paper's stack on the kinematic backend."""
+    sc = scn.parse(doc(run={"goal": [-4.0, 1.5], "duration": 90.0}), "t.toml")
+    r = simulate(sc)
+    assert r.status is RunStatus.COMPLETED, r.reason
+    from marv_mujoco.metrics import run_summary
+    s = run_summary(r, sc)
+    assert s["goal_reached"] and s["replans"] == 0
+    assert s["min_hull_obstacle_distance_m"] >= sc.planner.clearance - 0.02
+    assert s["plan_deviation_max_m"] < 0.05
