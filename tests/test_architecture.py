@@ -95,3 +95,12 @@ def test_only_the_paper_controller_imports_the_papers_stack():
     # other laws (lq, forward, maneuver, ...) never reach into the paper's law.
     users = {p.name for p in CONTROLLER_FILES if _imports_stack(p)}
     assert users <= {"__init__.py", "paper.py"}, users
+
+
+def test_the_planner_knows_nothing_of_the_simulator():
+    # The planner's model is the chain's own kinematics: no MuJoCo, no backend, no runner.
+    for path in sorted((ROOT / "marv_mujoco" / "planning").glob("*.py")):
+        for n in _imports(path):
+            assert not n.startswith(("mujoco", "dm_control", "marv_mujoco.backends",
+                                     "marv_mujoco.runner", "marv_mujoco.perception")), \
+                f"{path.name}: {n}"
