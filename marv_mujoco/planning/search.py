@@ -22,7 +22,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -31,7 +31,7 @@ from marv_mujoco.controllers import chain
 from . import check, dubins, propagate
 from .collision import World, feasible
 from .heuristic import grid_distance
-from .problem import NoPlanError, Plan, Problem
+from .problem import ChainStart, NoPlanError, Plan, Problem
 
 SEARCH_STEP = 0.05  # m of reference travel between the search's samples
 FINAL_STEP = 0.02  # m, the plan's samples
@@ -281,6 +281,15 @@ def plan(problem: Problem, spec) -> Plan:
     problems = check.violations(first, problem, spec.clearance)
     if problems:
         raise NoPlanError(f"the start breaks the plan's limits: {problems[0]}")
+    g = problem.goal
+    if g.parked:
+        ax, psi_g = chain.place_by_poi((g.x, g.y), g.heading, np.zeros(s.geom.n_trailers), s.geom)
+        at_goal = replace(problem, start=ChainStart(float(ax[0]), float(ax[1]), tuple(psi_g)))
+        problems = check.violations(check.rollout_plan(at_goal, [], FINAL_STEP), at_goal,
+                                    spec.clearance)
+        if problems:
+            raise NoPlanError(f"the chain parked at the goal breaks the plan's limits: "
+                              f"{problems[0]}")
     if not math.isfinite(s.h.at(*s.poi(start))):
         raise NoPlanError("the goal is enclosed: no path of free cells leads to it from the "
                           "start's PoI")
