@@ -72,11 +72,11 @@ def test_forward_primitive_drives_the_axle_on_its_arc_without_side_slip(kappa):
     else:
         assert np.abs(-math.sin(0.3) * (ax[:, 0] - 1) + math.cos(0.3) * (ax[:, 1] - 2)).max() < 1e-12
     assert r.psi[0, -1, 0] == pytest.approx(0.3 + kappa * 1.5, abs=1e-12)
-    assert _slip(r.axles[0], r.psi[0], r.ds) < 1e-3
+    assert _slip(r.axles[0], r.psi[0], r.ds[0]) < 1e-3
     fine = propagate.forward(np.array([1.0]), np.array([2.0]), psi[None], np.array([kappa]),
                              1.5, 0.005, geom)
-    assert _slip(fine.axles[0], fine.psi[0], fine.ds) < 0.3 * _slip(r.axles[0], r.psi[0], r.ds) \
-        or _slip(r.axles[0], r.psi[0], r.ds) < 1e-9  # finite differences converge: no slip
+    assert _slip(fine.axles[0], fine.psi[0], fine.ds[0]) < 0.3 * _slip(r.axles[0], r.psi[0], r.ds[0]) \
+        or _slip(r.axles[0], r.psi[0], r.ds[0]) < 1e-9  # finite differences converge: no slip
     # hitch geometry: each axle stays L_{i-1,0} + L_i behind its leader's along the two headings
     again = np.array([chain.axle_positions(*a[0], p, geom) for a, p in zip(r.axles[0], r.psi[0],
                                                                          strict=True)])
@@ -94,16 +94,16 @@ def test_backward_primitive_drives_the_poi_on_its_arc_and_the_chain_follows(kapp
     # the PoI is b behind the last axle, the axles chained by the hitches
     rebuilt = np.array(chain.poi_of(*r.axles[0, 50, 0], r.psi[0, 50], geom))
     assert np.abs(rebuilt - r.poi[0, 50]).max() < 1e-12
-    slip = _slip(r.axles[0], r.psi[0], r.ds)
+    slip = _slip(r.axles[0], r.psi[0], r.ds[0])
     fine = propagate.backward(np.array([poi[0]]), np.array([poi[1]]), np.array([math.pi]),
                               psi[None], np.array([kappa]), 2.0, 0.005, geom)
-    assert slip < 1e-3 and _slip(fine.axles[0], fine.psi[0], fine.ds) < 0.3 * slip
+    assert slip < 1e-3 and _slip(fine.axles[0], fine.psi[0], fine.ds[0]) < 0.3 * slip
     # the PoI's velocity is its path's tangent: (cos theta, sin theta) per metre
-    v = np.diff(r.poi[0], axis=0) / r.ds
+    v = np.diff(r.poi[0], axis=0) / r.ds[0]
     mid = 0.5 * (r.theta[0, 1:] + r.theta[0, :-1])
     assert np.abs(v - np.stack([np.cos(mid), np.sin(mid)], -1)).max() < 1e-4
     # the tractor's logged (u0, w0) are its axle's speed and yaw rate per metre
-    d0 = np.hypot(*np.diff(r.axles[0, :, 0], axis=0).T) / r.ds
+    d0 = np.hypot(*np.diff(r.axles[0, :, 0], axis=0).T) / r.ds[0]
     assert d0 == pytest.approx(np.abs(0.5 * (r.u0[0, 1:] + r.u0[0, :-1])), abs=1e-3)
     assert (r.u0[0] < 0).all()
 
@@ -220,16 +220,17 @@ def test_the_same_problem_gives_the_same_plan_bit_for_bit():
 
 
 def test_an_enclosed_goal_ends_without_a_plan_within_the_budget():
-    walls = [Obstacle(0.0, -4.0 + dy, shape="box", size=(3.0, 0.2)) for dy in (-1.5, 1.5)]
-    walls += [Obstacle(dx, -4.0, shape="box", size=(0.2, 3.2)) for dx in (-1.5, 1.5)]
+    walls = [Obstacle(0.0, -4.0 + dy, shape="box", size=(6.2, 0.2)) for dy in (-1.5, 1.5)]
+    walls += [Obstacle(dx, -4.0, shape="box", size=(0.2, 3.2)) for dx in (-3.0, 3.0)]
     t = time.perf_counter()
     with pytest.raises(NoPlanError, match="enclosed"):
         plan(problem(2, goal=(0.0, -4.0, 0.0), obstacles=walls), PlannerSpec(budget=4.0))
     assert time.perf_counter() - t < 4.0
-    # a ring that a PoI's cell path squeezes through, but the chain does not: the budget ends it
-    walls[0] = Obstacle(0.0, -5.5, shape="box", size=(1.5, 0.2))
+    # a 0.5 m gap that the PoI's cells pass and the chain (0.4 m wide, 0.1 m clearance
+    # each side) does not: the search runs until the budget ends it
+    walls[0] = Obstacle(-0.3, -5.5, shape="box", size=(5.6, 0.2))
     t = time.perf_counter()
-    with pytest.raises(NoPlanError, match="budget|enclosed"):
+    with pytest.raises(NoPlanError, match="budget of 1 s"):
         plan(problem(2, goal=(0.0, -4.0, 0.0), obstacles=walls), PlannerSpec(budget=1.0))
     assert time.perf_counter() - t < 1.0 + 0.5
 

@@ -79,7 +79,7 @@ def rollout_plan(problem: Problem, moves, ds: float) -> Rolled:
         axles += list(r.axles[0, 1:])
         heads += list(r.psi[0, 1:])
         pois += list(r.poi[0, 1:])
-        s_list += list(s + r.ds * np.arange(1, k + 1))
+        s_list += list(s + r.ds[0] * np.arange(1, k + 1))
         d_list += [direction] * k
         s += length
         x0, y0 = float(r.axles[0, -1, 0, 0]), float(r.axles[0, -1, 0, 1])

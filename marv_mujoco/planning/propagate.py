@@ -35,7 +35,7 @@ class Rollout:
         poi: (B, K+1, 2) PoI, m, world.
         u0: (B, K+1) tractor speed per metre of reference travel (signed).
         w0: (B, K+1) tractor yaw rate per metre of reference travel, rad/m.
-        ds: m of reference travel between samples.
+        ds: (B,) m of reference travel between each row's samples.
     """
 
     ref: np.ndarray
@@ -45,7 +45,7 @@ class Rollout:
     poi: np.ndarray
     u0: np.ndarray
     w0: np.ndarray
-    ds: float
+    ds: np.ndarray
 
 
 def arc(x, y, theta, kappa, s):
@@ -56,7 +56,7 @@ def arc(x, y, theta, kappa, s):
         y: (B,) start y, m.
         theta: (B,) travel heading, rad.
         kappa: (B,) curvature, 1/m (0: a line).
-        s: (K,) arc lengths, m.
+        s: (K,) or (B, K) arc lengths, m.
 
     Returns:
         (B, K) x, (B, K) y and (B, K) travel headings.
@@ -112,7 +112,14 @@ def _poi(axles, psi, b):
     return axles[..., -1, :] - b * np.stack([np.cos(psi[..., -1]), np.sin(psi[..., -1])], -1)
 
 
-def forward(x0, y0, psi, kappa, length: float, ds: float, geom: MarvGeometry) -> Rollout:
+def _steps(length, ds: float, b: int) -> tuple[int, np.ndarray]:
+    """Steps shared by the batch (enough for its longest), and each row's step, m."""
+    length = np.broadcast_to(np.asarray(length, float), (b,))
+    steps = max(1, math.ceil(float(length.max()) / ds - 1e-9))
+    return steps, length / steps
+
+
+def forward(x0, y0, psi, kappa, length, ds: float, geom: MarvGeometry) -> Rollout:
     """The chain while its tractor's axle drives arcs forward.
 
     Args:
@@ -120,15 +127,15 @@ def forward(x0, y0, psi, kappa, length: float, ds: float, geom: MarvGeometry) ->
         y0: (B,) tractor axle y, m, world.
         psi: (B, N+1) headings, rad.
         kappa: (B,) the axle's path curvature, 1/m.
-        length: m the axle travels.
+        length: m the axle travels (a float, or (B,): every row takes the
+            same number of steps, of its own length).
         ds: m, the largest step between samples.
         geom: chain lengths.
     """
-    steps = max(1, math.ceil(length / ds - 1e-9))
-    h = length / steps
     psi = np.asarray(psi, float)
     kappa = np.asarray(kappa, float)
-    s = h * np.arange(steps + 1)
+    steps, h = _steps(length, ds, len(kappa))
+    s = h[:, None] * np.arange(steps + 1)
     x, y, th = arc(x0, y0, psi[:, 0], kappa, s)
     heads = _rk4([psi[:, i] for i in range(psi.shape[1])], steps, h,
                  lambda p, k, f: _forward_rates(p, kappa, _links(geom)))
@@ -149,16 +156,15 @@ def backward(poi_x, poi_y, theta, psi, kappa, length: float, ds: float,
         theta: (B,) the PoI's travel heading, rad (about the last heading + pi).
         psi: (B, N+1) headings, rad.
         kappa: (B,) the PoI's path curvature, 1/m.
-        length: m the PoI travels.
+        length: m the PoI travels (a float, or (B,), as ``forward``'s).
         ds: m, the largest step between samples.
         geom: chain lengths.
     """
-    steps = max(1, math.ceil(length / ds - 1e-9))
-    h = length / steps
     psi = np.asarray(psi, float)
     kappa, theta = np.asarray(kappa, float), np.asarray(theta, float)
     b, links = geom.poi_offset, _links(geom)
-    s = h * np.arange(steps + 1)
+    steps, h = _steps(length, ds, len(kappa))
+    s = h[:, None] * np.arange(steps + 1)
     x, y, th = arc(poi_x, poi_y, theta, kappa, s)
 
     def rates(p, k, f):

@@ -211,20 +211,37 @@ class _Search:
             pose = dubins.drive(pose, [(k, length)])
         return True
 
-    def try_shot(self, idx: int):
-        n = self.nodes[idx]
-        for _length, moves in self.shots(n):
-            cur, ok = n, True
-            for direction, kappa, length in moves:
-                r = self.rollout(cur, direction, np.array([kappa]), length, SHOT_STEP)
-                world = self.world.near(r.axles[0, len(r.axles[0]) // 2, 0],
-                                        self.reach + 0.5 * length)
-                if not feasible(r, world)[0]:
-                    ok = False
+    def try_shots(self, idxs: list[int]):
+        """The first of the shots from these nodes that arrives, as (node, moves), or None.
+
+        Every candidate of one direction is rolled out in one batch, piece by
+        piece (each row its own curvature and length, the shorter rows padded
+        with pieces of zero length).
+        """
+        cands = [(i, moves) for i in idxs for _l, moves in self.shots(self.nodes[i])]
+        ok = np.zeros(len(cands), bool)
+        for direction in (1, -1):
+            rows = [k for k, (_i, m) in enumerate(cands) if m[0][0] == direction]
+            if not rows:
+                continue
+            nodes = [self.nodes[cands[k][0]] for k in rows]
+            pieces = max(len(cands[k][1]) for k in rows)
+            good = np.ones(len(rows), bool)
+            for j in range(pieces):
+                kappa = np.array([cands[k][1][j][1] if j < len(cands[k][1]) else 0.0
+                                  for k in rows])
+                length = np.array([cands[k][1][j][2] if j < len(cands[k][1]) else 0.0
+                                   for k in rows])
+                r = self.rollout_many(nodes, direction, kappa, length, SHOT_STEP)
+                good &= feasible(r, self.world)
+                if not good.any():
                     break
-                cur = self.child(cur, -1, r, 0, direction, kappa, length)
-            if ok and self.arrived(cur.psi, self.poi(cur)):
-                return moves
+                nodes = [self.child(n, -1, r, b, direction, float(kappa[b]), 0.0)
+                         for b, n in enumerate(nodes)]
+            for b, k in enumerate(rows):
+                ok[k] = good[b] and self.arrived(nodes[b].psi, self.poi(nodes[b]))
+        for k in np.nonzero(ok)[0]:
+            return cands[k]
         return None
 
     def new_shot_cell(self, n: _Node, h: float) -> bool:
@@ -302,7 +319,7 @@ def plan(problem: Problem, spec) -> Plan:
         if time.perf_counter() - t0 > spec.budget:
             raise NoPlanError(f"no plan within the budget of {spec.budget:g} s "
                               f"({s.expansions} nodes expanded)")
-        batch = []
+        batch, shooters = [], []
         while s.heap and len(batch) < EXPAND_BATCH:
             _f, idx = heapq.heappop(s.heap)
             n = s.nodes[idx]
@@ -313,14 +330,14 @@ def plan(problem: Problem, spec) -> Plan:
             h = s.cost_to_go(n)
             if h < best_h or s.expansions % SHOT_EVERY == 0 or s.new_shot_cell(n, h):
                 best_h = min(best_h, h)
-                shot = s.try_shot(idx)
-                if shot is not None:
-                    moves = _merge(s.moves_to(idx) + shot)
-                    out = check.rollout_plan(problem, moves, FINAL_STEP)
-                    if not check.violations(out, problem, spec.clearance):
-                        return check.to_plan(out, moves, time.perf_counter() - t0,
-                                             s.expansions)
-                    rejected += 1
+                shooters.append(idx)
+        found = s.try_shots(shooters) if shooters else None
+        if found is not None:
+            moves = _merge(s.moves_to(found[0]) + found[1])
+            out = check.rollout_plan(problem, moves, FINAL_STEP)
+            if not check.violations(out, problem, spec.clearance):
+                return check.to_plan(out, moves, time.perf_counter() - t0, s.expansions)
+            rejected += 1
         if batch:
             s.expand(batch)
     extra = f"; {rejected} candidate(s) failed the 2 cm check" if rejected else ""
