@@ -53,6 +53,9 @@ def test_one_draw_is_given_to_the_planner_and_to_both_baselines(jobs):
     assert planned.run.goal_heading == poi.run.goal_heading
     assert (poi.controller.avoidance.elements, all_.controller.avoidance.elements) == \
         ("poi", "all")
+    # The plan clears the obstacles; the baselines have only the local law.
+    assert not planned.controller.ablation.avoidance
+    assert poi.controller.ablation.avoidance and all_.controller.ablation.avoidance
     # The baselines back along one straight line from the start's PoI to the goal ...
     seg, = poi.path.segments
     assert (seg.kind, seg.direction) == ("line", "backward") and seg.end == poi.run.goal

@@ -8,8 +8,9 @@
   around its obstacles, in its map's bounds (the planner plus tracking);
 - ``poi`` / ``all``: the baselines, which have no planner: a ``segments`` path
   of one backward line from the start's PoI to the goal, with
-  ``avoidance.elements`` set to the method; the chain starts where the planned
-  run does (the line's start, turned by ``initial.heading_offset``).
+  ``avoidance.elements`` set to the method and the obstacle potential on
+  (``ablation.avoidance``, whatever the base says); the chain starts where the
+  planned run does (the line's start, turned by ``initial.heading_offset``).
 
 The draw depends on the seed, the density and the chain (``marv.n_trailers``
 resizes it first), and on the base's [planner] clearance and limits; the
@@ -109,6 +110,7 @@ def _line_baseline(doc: dict, d: maps.MapDraw, geometry, elements: str) -> None:
     init.pop("heading_offset_deg", None)
     init["heading_offset"] = math.remainder(heading - along, 2 * math.pi)
     doc.setdefault("avoidance", {})["elements"] = elements
+    doc.setdefault("ablation", {})["avoidance"] = True  # the local law is all they have
 
 
 def _obstacle_doc(o) -> dict:
