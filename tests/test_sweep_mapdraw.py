@@ -100,3 +100,19 @@ def test_study_success_needs_the_goal_no_contact_and_gamma_under_90_deg():
     assert (c["runs"], c["success"], c["contact"], c["no_plan"]) == (5, 1, 1, 1)
     assert c["planning"] == "0.50 / 0.50" and c["time_to_goal"] == "80"
     assert math.isclose(float(c["replans"]), 1.0)
+
+
+@pytest.mark.slow
+def test_a_planned_draw_reaches_its_goal_and_its_row_is_the_same_on_a_rerun(jobs, tmp_path):
+    from marv_mujoco.metrics import TIMING_KEYS
+    from marv_mujoco.sweep.execute import RunContext, run_job
+
+    ctx = RunContext(str(tmp_path))
+    first, again = run_job(jobs[0], ctx), run_job(jobs[0], ctx)
+    assert planning_report.study_success(first), first["reason"]
+    assert first["planning_time_first_s"] > 0.0 and first["replans"] == 0
+
+    def strip(row):
+        return {k: v for k, v in row.items() if k not in TIMING_KEYS}
+
+    assert strip(first) == strip(again)
