@@ -11,7 +11,16 @@ import pytest
 from marv_mujoco.controllers import chain, footprints, maneuver
 from marv_mujoco.controllers.params import MarvGeometry, Obstacle
 from marv_mujoco.models import robots
-from marv_mujoco.planning import ChainStart, Goal, NoPlanError, Problem, dubins, plan, propagate
+from marv_mujoco.planning import (
+    ChainStart,
+    Goal,
+    NoPlanError,
+    Problem,
+    check,
+    dubins,
+    plan,
+    propagate,
+)
 from marv_mujoco.planning.problem import Limits
 from marv_mujoco.scenario.planner_table import PlannerSpec
 
@@ -240,8 +249,30 @@ def test_the_budget_bounds_the_search():
         plan(problem(2, obstacles=BAY, goal=(0.0, -4.0, -90 * DEG)), PlannerSpec(budget=1e-3))
 
 
-def test_a_start_in_collision_or_past_the_hitch_limit_has_no_plan():
-    with pytest.raises(NoPlanError, match="start"):
+def test_a_start_in_collision_has_no_plan():
+    with pytest.raises(NoPlanError, match="start overlaps"):
         plan(problem(2, obstacles=(Obstacle(3.5, 0.0, 0.2),)), PlannerSpec())
-    with pytest.raises(NoPlanError, match="gamma"):
-        plan(problem(2, gamma=np.array([50 * DEG, 0.0])), PlannerSpec())
+
+
+def test_a_start_past_the_hitch_limit_or_near_an_obstacle_is_left_no_worse():
+    # a replan starts where the chain is: bent past the planned limit, near a pillar
+    spec = PlannerSpec()
+    prob = problem(2, gamma=np.array([52 * DEG, 0.0]), obstacles=BAY + (Obstacle(3.8, -0.45, 0.1),))
+    p = plan(prob, spec)
+    gap0, _g = check.margins(check.rollout_plan(prob, [], 0.02), prob)
+    assert 0.0 < gap0[0] < spec.clearance
+    gap, gam = check.margins(check.rollout_plan(prob, [], 0.02), prob)
+    assert gam[0] > prob.limits.gamma
+    # the plan's own samples: no worse than the start until both limits first hold, then held
+    gaps, gams = [], []
+    for a, s in zip(p.axles, p.psi, strict=True):
+        one = check.Rolled(np.zeros(1), np.ones(1), a[None], s[None], np.zeros((1, 2)), ())
+        g, h = check.margins(one, prob)
+        gaps.append(g[0])
+        gams.append(h[0])
+    gaps, gams = np.array(gaps), np.array(gams)
+    met = np.nonzero((gaps >= spec.clearance) & (gams <= prob.limits.gamma))[0][0]
+    assert (gaps[:met] >= gap[0] - 0.08 - 1e-9).all() and (gams[:met] <= gam[0] + DEG).all()
+    assert (gaps[met:] >= spec.clearance - 1e-9).all()
+    assert (gams[met:] <= prob.limits.gamma + 1e-9).all()
+    assert p.s[met] < 2.0

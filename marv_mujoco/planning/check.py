@@ -88,38 +88,82 @@ def rollout_plan(problem: Problem, moves, ds: float) -> Rolled:
                   np.array(pois), tuple(refs))
 
 
-def violations(r: Rolled, problem: Problem, clearance: float) -> list[str]:
+@dataclass(frozen=True)
+class Relief:
+    """The start's own breach of the limits, tolerated while the chain leaves it.
+
+    A replan starts wherever the chain is, which may be nearer an obstacle
+    than the clearance, or bent past the planned hitch limit. Until the
+    chain first keeps both limits, the plan may keep that breach, no worse
+    (by a slack of the search's); from then on the limits hold.
+
+    Attributes:
+        clearance: m, the gap kept until then.
+        gamma: rad, the hitch limit until then.
+    """
+
+    clearance: float = math.inf
+    gamma: float = 0.0
+
+
+def margins(r: Rolled, problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """(K,) the smallest gap to any obstacle or bound, m, and (K,) the largest |gamma_i|, rad."""
+    hull = problem.hull
+    gap = np.full(len(r.s), np.inf)
+    for o in problem.obstacles:
+        if o.is_box:
+            d = footprints.hull_box_gaps(hull, r.axles, r.psi, o).min(axis=-1)
+        else:
+            d = hull.distances(r.axles, r.psi, (o.x, o.y)).min(axis=-1) - o.radius
+        gap = np.minimum(gap, d)
+    corners = footprints.rect_corners(r.axles[:, hull.element], r.psi[:, hull.element], hull.rect)
+    x0, x1, y0, y1 = problem.bounds
+    inside = np.minimum.reduce([corners[..., 0] - x0, x1 - corners[..., 0],
+                                corners[..., 1] - y0, y1 - corners[..., 1]]).min(axis=(1, 2))
+    gam = (np.abs(chain.hitch_angles_batch(r.psi)).max(axis=1) if problem.geometry.n_trailers
+           else np.zeros(len(r.s)))
+    return np.minimum(gap, inside), gam
+
+
+def violations(r: Rolled, problem: Problem, clearance: float,
+               relief: Relief = Relief()) -> list[str]:
     """What the rolled-out chain breaks, one line per kind (empty: nothing).
 
     Args:
         r: the rolled-out plan.
         problem: its problem.
         clearance: m.
+        relief: the start's breach, tolerated over the plan's first metres.
     """
     hull, out = problem.hull, []
+    gap, gam = margins(r, problem)
+    met = np.nonzero((gap >= clearance) & (gam <= problem.limits.gamma))[0]
+    early = np.arange(len(r.s)) < (met[0] if len(met) else len(r.s))
+    need = np.where(early, min(clearance, relief.clearance), clearance)
     for o in problem.obstacles:
         if o.is_box:
             gap = footprints.hull_box_gaps(hull, r.axles, r.psi, o).min(axis=-1)
         else:
             gap = hull.distances(r.axles, r.psi, (o.x, o.y)).min(axis=-1) - o.radius
-        k = int(np.argmin(gap))
-        if gap[k] < clearance - 1e-9:
+        k = int(np.argmin(gap - need))
+        if gap[k] < need[k] - 1e-9:
             out.append(f"{gap[k]:.3f} m from the obstacle at ({o.x:g}, {o.y:g}) at "
-                       f"{r.s[k]:.2f} m (clearance {clearance:g} m)")
+                       f"{r.s[k]:.2f} m (clearance {need[k]:g} m)")
             break
     corners = footprints.rect_corners(r.axles[:, hull.element], r.psi[:, hull.element], hull.rect)
     x0, x1, y0, y1 = problem.bounds
     inside = np.minimum.reduce([corners[..., 0] - x0, x1 - corners[..., 0],
                                 corners[..., 1] - y0, y1 - corners[..., 1]]).min(axis=(1, 2))
-    if inside.min() < clearance - 1e-9:
-        k = int(np.argmin(inside))
+    if (inside < need - 1e-9).any():
+        k = int(np.argmin(inside - need))
         out.append(f"{inside[k]:.3f} m inside the map's bounds at {r.s[k]:.2f} m")
     if problem.geometry.n_trailers:
         gam = np.abs(chain.hitch_angles_batch(r.psi)).max(axis=1)
-        if gam.max() > problem.limits.gamma + 1e-9:
-            k = int(np.argmax(gam))
+        limit = np.where(early, max(problem.limits.gamma, relief.gamma), problem.limits.gamma)
+        if (gam > limit + 1e-9).any():
+            k = int(np.argmax(gam - limit))
             out.append(f"|gamma| {math.degrees(gam[k]):.1f} deg at {r.s[k]:.2f} m "
-                       f"(limit {math.degrees(problem.limits.gamma):.1f} deg)")
+                       f"(limit {math.degrees(limit[k]):.1f} deg)")
     return out
 
 

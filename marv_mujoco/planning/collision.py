@@ -9,7 +9,8 @@ opens only between samples is not trusted.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -32,6 +33,7 @@ class World:
         boxes: (Q, 4, 2) boxes' corners, m, world.
         box_centres: (Q, 2) m.
         box_radii: (Q,) m, each box's bounding radius.
+        gamma: rad, the hitch limit (the problem's, or a start's relief).
     """
 
     problem: Problem
@@ -40,6 +42,7 @@ class World:
     boxes: np.ndarray
     box_centres: np.ndarray
     box_radii: np.ndarray
+    gamma: float = math.inf
 
     @classmethod
     def of(cls, problem: Problem, clearance: float) -> World:
@@ -50,15 +53,16 @@ class World:
         corners = np.array([footprints.box_corners(o) for o in box], float).reshape(-1, 4, 2)
         return cls(problem, clearance, discs, corners,
                    np.array([(o.x, o.y) for o in box], float).reshape(-1, 2),
-                   np.array([footprints.bounding_radius(o) for o in box], float))
+                   np.array([footprints.bounding_radius(o) for o in box], float),
+                   problem.limits.gamma)
 
     def near(self, centre, radius: float) -> World:
         """Only the obstacles that may come within `radius` of `centre` (m)."""
         c = np.asarray(centre, float)
         dk = np.hypot(*(self.discs[:, :2] - c).T) - self.discs[:, 2] < radius
         db = np.hypot(*(self.box_centres - c).T) - self.box_radii < radius
-        return World(self.problem, self.clearance, self.discs[dk], self.boxes[db],
-                     self.box_centres[db], self.box_radii[db])
+        return replace(self, discs=self.discs[dk], boxes=self.boxes[db],
+                       box_centres=self.box_centres[db], box_radii=self.box_radii[db])
 
 
 def hull_corners(axles: np.ndarray, psi: np.ndarray, hull: chain.Hull) -> np.ndarray:
@@ -116,7 +120,7 @@ def feasible(r: Rollout, world: World) -> np.ndarray:
     step = np.hypot(*np.diff(corners, axis=1).T).max() if corners.shape[1] > 1 else 0.0
     ok = (gaps(r, world) >= world.clearance + 0.5 * step).all(axis=1)
     gam = np.abs(r.psi[..., :-1] - r.psi[..., 1:])
-    ok &= (gam <= lim.gamma).all(axis=(1, 2)) if gam.size else ok
+    ok &= (gam <= world.gamma).all(axis=(1, 2)) if gam.size else ok
     half = 0.5 * lim.track * np.abs(r.w0)
     ok &= ((np.abs(r.u0) + half) * lim.speed <= lim.wheel_speed).all(axis=1)
     ok &= (np.abs(r.w0) * lim.speed <= lim.turn_rate).all(axis=1)

@@ -29,7 +29,7 @@ import numpy as np
 from marv_mujoco.controllers import chain
 
 from . import check, dubins, propagate
-from .collision import World, feasible
+from .collision import World, feasible, gaps
 from .heuristic import grid_distance
 from .problem import ChainStart, NoPlanError, Plan, Problem
 
@@ -44,6 +44,9 @@ SHOT_STEP = 0.1  # m, the shots' first, coarse rollout (the plan is rolled out a
 EXPAND_BATCH = 8  # nodes expanded together, cheapest first (one batched rollout)
 SHOT_RADIUS = 3.0  # m beyond the settling straight within which every node shoots
 SHOT_CELL = 0.5  # m, near the goal a node shoots if no node of its cell has
+# How much worse than the start the relieved first moves may be: m of gap (more than half a
+# search step between samples), rad of hitch angle.
+RELIEF_SLACK = (0.08, 1.0 * math.pi / 180.0)
 SHOTS = 3  # Dubins candidates tried per shot, shortest first
 
 
@@ -57,6 +60,7 @@ class _Node:
     g: float
     parent: int
     move: tuple  # (direction, curvature, length) from the parent
+    breach: bool = False  # its chain breaks the clearance or the hitch limit (a replan's start)
 
 
 def sharpest_curvature(problem: Problem, spec) -> float:
@@ -86,6 +90,7 @@ class _Search:
                                                np.zeros(self.geom.n_trailers), self.geom)
         self.expansions = 0
         self.shot_cells: set[tuple] = set()
+        self.relieved: World | None = None  # the start's relief, for the first moves
         self.settle = max(1, self.geom.n_trailers) * spec.settle_length
 
     # -- state helpers --------------------------------------------------------------
@@ -143,30 +148,47 @@ class _Search:
         return propagate.backward(poi[:, 0], poi[:, 1], theta, psi, kappa, length, ds, self.geom)
 
     def child(self, n: _Node, idx: int, r, k: int, direction: int, kappa: float,
-              length: float) -> _Node:
+              length: float, breach: bool = False) -> _Node:
         g = n.g + length * (1.0 if direction > 0 else self.spec.reverse_cost)
         if n.direction and n.direction != direction:
             g += self.spec.cusp_cost
         return _Node(float(r.axles[k, -1, 0, 0]), float(r.axles[k, -1, 0, 1]), r.psi[k, -1].copy(),
-                     float(r.theta[k, -1]), direction, g, idx, (direction, kappa, length))
+                     float(r.theta[k, -1]), direction, g, idx, (direction, kappa, length),
+                     breach)
 
     def expand(self, idxs: list[int]) -> None:
         """Expand several nodes at once: one batched rollout per direction."""
+        relieved = [i for i in idxs if self.nodes[i].breach]
+        if relieved:
+            self._expand(relieved, self.relieved)
+        idxs = [i for i in idxs if not self.nodes[i].breach]
+        if idxs:
+            self._expand(idxs, self.world)
+
+    def _expand(self, idxs: list[int], base: World) -> None:
         nodes = [self.nodes[i] for i in idxs]
         centres = np.array([(n.x0, n.y0) for n in nodes])
         mid = centres.mean(axis=0)
         spread = float(np.hypot(*(centres - mid).T).max())
-        world = self.world.near(mid, self.reach + self.length + spread)
+        world = base.near(mid, self.reach + self.length + spread)
         turns = self.kmax * np.array(TURNS)
         kappa = np.tile(turns, len(nodes))
         owners = np.repeat(np.arange(len(nodes)), len(turns))
         for direction in (1, -1):
             r = self.rollout_many([nodes[o] for o in owners], direction, kappa, self.length,
                                   SEARCH_STEP)
-            for k in np.nonzero(feasible(r, world))[0]:
+            ok = feasible(r, world)
+            if base is self.relieved:
+                end = gaps(r, world)[:, -1]
+                gam = np.abs(r.psi[:, -1, :-1] - r.psi[:, -1, 1:])
+                breach = (end < self.spec.clearance) | (gam.max(axis=1, initial=0.0)
+                                                        > self.p.limits.gamma)
+            else:
+                breach = np.zeros(len(ok), bool)
+            for k in np.nonzero(ok)[0]:
                 o = int(owners[k])
                 self.push(self.child(nodes[o], idxs[o], r, int(k), direction, float(kappa[k]),
-                                     self.length))
+                                     self.length, bool(breach[k])))
 
     # -- the goal -------------------------------------------------------------------
     def arrived(self, psi, poi) -> bool:
@@ -218,6 +240,7 @@ class _Search:
         piece (each row its own curvature and length, the shorter rows padded
         with pieces of zero length).
         """
+        idxs = [i for i in idxs if not self.nodes[i].breach]
         cands = [(i, moves) for i in idxs for _l, moves in self.shots(self.nodes[i])]
         ok = np.zeros(len(cands), bool)
         for direction in (1, -1):
@@ -275,6 +298,23 @@ def _merge(moves: list) -> list:
     return out
 
 
+def _relief(s: _Search, spec) -> check.Relief:
+    """The start's tolerated breach (none if it keeps every limit), and the search's relieved world.
+
+    Raises:
+        NoPlanError: the start overlaps an obstacle or leaves the map.
+    """
+    gap, gam = (float(a[0]) for a in check.margins(check.rollout_plan(s.p, [], FINAL_STEP), s.p))
+    if gap < 0.0:
+        raise NoPlanError(f"the start overlaps an obstacle or leaves the map (gap {gap:.3f} m)")
+    if gap >= spec.clearance and gam <= s.p.limits.gamma:
+        return check.Relief()
+    relief = check.Relief(min(spec.clearance, max(0.0, gap - RELIEF_SLACK[0])),
+                          max(s.p.limits.gamma, gam + RELIEF_SLACK[1]))
+    s.relieved = replace(s.world, clearance=relief.clearance, gamma=relief.gamma)
+    return relief
+
+
 def plan(problem: Problem, spec) -> Plan:
     """Plan the chain from the problem's start to its goal.
 
@@ -286,7 +326,8 @@ def plan(problem: Problem, spec) -> Plan:
         The plan, checked at 2 cm by ``check.verify``.
 
     Raises:
-        NoPlanError: the start breaks the clearance or a limit, the budget ran
+        NoPlanError: the start overlaps an obstacle or leaves the map, the goal's
+            parked chain breaks a limit, the budget ran
             out, or no plan exists at this resolution (an enclosed goal, say).
     """
     t0 = time.perf_counter()
@@ -294,10 +335,8 @@ def plan(problem: Problem, spec) -> Plan:
     st = problem.start
     psi = np.array(st.psi, float)
     start = _Node(st.x, st.y, psi, float(psi[-1]) + math.pi, 0, 0.0, -1, ())
-    first = check.rollout_plan(problem, [], FINAL_STEP)
-    problems = check.violations(first, problem, spec.clearance)
-    if problems:
-        raise NoPlanError(f"the start breaks the plan's limits: {problems[0]}")
+    relief = _relief(s, spec)
+    start.breach = s.relieved is not None
     g = problem.goal
     if g.parked:
         ax, psi_g = chain.place_by_poi((g.x, g.y), g.heading, np.zeros(s.geom.n_trailers), s.geom)
@@ -335,7 +374,7 @@ def plan(problem: Problem, spec) -> Plan:
         if found is not None:
             moves = _merge(s.moves_to(found[0]) + found[1])
             out = check.rollout_plan(problem, moves, FINAL_STEP)
-            if not check.violations(out, problem, spec.clearance):
+            if not check.violations(out, problem, spec.clearance, relief):
                 return check.to_plan(out, moves, time.perf_counter() - t0, s.expansions)
             rejected += 1
         if batch:
