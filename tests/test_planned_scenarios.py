@@ -37,3 +37,34 @@ def test_a_planned_scenario_completes_on_its_plan_with_no_contact(name, backend)
     assert s["plan_deviation_max_m"] <= FOLLOW_BOUND
     assert max(s["max_abs_gamma_deg"]) < 90.0
     assert math.isfinite(s["planning_time_first_s"])
+
+
+PILLAR_ON_THE_PLAN = {
+    "run": {"name": "planned-pillar", "backend": "kinematic", "duration": 120.0,
+            "goal": [-9.0, 0.0], "goal_heading_deg": 0.0},
+    "control": {"path_speed": 0.15},
+    "ablation": {"avoidance": False},  # the plan alone must clear the pillar
+    "path": {"kind": "planned"},
+    "initial": {"pose_deg": [0.0, 0.0, 0.0]},
+    "perception": {"enabled": True, "obstacles": "perceived"},
+    "planner": {"bounds": [-12.0, 2.0, -4.0, 4.0]},
+    # Unknown to the first plan (the map starts empty), which backs straight through it.
+    "obstacles": [{"x": -5.5, "y": 0.0, "radius": 0.15}],
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("camera", [True, False], ids=["camera", "blind"])
+def test_a_perceived_pillar_on_the_plan_is_planned_around_and_blind_it_is_hit(camera):
+    doc = {k: (dict(v) if isinstance(v, dict) else v) for k, v in PILLAR_ON_THE_PLAN.items()}
+    doc["perception"] = {**doc["perception"], "enabled": camera}
+    sc = scenario.parse(doc, "pillar.toml")
+    r = simulate(sc)
+    if not camera:
+        assert r.status is RunStatus.COLLISION and len(r.plans) == 1
+        return
+    assert r.status is RunStatus.COMPLETED, r.reason
+    assert len(r.plans) == 2 and "newly confirmed obstacle at (-5.50, 0.00)" in r.plans[1].why
+    s = run_summary(r, sc)
+    assert s["min_hull_obstacle_distance_m"] >= sc.planner.clearance - 0.05
+    assert s["plan_deviation_max_m"] <= FOLLOW_BOUND
