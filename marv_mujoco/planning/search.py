@@ -33,7 +33,7 @@ from .collision import World, feasible, gaps
 from .heuristic import grid_distance
 from .problem import ChainStart, NoPlanError, Plan, Problem
 
-SEARCH_STEP = 0.05  # m of reference travel between the search's samples
+SEARCH_STEP = 0.1  # m of reference travel between the search's samples
 FINAL_STEP = 0.02  # m, the plan's samples
 POSITION_TOLERANCE = 0.03  # m, how close the planned PoI ends to the goal
 HEADING_TOLERANCE = 0.03  # rad
