@@ -232,13 +232,16 @@ def _check_frames(log_span: float, opts: VideoOptions) -> None:
                                 f"frames; at most {MAX_FRAMES:,}")
 
 
-def _render(sc, log: dict, video: Path, opts: VideoOptions, gl_backend, quiet: bool) -> None:
+def _render(sc, log: dict, video: Path, opts: VideoOptions, gl_backend, quiet: bool,
+            plans=()) -> None:
+    from marv_mujoco.metrics import as_run
     from marv_mujoco.video.writer import write_video
 
     if not len(log["t"]):  # e.g. a controller that failed at its first step: nothing to draw
         print(f"video: none written to {video}: the run logged no instant", file=sys.stderr)
         return
-    info = write_video(sc, log, video, opts, gl_backend.software, progress=not quiet)
+    info = write_video(as_run(sc, plans), log, video, opts, gl_backend.software,
+                       progress=not quiet, plans=plans)
     print(f"video: {video} ({info['frames']} frames, {info['fps']:.1f} fps rendered, "
           f"{gl_backend.name}: {gl_backend.renderer})")
 
@@ -255,7 +258,7 @@ def _cmd_run(args) -> int:
     from tqdm import tqdm
 
     from marv_mujoco import log as trajectory_log
-    from marv_mujoco.metrics import HEADLINE_KEYS, as_run, overflow_warning
+    from marv_mujoco.metrics import HEADLINE_KEYS, overflow_warning
     from marv_mujoco.models import robots
     from marv_mujoco.outputs import write_run
     from marv_mujoco.runner import simulate
@@ -285,8 +288,7 @@ def _cmd_run(args) -> int:
         if not args.quiet:
             print(json.dumps({k: summary[k] for k in HEADLINE_KEYS}, indent=1))
         if video is not None:
-            _render(as_run(sc, result.plans), result.log.arrays(), video, opts, gl_backend,
-                    args.quiet)
+            _render(sc, result.log.arrays(), video, opts, gl_backend, args.quiet, result.plans)
     status, reason = summary["status"], summary["reason"]
     # A failure's reason already opens with its status ("tipped: trailer 2 rolled ...").
     line = reason if reason.startswith(f"{status}: ") else f"{status}: {reason}"
@@ -309,6 +311,19 @@ def _cmd_export(args) -> int:
     return ExitCode.OK
 
 
+def _saved_plans(folder: Path, sc) -> tuple:
+    """A saved planned run's plans (its plans.npz); () for another run, or with a warning."""
+    from marv_mujoco.plan_file import PLANS_FILE, load_plans
+
+    if not sc.path.planned:
+        return ()
+    if not (folder / PLANS_FILE).is_file():
+        print(f"marv-sim: {folder / PLANS_FILE} not found (a run saved before plans were "
+              "written): the video draws the planned path's stand-in line", file=sys.stderr)
+        return ()
+    return load_plans(folder / PLANS_FILE)
+
+
 def _cmd_render(args) -> int:
     from marv_mujoco import log as trajectory_log
 
@@ -324,7 +339,7 @@ def _cmd_render(args) -> int:
     opts = _video_options(args)
     _check_frames(float(log["t"][-1] - log["t"][0]), opts)
     video = _video_path(args, traj.parent / "video.mp4")
-    _render(sc, log, video, opts, _select_gl(), quiet=False)
+    _render(sc, log, video, opts, _select_gl(), quiet=False, plans=_saved_plans(traj.parent, sc))
     return ExitCode.OK
 
 

@@ -1,4 +1,4 @@
-"""Write a run's outputs: trajectory.npz, summary.json, scenario.toml and the figures.
+"""Write a run's outputs: trajectory.npz, plans.npz, summary.json, scenario.toml, figures.
 
 This module computes nothing: the summary comes from ``metrics.run_summary``.
 """
@@ -15,6 +15,7 @@ from marv_mujoco.controllers.paths import path_polyline
 from marv_mujoco.jsonio import json_text
 from marv_mujoco.log import save_npz
 from marv_mujoco.metrics import as_run, run_summary
+from marv_mujoco.plan_file import PLANS_FILE, save_plans
 from marv_mujoco.status import RunStatus
 
 # Files a run may write besides summary.json (figure names come from plots).
@@ -48,9 +49,14 @@ def write_run(result, sc, out_dir: Path, plots: bool = True) -> dict:
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "summary.json").unlink(missing_ok=True)
     arrays = result.log.arrays()
-    path = as_run(sc, getattr(result, "plans", ())).path_geometry  # a planned run's last plan
+    plans = tuple(getattr(result, "plans", ()))
+    path = as_run(sc, plans).path_geometry  # a planned run's last plan
     summary = run_summary(result, sc, arrays)
     save_npz(out_dir / "trajectory.npz", arrays)
+    if plans:
+        save_plans(out_dir / PLANS_FILE, plans)
+    else:
+        (out_dir / PLANS_FILE).unlink(missing_ok=True)  # an earlier planned run's
     if hasattr(result.backend, "save_model"):
         result.backend.save_model(out_dir / _MODEL)
     else:
@@ -65,7 +71,8 @@ def write_run(result, sc, out_dir: Path, plots: bool = True) -> dict:
                           geometry=sc.controller.geometry,
                           influence_radius=influence_radius(sc.controller.potential),
                           jackknife_limit_deg=math.degrees(sc.run.jackknife_limit),
-                          title=sc.run.name, written=done, terrain=sc.terrain)
+                          title=sc.run.name, written=done, terrain=sc.terrain,
+                          plans=[r.plan for r in plans])
         except KeyboardInterrupt:
             summary["status"] = RunStatus.INTERRUPTED.value
             summary["reason"] = f"{summary['reason']}; interrupted while drawing the figures"

@@ -163,11 +163,32 @@ def draw_obstacles(ax, log, influence_radius: float | None = None, zorder: int =
                                 label=None if j else "$U = U_d$"))
 
 
+def _plans(ax, plans) -> None:
+    """Every plan's reference path: the last one as the desired path, earlier ones faded.
+
+    Each segment is drawn on its own: a forward leg's reference point is the
+    tractor's axle, a backward leg's the PoI, so legs do not join at a cusp.
+    """
+    for v, plan in enumerate(plans):
+        last = v == len(plans) - 1
+        for j, seg in enumerate(plan.segments):
+            xy = seg.points
+            if last:
+                label = (f"plan v{v} (followed last)" if v else "plan") if j == 0 else None
+                ax.plot(xy[:, 0], xy[:, 1], "--", color="0.35", lw=1.0, label=label, zorder=3)
+            else:
+                ax.plot(xy[:, 0], xy[:, 1], "--", color="tab:purple", lw=0.8, alpha=0.35,
+                        label="earlier plans" if v == j == 0 else None, zorder=3)
+
+
 def _fig_xy(log, path, path_xy, geometry, influence_radius, title,
-            terrain: TerrainSpec | None = None) -> pathlib.Path:
+            terrain: TerrainSpec | None = None, plans=()) -> pathlib.Path:
     fig, ax = plt.subplots(figsize=FIGSIZE)
-    path_xy = np.asarray(path_xy, float).reshape(-1, 2)
-    ax.plot(path_xy[:, 0], path_xy[:, 1], "--", color="0.55", lw=1.0, label="desired path")
+    if plans:
+        _plans(ax, plans)
+    else:
+        path_xy = np.asarray(path_xy, float).reshape(-1, 2)
+        ax.plot(path_xy[:, 0], path_xy[:, 1], "--", color="0.55", lw=1.0, label="desired path")
     draw_obstacles(ax, log, influence_radius)
     for j, k in enumerate(_footprint_rows(log["t"])):
         _footprint(ax, log["tractor_pose"][k], log["trailer_poses"][k], geometry, j == 0)
@@ -280,7 +301,7 @@ def _fig_gamma(log, path, limit_deg, title) -> pathlib.Path:
 def write_figures(log: dict, out_dir: pathlib.Path, *, path_xy: np.ndarray, geometry,
                   influence_radius: float, jackknife_limit_deg: float = 95.0,
                   title: str = "", written: list | None = None,
-                  terrain: TerrainSpec | None = None) -> list[pathlib.Path]:
+                  terrain: TerrainSpec | None = None, plans=()) -> list[pathlib.Path]:
     """Write the paper's Figure 3 (a)-(d) as PNGs, each atomically.
 
     Args:
@@ -296,6 +317,9 @@ def write_figures(log: dict, out_dir: pathlib.Path, *, path_xy: np.ndarray, geom
             disk, so a caller still knows which were done when interrupted.
         terrain: the ground; other than flat, Figure 3(a) draws its contour
             lines and kerbs.
+        plans: a planned run's plans (``planning.Plan``), in version order: Figure
+            3(a) draws each one's reference path, the last one as the desired
+            path and earlier ones faded, instead of `path_xy`.
 
     Returns:
         Paths of fig3a_xy.png, fig3b_formation_errors.png, fig3c_gains.png and
@@ -306,7 +330,7 @@ def write_figures(log: dict, out_dir: pathlib.Path, *, path_xy: np.ndarray, geom
     log = {k: np.asarray(v) for k, v in log.items()}
     figures = (
         lambda: _fig_xy(log, out_dir / "fig3a_xy.png", path_xy, geometry, influence_radius,
-                        title, terrain),
+                        title, terrain, plans),
         lambda: _fig_errors(log, out_dir / "fig3b_formation_errors.png", title),
         lambda: _fig_gains(log, out_dir / "fig3c_gains.png", title),
         lambda: _fig_gamma(log, out_dir / "fig3d_gamma.png", jackknife_limit_deg, title),

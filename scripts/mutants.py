@@ -65,8 +65,9 @@ MUTANTS = (
            "tests/test_avoidance.py::"
            "test_the_committed_side_is_the_sign_of_the_paths_tangential_component"),
     Mutant("first video frame dropped", "marv_mujoco/video/writer.py",
-           "            for spec in frame_specs(sc, log, opts, layout):\n",
-           "            for f_index, spec in enumerate(frame_specs(sc, log, opts, layout)):\n"
+           "            for spec in frame_specs(sc, log, opts, layout, plans):\n",
+           "            for f_index, spec in enumerate(frame_specs(sc, log, opts, layout,\n"
+           "                                                       plans)):\n"
            "                if f_index == 0:\n                    continue\n",
            "tests/test_video.py::test_clip_has_frame_count_resolution_and_codec"),
     Mutant("drop the compensation's dF/dt term", "controllers/compensation.py",

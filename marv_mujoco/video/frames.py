@@ -18,6 +18,7 @@ from marv_mujoco.scenario import Scenario
 from marv_mujoco.terrain import Surface
 
 from .options import CAMERAS, VideoOptions
+from .plan_marks import PlanTrack
 from .poses import frame_times, interpolate, smooth_chase
 from .renderer import FrameRenderer, Overlay, View
 
@@ -31,6 +32,7 @@ CHASE_DISTANCE = 4.2  # m
 CHASE_ELEVATION = -30.0  # deg
 CHASE_UAV_WEIGHT = 0.25  # share of the UAV in the look-at point
 CHASE_MIN_HEIGHT = 0.35  # m, look-at height floor
+HIDDEN_GROUP = 4  # a geom group that MuJoCo's default MjvOption does not show
 
 
 @dataclass(frozen=True)
@@ -102,7 +104,8 @@ def _perception_marks(log: dict):
     return marks
 
 
-def frame_specs(sc: Scenario, log: dict, opts: VideoOptions, layout: Layout) -> Iterator[FrameSpec]:
+def frame_specs(sc: Scenario, log: dict, opts: VideoOptions, layout: Layout,
+                plans=()) -> Iterator[FrameSpec]:
     """The inputs of every frame of the video of a logged run, in order.
 
     Args:
@@ -110,6 +113,9 @@ def frame_specs(sc: Scenario, log: dict, opts: VideoOptions, layout: Layout) -> 
         log: its trajectory arrays.
         opts: video options (camera, fps, speed, trail).
         layout: the composed scene's qpos layout (``scene_for``).
+        plans: a planned run's plans (``planned_run.PlanRecord``), in version
+            order: each frame draws the one its log row followed
+            (``plan_marks``). Empty: none drawn.
 
     Yields:
         One FrameSpec per frame.
@@ -123,6 +129,7 @@ def frame_specs(sc: Scenario, log: dict, opts: VideoOptions, layout: Layout) -> 
              else [View("overview")] * len(times))
     step = max(1, int(round(0.2 / sc.controller.sample_time)))
     seen = _perception_marks(log)
+    in_force = PlanTrack(log, plans, sc.controller.geometry.n_trailers)
     for f, t in enumerate(times):
         k = int(np.clip(np.searchsorted(t_log, t, side="right") - 1, 0, len(t_log) - 1))
         lo = int(np.searchsorted(t_log, t - opts.trail))
@@ -130,37 +137,56 @@ def frame_specs(sc: Scenario, log: dict, opts: VideoOptions, layout: Layout) -> 
         poi_tr = np.column_stack([log["poi"][idx, :2], np.full(len(idx), 0.01)])
         desired = interpolate(log["desired_point"], t_log, t) if "desired_point" in log else None
         ov = Overlay(desired, poi_tr, log["uav_pos"][idx],
-                     _status_text(log, k, t), *seen(k), sc.perception.obstacle_height)
+                     _status_text(log, k, t) + in_force.text(k, t), *seen(k),
+                     sc.perception.obstacle_height, in_force.at(k))
         yield FrameSpec(float(t), interpolate(track, t_log, t, layout.quat_slices), views[f], ov)
 
 
-def open_renderer(sc: Scenario, opts: VideoOptions,
-                  software: bool = True) -> tuple[FrameRenderer, Layout]:
+def hide_path_markers(model) -> int:
+    """Move the composer's static path dashes (``path_*``) to a group no view shows.
+
+    A planned run's overlay draws the plan in force at each frame; the static
+    dashes are the plan followed last, which earlier frames did not follow.
+
+    Returns:
+        The number of dashes hidden.
+    """
+    ids = [i for i in range(model.ngeom) if model.geom(i).name.startswith("path_")]
+    model.geom_group[ids] = HIDDEN_GROUP
+    return len(ids)
+
+
+def open_renderer(sc: Scenario, opts: VideoOptions, software: bool = True,
+                  plans=()) -> tuple[FrameRenderer, Layout]:
     """The composed scene of a scenario, its renderer at the video's size and look, its layout.
 
     Args:
         sc: the scenario.
         opts: resolution and look (``quality`` None: fast on a software renderer).
         software: whether the GL renderer is a software one.
+        plans: a planned run's plans: its static path markers are hidden
+            (``hide_path_markers``), the overlay draws the plan in force.
 
     Returns:
         The renderer (close it) and the scene's qpos layout.
     """
     model, layout = scene_for(sc)
+    if plans:
+        hide_path_markers(model)
     quality = opts.quality or ("fast" if software else "high")
     ground = None if sc.terrain.flat else Surface(sc.terrain).height
     return FrameRenderer(model, opts.width, opts.height, quality, ground=ground), layout
 
 
-def iter_frames(sc: Scenario, log: dict, opts: VideoOptions, software: bool = True):
+def iter_frames(sc: Scenario, log: dict, opts: VideoOptions, software: bool = True, plans=()):
     """Yield every frame of the video of a logged run (uint8 RGB, top row first).
 
     Each frame is a view of the renderer's buffer, valid until the next one:
-    copy it to keep it.
+    copy it to keep it. `plans` as for ``frame_specs``.
     """
-    r, layout = open_renderer(sc, opts, software)
+    r, layout = open_renderer(sc, opts, software, plans)
     try:
-        for spec in frame_specs(sc, log, opts, layout):
+        for spec in frame_specs(sc, log, opts, layout, plans):
             yield r.render(spec.qpos, spec.view, spec.overlay)
     finally:
         r.close()

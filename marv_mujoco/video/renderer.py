@@ -20,6 +20,7 @@ from marv_mujoco.perception.clip import CameraPlanes, clip_planes
 from marv_mujoco.perception.render import OffscreenGL, coarse_meshes, geom_ids, offscreen_context
 
 from .options import QUALITIES
+from .plan_marks import NO_MARKS, PLAN_GEOMS, PlanMarks
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,8 @@ class Overlay:
         tracks: (K, 4) x, y, radius, confirmed (1 or 0) of the map's tracks, drawn
             as discs in the main view beside the true obstacles.
         top: m, the obstacles' top height (where detections and tracks are drawn).
+        plan: a planned run's plan in force (``plan_marks.PlanMarks``): its
+            reference path and its footprints' outlines.
     """
 
     desired_point: np.ndarray | None
@@ -65,8 +68,14 @@ class Overlay:
     detections: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     tracks: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     top: float = Obstacle.height
+    plan: PlanMarks = NO_MARKS
 
 
+PLAN_BACKWARD_RGBA = (0.6, 0.2, 0.85, 0.95)  # the PoI's path where the plan reverses
+PLAN_FORWARD_RGBA = (0.05, 0.65, 0.65, 0.95)  # the tractor axle's where it drives forward
+FOOTPRINT_RGBA = (0.95, 0.7, 0.1, 0.6)
+# Scene geoms beyond the model's: trails, the desired point and tracks, plus a plan.
+OVERLAY_GEOMS = 600
 DETECTION_RGBA = (0.1, 1.0, 0.2, 1.0)
 CONFIRMED_RGBA = (0.15, 0.45, 1.0, 0.75)
 TENTATIVE_RGBA = (0.8, 0.8, 0.8, 0.5)
@@ -83,7 +92,12 @@ def _add_geom(scn, gtype, size, pos, rgba) -> mujoco.MjvGeom | None:
 
 
 def _add_trail(scn, pts: np.ndarray, rgba, width_px: float) -> None:
-    for a, b in zip(pts[:-1], pts[1:], strict=True):
+    _add_lines(scn, np.stack([pts[:-1], pts[1:]], 1), rgba, width_px)
+
+
+def _add_lines(scn, pairs: np.ndarray, rgba, width_px: float) -> None:
+    """Line geoms from pairs[i, 0] to pairs[i, 1] ((L, 2, 3), m), while the scene has room."""
+    for a, b in pairs:
         if np.linalg.norm(b - a) < 1e-6:
             continue
         g = _add_geom(scn, mujoco.mjtGeom.mjGEOM_LINE, (width_px, 0, 0), a, rgba)
@@ -91,6 +105,35 @@ def _add_trail(scn, pts: np.ndarray, rgba, width_px: float) -> None:
             return
         mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width_px, np.asarray(a, float),
                              np.asarray(b, float))
+
+
+def scene_geoms(model: mujoco.MjModel) -> int:
+    """The main view's scene size (``maxgeom``): the model's geoms and every overlay's."""
+    return model.ngeom + OVERLAY_GEOMS + PLAN_GEOMS
+
+
+def add_overlay(scn, overlay: Overlay) -> None:
+    """Append an overlay's marks to the main view's scene (after the model's own geoms).
+
+    The plan comes first, the trails, the desired point and the tracks after
+    it; ``scene_geoms`` leaves room for all of them.
+    """
+    plan = overlay.plan
+    if len(plan.outline):
+        loops = np.stack([plan.outline, np.roll(plan.outline, -1, axis=1)], 2)  # (E, 4, 2, 3)
+        _add_lines(scn, loops.reshape(-1, 2, 3), FOOTPRINT_RGBA, 1.5)
+    _add_lines(scn, plan.lines[~plan.forward], PLAN_BACKWARD_RGBA, 3.0)
+    _add_lines(scn, plan.lines[plan.forward], PLAN_FORWARD_RGBA, 3.0)
+    p = overlay.desired_point
+    if p is not None:  # None: the controller reports no desired point
+        _add_geom(scn, mujoco.mjtGeom.mjGEOM_SPHERE, (0.045, 0, 0),
+                  (p[0], p[1], 0.045), (0.1, 0.8, 0.2, 0.9))
+    _add_trail(scn, overlay.poi_trail, (0.15, 0.35, 0.95, 1.0), 3.0)
+    _add_trail(scn, overlay.uav_trail, (1.0, 0.55, 0.1, 1.0), 3.0)
+    for tx, ty, tr, confirmed in overlay.tracks:
+        _add_geom(scn, mujoco.mjtGeom.mjGEOM_CYLINDER, (tr, 0.004, 0),
+                  (tx, ty, overlay.top + 0.01),
+                  CONFIRMED_RGBA if confirmed else TENTATIVE_RGBA)
 
 
 class FrameRenderer(OffscreenGL):
@@ -123,7 +166,7 @@ class FrameRenderer(OffscreenGL):
         self.data = mujoco.MjData(m)
         self.ctx, self.con = offscreen_context(m, width, height,
                                                mujoco.mjtFontScale.mjFONTSCALE_150)
-        self.scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 600)
+        self.scn = mujoco.MjvScene(m, maxgeom=scene_geoms(m))
         self.inset_scn = mujoco.MjvScene(m, maxgeom=m.ngeom + 50)
         for s in (self.scn, self.inset_scn):
             s.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = quality == "high"
@@ -205,16 +248,7 @@ class FrameRenderer(OffscreenGL):
         mujoco.mjv_updateScene(m, d, self.opt, self.pert, self.cam, mujoco.mjtCatBit.mjCAT_ALL,
                                self.scn)
         if overlay is not None and not self.segmentation:
-            p = overlay.desired_point
-            if p is not None:  # None: the controller reports no desired point
-                _add_geom(self.scn, mujoco.mjtGeom.mjGEOM_SPHERE, (0.045, 0, 0),
-                          (p[0], p[1], 0.045), (0.1, 0.8, 0.2, 0.9))
-            _add_trail(self.scn, overlay.poi_trail, (0.15, 0.35, 0.95, 1.0), 3.0)
-            _add_trail(self.scn, overlay.uav_trail, (1.0, 0.55, 0.1, 1.0), 3.0)
-            for tx, ty, tr, confirmed in overlay.tracks:
-                _add_geom(self.scn, mujoco.mjtGeom.mjGEOM_CYLINDER, (tr, 0.004, 0),
-                          (tx, ty, overlay.top + 0.01),
-                          CONFIRMED_RGBA if confirmed else TENTATIVE_RGBA)
+            add_overlay(self.scn, overlay)
         full = mujoco.MjrRect(0, 0, self.width, self.height)
         mujoco.mjr_render(full, self.scn, self.con)
         if self.inset:

@@ -35,7 +35,8 @@ def frame_count(log: dict, opts: VideoOptions) -> int:
 
 
 def write_video(sc: Scenario, log: dict, path: Path, opts: VideoOptions, software: bool = True,
-                progress: bool = True, settings: EncoderSettings | None = None) -> dict:
+                progress: bool = True, settings: EncoderSettings | None = None,
+                plans=()) -> dict:
     """Render and encode a logged run; the video exists only if it was written whole.
 
     It is encoded under a temporary name and takes its final name only when
@@ -52,6 +53,8 @@ def write_video(sc: Scenario, log: dict, path: Path, opts: VideoOptions, softwar
         settings: the encoder's (x264 preset and threads, queue depth; a depth
             of 0 writes each frame before rendering the next); None for the
             defaults.
+        plans: a planned run's plans (``planned_run.PlanRecord``), in version
+            order: each frame draws the one in force (``frames.frame_specs``).
 
     Returns:
         frames, seconds of wall time (set-up and the decode check included) and
@@ -67,7 +70,7 @@ def write_video(sc: Scenario, log: dict, path: Path, opts: VideoOptions, softwar
     bar = tqdm(total=n, desc="rendering", unit="frame", disable=not progress, file=sys.stderr)
     t0 = time.perf_counter()
     count = 0
-    r, layout = open_renderer(sc, opts, software)
+    r, layout = open_renderer(sc, opts, software, plans)
     with contextlib.ExitStack() as stack:
         stack.callback(bar.close)
         stack.callback(r.close)
@@ -75,7 +78,7 @@ def write_video(sc: Scenario, log: dict, path: Path, opts: VideoOptions, softwar
         enc = Encoder(tmp, opts, settings or EncoderSettings())
         try:
             t_loop = time.perf_counter()
-            for spec in frame_specs(sc, log, opts, layout):
+            for spec in frame_specs(sc, log, opts, layout, plans):
                 buf = enc.buffer()
                 r.render_into(buf, spec.qpos, spec.view, spec.overlay)
                 enc.submit(buf)
