@@ -252,3 +252,13 @@ def test_hull_outline_uses_chain_headings():
     heading = np.arctan2(edge[:, 1], edge[:, 0])
     assert np.allclose(np.remainder(heading - plan.psi[0][hull.element] + math.pi, 2 * math.pi),
                        math.pi)
+
+
+def test_the_docs_list_every_key_of_plans_npz(replanned):
+    from pathlib import Path
+
+    from marv_mujoco.plan_file import plan_arrays
+    text = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
+    section = text.split("## `plans.npz`", 1)[1].split("\n## ", 1)[0]
+    documented = {line.split("`")[1] for line in section.splitlines() if line.startswith("| `")}
+    assert documented == set(plan_arrays(replanned[1].plans))
