@@ -26,7 +26,9 @@ FIGURE_GLOB = "fig3?_*.png"
 def write_run(result, sc, out_dir: Path, plots: bool = True) -> dict:
     """Write everything a run produced into out_dir (created if needed).
 
-    Every file is written atomically (``marv_mujoco.atomic``) and summary.json
+    A planned run's plans go to plans.npz (``plan_file``; an earlier run's is
+    removed when this one made none). Every file is written atomically
+    (``marv_mujoco.atomic``) and summary.json
     comes last: its presence marks a complete set of outputs, so a stale
     summary.json of an earlier run in the folder is removed first. A Ctrl-C
     while the figures are drawn stops the figures only: the summary still

@@ -262,3 +262,24 @@ def test_the_docs_list_every_key_of_plans_npz(replanned):
     section = text.split("## `plans.npz`", 1)[1].split("\n## ", 1)[0]
     documented = {line.split("`")[1] for line in section.splitlines() if line.startswith("| `")}
     assert documented == set(plan_arrays(replanned[1].plans))
+
+
+@pytest.mark.slow
+def test_a_rendered_frame_holds_the_plan_and_drops_no_geom(replanned):
+    from marv_mujoco.video.frames import open_renderer
+    sc, r = replanned
+    log = r.log.arrays()
+    opts = VideoOptions(width=320, height=180, fps=2.0, camera="overview")
+    frames = {}
+    for plans in ((), r.plans):
+        rend, layout = open_renderer(sc, opts, True, plans)
+        try:
+            spec = list(frame_specs(sc, log, opts, layout, plans))[-1]
+            frames[len(plans)] = rend.render(spec.qpos, spec.view, spec.overlay).copy()
+            drawn = spec.overlay.plan.geoms
+            assert rend.scn.ngeom < rend.scn.maxgeom
+        finally:
+            rend.close()
+    assert drawn > 0
+    # The plan's lines change the frame (the stand-in's dashes are hidden).
+    assert np.count_nonzero(np.any(frames[0] != frames[2], axis=-1)) > 200
