@@ -278,6 +278,11 @@ def test_a_rendered_frame_holds_the_plan_and_drops_no_geom(replanned):
             frames[len(plans)] = rend.render(spec.qpos, spec.view, spec.overlay).copy()
             drawn = spec.overlay.plan.geoms
             assert rend.scn.ngeom < rend.scn.maxgeom
+            m = rend.model
+            dashes = {i for i in range(m.ngeom) if m.geom(i).name.startswith("path_")}
+            shown = {int(g.objid) for g in rend.scn.geoms[:rend.scn.ngeom]
+                     if g.objtype == mujoco.mjtObj.mjOBJ_GEOM} & dashes
+            assert bool(shown) == (not plans)  # the static dashes only without plans
         finally:
             rend.close()
     assert drawn > 0
