@@ -161,8 +161,18 @@ def test_footprints_are_the_hull_at_the_plans_samples_every_0_3_m():
 def test_a_long_plans_marks_stay_within_the_budget(n_trailers):
     m = pm.plan_marks(curved_plan(length=200.0, n_trailers=n_trailers, turn=20.0), n_trailers)
     assert 0 < m.geoms <= pm.PLAN_GEOMS
-    assert len(m.lines) <= pm.PATH_GEOMS and 4 * len(m.outline) <= pm.FOOTPRINT_GEOMS
+    assert len(m.lines) <= pm.PATH_GEOMS and len(m.outline) <= pm.FOOTPRINT_GEOMS
     assert np.all(np.diff(m.rows) > 0)
+
+
+def test_each_outline_is_drawn_as_the_wire_box_through_its_corners():
+    marks = pm.plan_marks(curved_plan(length=1.0), 2)
+    assert len(marks.boxes[0]) == len(marks.outline)
+    for corners, pos, size, mat in zip(marks.outline, *marks.boxes, strict=True):
+        mat = mat.reshape(3, 3)
+        local = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]) * size
+        assert np.allclose(pos + local @ mat.T, corners, atol=1e-12)
+        assert np.allclose(mat.T @ mat, np.eye(3)) and np.linalg.det(mat) > 0
 
 
 def test_the_scene_holds_the_robot_a_long_plan_and_the_trails():

@@ -73,7 +73,7 @@ class Overlay:
 
 PLAN_BACKWARD_RGBA = (0.6, 0.2, 0.85, 0.95)  # the PoI's path where the plan reverses
 PLAN_FORWARD_RGBA = (0.05, 0.65, 0.65, 0.95)  # the tractor axle's where it drives forward
-FOOTPRINT_RGBA = (0.95, 0.7, 0.1, 0.6)
+FOOTPRINT_RGBA = (0.95, 0.7, 0.1, 1.0)  # opaque: a software renderer sorts transparent geoms
 # Scene geoms beyond the model's: trails, the desired point and tracks, plus a plan.
 OVERLAY_GEOMS = 600
 DETECTION_RGBA = (0.1, 1.0, 0.2, 1.0)
@@ -81,12 +81,15 @@ CONFIRMED_RGBA = (0.15, 0.45, 1.0, 0.75)
 TENTATIVE_RGBA = (0.8, 0.8, 0.8, 0.5)
 
 
-def _add_geom(scn, gtype, size, pos, rgba) -> mujoco.MjvGeom | None:
+_EYE = np.eye(3).ravel()
+
+
+def _add_geom(scn, gtype, size, pos, rgba, mat=_EYE) -> mujoco.MjvGeom | None:
     if scn.ngeom >= scn.maxgeom:
         return None
     g = scn.geoms[scn.ngeom]
     mujoco.mjv_initGeom(g, gtype, np.asarray(size, float), np.asarray(pos, float),
-                        np.eye(3).ravel(), np.asarray(rgba, np.float32))
+                        mat, np.asarray(rgba, np.float32))
     scn.ngeom += 1
     return g
 
@@ -119,9 +122,9 @@ def add_overlay(scn, overlay: Overlay) -> None:
     it; ``scene_geoms`` leaves room for all of them.
     """
     plan = overlay.plan
-    if len(plan.outline):
-        loops = np.stack([plan.outline, np.roll(plan.outline, -1, axis=1)], 2)  # (E, 4, 2, 3)
-        _add_lines(scn, loops.reshape(-1, 2, 3), FOOTPRINT_RGBA, 1.5)
+    for pos, size, mat in zip(*plan.boxes, strict=True):
+        if _add_geom(scn, mujoco.mjtGeom.mjGEOM_LINEBOX, size, pos, FOOTPRINT_RGBA, mat) is None:
+            break
     _add_lines(scn, plan.lines[~plan.forward], PLAN_BACKWARD_RGBA, 3.0)
     _add_lines(scn, plan.lines[plan.forward], PLAN_FORWARD_RGBA, 3.0)
     p = overlay.desired_point
