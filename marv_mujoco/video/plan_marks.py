@@ -156,7 +156,7 @@ class PlanTrack:
         r = self.records.get(int(self.version[k]))
         if r is None:
             return ""
-        note = f"   plan v{r.version}"
+        note = f"\nplan v{r.version}"  # a line of its own: the first one is full at 360p
         if r.version and t - r.t < REPLAN_NOTE:
-            note += f"\nreplanned at t {r.t:.1f} s: {r.why}"
+            note += f", replanned at t {r.t:.1f} s: {r.why}"
         return note
