@@ -9,8 +9,9 @@ backends, and prints, per run, the SHA-256 of
 
 * the trajectory's content: every array of trajectory.npz, keys sorted, with
   its dtype and shape (the .npz file's own bytes also hold zip timestamps);
-* summary.json without its wall-time fields (``wall_time_s``,
-  ``realtime_factor``), keys sorted.
+* summary.json without its wall-clock fields (``metrics.TIMING_KEYS``: the
+  run's wall time and real-time factor, a planned run's planning times),
+  keys sorted.
 
 ``--record`` writes them to a JSON file, ``--check`` compares with one
 (exit 1 on any difference). ``--keep`` leaves the runs' folders in DIR;
@@ -30,11 +31,12 @@ from pathlib import Path
 
 import numpy as np
 
+from marv_mujoco.metrics import TIMING_KEYS
 from marv_mujoco.scenario import BUILTIN
 
 SCENARIOS = BUILTIN  # every built-in scenario, as the package lists them
 BACKENDS = ("kinematic", "mujoco")
-WALL_TIME_KEYS = ("wall_time_s", "realtime_factor")
+WALL_TIME_KEYS = TIMING_KEYS
 
 
 def trajectory_digest(path: Path) -> str:
