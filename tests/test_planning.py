@@ -249,6 +249,17 @@ def test_the_budget_bounds_the_search():
         plan(problem(2, obstacles=BAY, goal=(0.0, -4.0, -90 * DEG)), PlannerSpec(budget=1e-3))
 
 
+def test_an_expansion_cap_ends_the_search_the_same_way_on_any_machine():
+    walls = [Obstacle(0.0, -4.0 + 1.5, shape="box", size=(6.2, 0.2)),
+             Obstacle(-0.3, -5.5, shape="box", size=(5.6, 0.2))]  # the 0.5 m gap of above
+    walls += [Obstacle(dx, -4.0, shape="box", size=(0.2, 3.2)) for dx in (-3.0, 3.0)]
+    prob = problem(2, goal=(0.0, -4.0, 0.0), obstacles=walls)
+    for _ in range(2):
+        with pytest.raises(NoPlanError, match=r"max_expansions = 40 nodes expanded"):
+            plan(prob, PlannerSpec(max_expansions=40, budget=60.0))
+    assert plan(problem(2, obstacles=BAY), PlannerSpec(max_expansions=2000)).expansions <= 2000 + 8
+
+
 def test_a_start_in_collision_has_no_plan():
     with pytest.raises(NoPlanError, match="start overlaps"):
         plan(problem(2, obstacles=(Obstacle(3.5, 0.0, 0.2),)), PlannerSpec())

@@ -358,6 +358,9 @@ def plan(problem: Problem, spec) -> Plan:
         if time.perf_counter() - t0 > spec.budget:
             raise NoPlanError(f"no plan within the budget of {spec.budget:g} s "
                               f"({s.expansions} nodes expanded)")
+        if spec.max_expansions and s.expansions >= spec.max_expansions:
+            raise NoPlanError(f"no plan within planner.max_expansions = {spec.max_expansions} "
+                              f"nodes expanded ({time.perf_counter() - t0:.2f} s)")
         batch, shooters = [], []
         while s.heap and len(batch) < EXPAND_BATCH:
             _f, idx = heapq.heappop(s.heap)

@@ -24,6 +24,9 @@ class PlannerSpec:
             side of the search's position cells (half of it).
         heading_bins: cells per turn of the last trailer's and the tractor's headings.
         budget: s of wall-clock time one planning call may take (> 0).
+        max_expansions: nodes one planning call may expand (0: no cap). A cap
+            ends a search the same way on every machine, which a wall-clock
+            budget does not; set it below what the budget allows.
         gamma_margin: rad, how far below the jackknife limit (``run.jackknife_limit``)
             every planned |gamma_i| stays.
         turn_fraction: the sharpest primitive turns at this fraction of the largest
@@ -54,6 +57,7 @@ class PlannerSpec:
     resolution: float = 0.25
     heading_bins: int = 72
     budget: float = 5.0
+    max_expansions: int = 0
     gamma_margin: float = 50.0 * DEG
     turn_fraction: float = 0.7
     parked: bool = True

@@ -144,7 +144,8 @@ _NON_NEGATIVE = {"run": {"stall_fraction", "wheel_off_time", "uav_clearance"},
                  "terrain": {"slope", "noise_amplitude", "rut_depth"},
                  "trailers": {"payload_mass"},
                  "planner": {"clearance", "gamma_margin", "goal_gamma", "settle_length",
-                             "margin", "cusp_cost", "reverse_cost", "max_replans"}}
+                             "margin", "cusp_cost", "reverse_cost", "max_replans",
+                             "max_expansions"}}
 _WHY_BELOW_ONE = {"drop_rate": "a probability per control period",
                   "command_drop_rate": "a probability per control period",
                   "U_d": "the potential of eq. (20) never exceeds 1, so U > U_d could never "
