@@ -238,6 +238,26 @@ def hull_box_gaps(hull, axles, psi, o: Obstacle) -> np.ndarray:
     return polygon_gap(corners, box_corners(o))
 
 
+def hull_gaps(hull, axles, psi, o: Obstacle) -> np.ndarray:
+    """Signed distance of each rectangle of a chain's hull to any obstacle, m (negative: overlap).
+
+    The one home of the hull-to-footprint gap: a box's by ``hull_box_gaps``, a
+    cylinder's as the rectangle's distance to its centre less its radius.
+
+    Args:
+        hull: the chain's ``chain.Hull``.
+        axles: (..., N+1, 2) axle midpoints, m, world, tractor first.
+        psi: (..., N+1) headings, rad.
+        o: the obstacle.
+
+    Returns:
+        (..., P) signed distances, one per rectangle.
+    """
+    if o.is_box:
+        return hull_box_gaps(hull, axles, psi, o)
+    return hull.distances(axles, psi, (o.x, o.y)) - o.radius
+
+
 def obstacle_table(obstacles) -> np.ndarray:
     """(M, 3) x, y, radius of obstacles (the ``obstacles`` key; a box's radius is NaN)."""
     return np.array([[o.x, o.y, np.nan if o.is_box else o.radius] for o in obstacles],

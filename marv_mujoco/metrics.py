@@ -147,8 +147,7 @@ def hull_obstacle_clearance(log: dict[str, np.ndarray], n_trailers: int) -> floa
     tr, tp = log["tractor_pose"], log["trailer_poses"]
     axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)
     psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)
-    return min(float(footprints.hull_box_gaps(hull, axles, psi, o).min()) if o.is_box
-               else float(hull.distances(axles, psi, (o.x, o.y)).min() - o.radius) for o in obs)
+    return min(float(footprints.hull_gaps(hull, axles, psi, o).min()) for o in obs)
 
 
 def fault_fractions(log: dict[str, np.ndarray]) -> dict:

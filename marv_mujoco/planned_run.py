@@ -66,9 +66,7 @@ def _gap(o, hull: chain.Hull, axles: np.ndarray, psi: np.ndarray) -> float:
     """m, the least signed distance of the swept hull to an obstacle's footprint."""
     if not len(axles):
         return math.inf
-    if o.is_box:
-        return float(footprints.hull_box_gaps(hull, axles, psi, o).min())
-    return float(hull.distances(axles, psi, (o.x, o.y)).min()) - o.radius
+    return float(footprints.hull_gaps(hull, axles, psi, o).min())
 
 
 class Replanner:

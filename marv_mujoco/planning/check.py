@@ -4,7 +4,7 @@ The search trusts its own vectorised test (``collision``); a plan is
 returned only once this module has rolled its moves out again, from the
 start, at ``FINAL_STEP``, and found every sample clear: each hull rectangle's
 distance to each cylinder (``chain.Hull.distances``) and each box
-(``footprints.hull_box_gaps``) at least the clearance, every corner inside
+(``footprints.hull_gaps``) at least the clearance, every corner inside
 the bounds, every |gamma_i| within the limit.
 """
 
@@ -106,23 +106,28 @@ class Relief:
     gamma: float = 0.0
 
 
-def margins(r: Rolled, problem: Problem) -> tuple[np.ndarray, np.ndarray]:
-    """(K,) the smallest gap to any obstacle or bound, m, and (K,) the largest |gamma_i|, rad."""
+def _bounds_gap(r: Rolled, problem: Problem) -> np.ndarray:
+    """(K,) m, how far inside the map's bounds every hull corner stays."""
     hull = problem.hull
-    gap = np.full(len(r.s), np.inf)
-    for o in problem.obstacles:
-        if o.is_box:
-            d = footprints.hull_box_gaps(hull, r.axles, r.psi, o).min(axis=-1)
-        else:
-            d = hull.distances(r.axles, r.psi, (o.x, o.y)).min(axis=-1) - o.radius
-        gap = np.minimum(gap, d)
     corners = footprints.rect_corners(r.axles[:, hull.element], r.psi[:, hull.element], hull.rect)
     x0, x1, y0, y1 = problem.bounds
-    inside = np.minimum.reduce([corners[..., 0] - x0, x1 - corners[..., 0],
-                                corners[..., 1] - y0, y1 - corners[..., 1]]).min(axis=(1, 2))
+    return np.minimum.reduce([corners[..., 0] - x0, x1 - corners[..., 0],
+                              corners[..., 1] - y0, y1 - corners[..., 1]]).min(axis=(1, 2))
+
+
+def _measure(r: Rolled, problem: Problem):
+    """Each obstacle's (K,) gap, the (K,) bounds gap and the (K,) largest |gamma_i|."""
+    per = [footprints.hull_gaps(problem.hull, r.axles, r.psi, o).min(axis=-1)
+           for o in problem.obstacles]
     gam = (np.abs(chain.hitch_angles_batch(r.psi)).max(axis=1) if problem.geometry.n_trailers
            else np.zeros(len(r.s)))
-    return np.minimum(gap, inside), gam
+    return per, _bounds_gap(r, problem), gam
+
+
+def margins(r: Rolled, problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """(K,) the smallest gap to any obstacle or bound, m, and (K,) the largest |gamma_i|, rad."""
+    per, inside, gam = _measure(r, problem)
+    return np.minimum.reduce([*per, inside]), gam
 
 
 def violations(r: Rolled, problem: Problem, clearance: float,
@@ -135,30 +140,22 @@ def violations(r: Rolled, problem: Problem, clearance: float,
         clearance: m.
         relief: the start's breach, tolerated over the plan's first metres.
     """
-    hull, out = problem.hull, []
-    gap, gam = margins(r, problem)
+    out = []
+    per, inside, gam = _measure(r, problem)
+    gap = np.minimum.reduce([*per, inside])
     met = np.nonzero((gap >= clearance) & (gam <= problem.limits.gamma))[0]
     early = np.arange(len(r.s)) < (met[0] if len(met) else len(r.s))
     need = np.where(early, min(clearance, relief.clearance), clearance)
-    for o in problem.obstacles:
-        if o.is_box:
-            gap = footprints.hull_box_gaps(hull, r.axles, r.psi, o).min(axis=-1)
-        else:
-            gap = hull.distances(r.axles, r.psi, (o.x, o.y)).min(axis=-1) - o.radius
-        k = int(np.argmin(gap - need))
-        if gap[k] < need[k] - 1e-9:
-            out.append(f"{gap[k]:.3f} m from the obstacle at ({o.x:g}, {o.y:g}) at "
+    for o, g in zip(problem.obstacles, per, strict=True):
+        k = int(np.argmin(g - need))
+        if g[k] < need[k] - 1e-9:
+            out.append(f"{g[k]:.3f} m from the obstacle at ({o.x:g}, {o.y:g}) at "
                        f"{r.s[k]:.2f} m (clearance {need[k]:g} m)")
             break
-    corners = footprints.rect_corners(r.axles[:, hull.element], r.psi[:, hull.element], hull.rect)
-    x0, x1, y0, y1 = problem.bounds
-    inside = np.minimum.reduce([corners[..., 0] - x0, x1 - corners[..., 0],
-                                corners[..., 1] - y0, y1 - corners[..., 1]]).min(axis=(1, 2))
     if (inside < need - 1e-9).any():
         k = int(np.argmin(inside - need))
         out.append(f"{inside[k]:.3f} m inside the map's bounds at {r.s[k]:.2f} m")
     if problem.geometry.n_trailers:
-        gam = np.abs(chain.hitch_angles_batch(r.psi)).max(axis=1)
         limit = np.where(early, max(problem.limits.gamma, relief.gamma), problem.limits.gamma)
         if (gam > limit + 1e-9).any():
             k = int(np.argmax(gam - limit))

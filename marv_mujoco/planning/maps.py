@@ -195,9 +195,7 @@ class _Swept:
         if not near.any():
             return float(d.min())
         axles, psi = self.axles[near], self.psi[near]
-        if o.is_box:
-            return float(footprints.hull_box_gaps(self.hull, axles, psi, o).min())
-        return float(self.hull.distances(axles, psi, (o.x, o.y)).min() - o.radius)
+        return float(footprints.hull_gaps(self.hull, axles, psi, o).min())
 
 
 def _obstacle(rng: np.random.Generator, cx: float, cy: float) -> Obstacle:

@@ -62,6 +62,11 @@ class _Node:
     move: tuple  # (direction, curvature, length) from the parent
     breach: bool = False  # its chain breaks the clearance or the hitch limit (a replan's start)
 
+    @property
+    def reverse_heading(self) -> float:
+        """Rad, the PoI's travel heading backward: kept on a backward leg, else straight back."""
+        return self.theta if self.direction < 0 else float(self.psi[-1]) + math.pi
+
 
 def sharpest_curvature(problem: Problem, spec) -> float:
     """1/m: the sharpest primitive's curvature (``spec.turn_fraction`` of the steady limit)."""
@@ -144,7 +149,7 @@ class _Search:
                                      np.array([n.y0 for n in nodes]), psi, kappa, length, ds,
                                      self.geom)
         poi = np.array([self.poi(n) for n in nodes])
-        theta = np.array([n.theta if n.direction < 0 else n.psi[-1] + math.pi for n in nodes])
+        theta = np.array([n.reverse_heading for n in nodes])
         return propagate.backward(poi[:, 0], poi[:, 1], theta, psi, kappa, length, ds, self.geom)
 
     def child(self, n: _Node, idx: int, r, k: int, direction: int, kappa: float,
@@ -206,7 +211,7 @@ class _Search:
         settle = self.settle
         out = []
         px, py = self.poi(n)
-        theta = n.theta if n.direction < 0 else n.psi[-1] + math.pi
+        theta = n.reverse_heading
         back = g.heading + math.pi
         pre = (g.x - settle * math.cos(back), g.y - settle * math.sin(back), back)
         for length, pieces in dubins.paths((px, py, theta), pre, r)[:2]:
@@ -224,7 +229,7 @@ class _Search:
             pose = (n.x0, n.y0, float(n.psi[0]))
         else:
             px, py = self.poi(n)
-            pose = (px, py, n.theta if n.direction < 0 else float(n.psi[-1]) + math.pi)
+            pose = (px, py, n.reverse_heading)
         for _d, k, length in moves:
             for s in np.arange(SHOT_STEP, length + 1e-9, SHOT_STEP):
                 x, y, _th = dubins.drive(pose, [(k, s)])

@@ -143,13 +143,6 @@ def boxes_perceivable(obstacles, perceived: bool) -> Problem | None:
     return None
 
 
-def _hull_gap(o, hull: chain.Hull, axles, psi) -> np.ndarray:
-    """(P,) signed distance of each hull rectangle to an obstacle's footprint, m."""
-    if o.is_box:
-        return footprints.hull_box_gaps(hull, axles, psi, o)
-    return hull.distances(axles, psi, (o.x, o.y)) - o.radius
-
-
 def _uav_gap(o, uav_pos, uav_yaw: float, fp) -> float:
     """Signed distance of the UAV's footprint to an obstacle's footprint, m."""
     if o.is_box:
@@ -195,7 +188,7 @@ def start_clear(obstacles, tractor, gamma, uav_pos, uav_yaw: float,
     fp = (uav.footprint.rear, uav.footprint.front, uav.footprint.half_width)
     names = ["the tractor", *(f"trailer {i}" for i in range(1, geometry.n_trailers + 1))]
     for i, o in enumerate(obstacles):
-        d = _hull_gap(o, hull, axles, psi)
+        d = footprints.hull_gaps(hull, axles, psi, o)
         if float(d.min()) < 0.0:
             return (f"obstacles[{i}]", _where(o),
                     "overlaps the initial MARV pose: it touches "
