@@ -1,4 +1,5 @@
 import dataclasses
+import math
 import os
 import tomllib
 
@@ -6,9 +7,12 @@ import tomllib
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from marv_mujoco import scenario as scn  # noqa: E402
+from marv_mujoco.controllers import chain  # noqa: E402
+from marv_mujoco.controllers.state import Commands  # noqa: E402
 from marv_mujoco.perception.detect import Detection  # noqa: E402
 from marv_mujoco.runner import simulate  # noqa: E402
 
@@ -65,6 +69,28 @@ def paper_doc(run: dict, **tables) -> dict:
     d["run"] = dict(d["run"], **run)
     d.update(tables)
     return d
+
+
+def drive_and_measure_slip(be, geom) -> tuple[float, float]:
+    """Drive a backend backward on a weaving turn for 4 s; its axles' largest speeds, m/s.
+
+    Returns:
+        The largest |forward| and |sideways| speed of any axle midpoint (central
+        differences of the observed poses, 10 ms apart, ends trimmed).
+    """
+    poses = []
+    for k in range(400):
+        cmd = Commands(np.array([-0.15, 0.3 * math.sin(0.05 * k)]), np.zeros(4))
+        be.advance(cmd, 0.01)
+        st = be.observe()
+        axles = chain.axle_positions(st.marv.x0, st.marv.y0, st.marv.psi, geom)
+        poses.append(np.column_stack([axles, st.marv.psi]))
+    p = np.array(poses)
+    v = np.gradient(p[:, :, :2], 0.01, axis=0)[5:-5]
+    psi = p[5:-5, :, 2]
+    lateral = -v[..., 0] * np.sin(psi) + v[..., 1] * np.cos(psi)
+    forward = v[..., 0] * np.cos(psi) + v[..., 1] * np.sin(psi)
+    return float(np.max(np.abs(forward))), float(np.max(np.abs(lateral)))
 
 
 def detection(x, y, r=0.15, sigma=0.01):

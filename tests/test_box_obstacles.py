@@ -10,6 +10,8 @@ import pytest
 from marv_mujoco.controllers import avoidance, footprints
 from marv_mujoco.controllers.params import Obstacle, PotentialParams
 
+from .conftest import paper_doc
+
 BOX = Obstacle(1.0, -0.5, shape="box", size=(2.0, 0.6), yaw=0.4, height=0.5)
 
 
@@ -97,13 +99,6 @@ def test_polygon_gap_rotated_corner_to_face():
 
 # -- scenarios and runs -------------------------------------------------------------
 
-def _paper_doc():
-    import tomllib
-
-    from marv_mujoco import scenario as scn
-    return tomllib.loads(scn.scenario_path("paper-circle").read_text())
-
-
 # A wall across the circle where paper-circle's first cylinder stands (-70 deg), radial.
 WALL = {"x": 0.684, "y": -1.8794, "shape": "box", "size": [1.0, 0.2], "yaw_deg": -70.0,
         "height": 0.5}
@@ -119,7 +114,7 @@ def _load(tmp_path, doc):
 
 
 def _wall_doc(**run):
-    doc = _paper_doc()
+    doc = paper_doc({})
     doc["obstacles"][0] = dict(WALL)
     doc["run"].update({"backend": "kinematic", "duration": 20.0, **run})
     doc.setdefault("ablation", {})["avoidance"] = False
@@ -143,7 +138,7 @@ BAD = {
 def test_bad_box_values_are_one_line_naming_the_key(tmp_path, case):
     from marv_mujoco import scenario as scn
     change, needles = BAD[case]
-    doc = _paper_doc()
+    doc = paper_doc({})
     doc["obstacles"][0].update(change)
     with pytest.raises(scn.ScenarioError) as exc:
         _load(tmp_path, doc)
@@ -158,7 +153,7 @@ def test_a_box_on_the_start_pose_exits_2_without_traceback(tmp_path):
     import sys
 
     import tomli_w
-    doc = _paper_doc()
+    doc = paper_doc({})
     doc["obstacles"][0].update({"x": 2.0, "y": 0.9, "shape": "box", "size": [0.3, 0.3]})
     p = tmp_path / "bad.toml"
     p.write_text(tomli_w.dumps(doc))
@@ -171,7 +166,7 @@ def test_a_box_on_the_start_pose_exits_2_without_traceback(tmp_path):
 def test_the_start_check_tests_the_box_not_its_centre(tmp_path):
     """A long box whose centre is 1 m clear of the tractor but whose end reaches it."""
     from marv_mujoco import scenario as scn
-    doc = _paper_doc()
+    doc = paper_doc({})
     doc["obstacles"][0].update({"x": 3.2, "y": 0.9, "shape": "box", "size": [3.0, 0.2]})
     with pytest.raises(scn.ScenarioError, match="overlaps the initial MARV pose"):
         _load(tmp_path, doc)
@@ -226,7 +221,7 @@ def test_the_paper_law_avoids_a_box_wall(tmp_path):
 
 def test_perceived_mode_refuses_an_unknown_box(tmp_path):
     from marv_mujoco import scenario as scn
-    doc = _paper_doc()
+    doc = paper_doc({})
     doc["obstacles"][0] = dict(WALL)
     doc["perception"] = {"enabled": True, "obstacles": "perceived"}
     with pytest.raises(scn.ScenarioError, match=r"obstacles\[0\]\.known.*known = true"):
@@ -236,7 +231,7 @@ def test_perceived_mode_refuses_an_unknown_box(tmp_path):
 def test_a_known_obstacle_reaches_the_controller_in_perceived_mode(tmp_path, monkeypatch):
     """Before perception confirms anything, the controller already has the known box."""
     from marv_mujoco import runner
-    doc = _paper_doc()
+    doc = paper_doc({})
     doc["obstacles"][0] = dict(WALL, known=True)
     doc["perception"] = {"enabled": True, "obstacles": "perceived"}
     doc["run"].update({"backend": "kinematic", "duration": 0.3})
@@ -316,7 +311,7 @@ def test_the_whole_chain_law_keeps_the_hull_off_a_box_wall(tmp_path):
     from marv_mujoco.status import RunStatus
     th, out = math.radians(-70.0), {}
     for elements in ("poi", "all"):
-        doc = _paper_doc()
+        doc = paper_doc({})
         doc["obstacles"] = [{"x": 2.3 * math.cos(th), "y": 2.3 * math.sin(th), "shape": "box",
                              "size": [0.8, 0.1], "yaw_deg": 20.0}]
         doc["run"].update({"backend": "kinematic", "duration": 30.0})

@@ -10,6 +10,8 @@ from marv_mujoco.controllers import chain
 from marv_mujoco.controllers.params import BebopModel, MarvGeometry, PioneerModel
 from marv_mujoco.controllers.state import Commands
 
+from .conftest import drive_and_measure_slip
+
 
 def geometry(n, rng):
     return MarvGeometry(tuple(rng.uniform(0.1, 0.5, n)), tuple(rng.uniform(0.2, 0.8, n)),
@@ -77,20 +79,9 @@ def test_backend_axles_never_slip_sideways():
     geom = MarvGeometry()
     be = KinematicBackend(geom, PioneerModel(), BebopModel(), (0, 0, 0), (0.2, -0.1),
                           (0, 0, 1), 0.0, dt=0.001)
-    poses = []
-    for k in range(400):
-        cmd = Commands(np.array([-0.15, 0.3 * math.sin(0.05 * k)]), np.zeros(4))
-        be.advance(cmd, 0.01)
-        st = be.observe()
-        axles = chain.axle_positions(st.marv.x0, st.marv.y0, st.marv.psi, geom)
-        poses.append(np.column_stack([axles, st.marv.psi]))
-    p = np.array(poses)
-    v = np.gradient(p[:, :, :2], 0.01, axis=0)[5:-5]
-    psi = p[5:-5, :, 2]
-    lateral = -v[..., 0] * np.sin(psi) + v[..., 1] * np.cos(psi)
-    forward = v[..., 0] * np.cos(psi) + v[..., 1] * np.sin(psi)
-    assert np.max(np.abs(forward)) > 0.05
-    assert np.max(np.abs(lateral)) < 1e-4, np.max(np.abs(lateral))
+    forward, lateral = drive_and_measure_slip(be, geom)
+    assert forward > 0.05
+    assert lateral < 1e-4, lateral
 
 
 def test_poi_inverse_kinematics_moves_the_poi_at_the_asked_velocity():

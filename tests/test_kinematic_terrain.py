@@ -14,6 +14,8 @@ from marv_mujoco.controllers.state import Commands
 from marv_mujoco.models import robots
 from marv_mujoco.terrain import Kerb, Surface, TerrainSpec
 
+from .conftest import drive_and_measure_slip
+
 THETA = math.radians(10.0)
 # 256 cells of 1/16 m: the float32 samples of a plane are exact (j / 256), so the
 # interpolated surface is the analytic plane to rounding.
@@ -81,20 +83,9 @@ def test_no_axle_slips_sideways_in_plan_on_a_rough_terrain():
                        noise_wavelength=1.5, noise_seed=3, size=(8.0, 8.0))
     geom = MarvGeometry()
     be = backend(spec, gamma=(0.2, -0.1), dt=0.001)
-    poses = []
-    for k in range(400):
-        cmd = Commands(np.array([-0.15, 0.3 * math.sin(0.05 * k)]), np.zeros(4))
-        be.advance(cmd, 0.01)
-        st = be.observe()
-        axles = chain.axle_positions(st.marv.x0, st.marv.y0, st.marv.psi, geom)
-        poses.append(np.column_stack([axles, st.marv.psi]))
-    p = np.array(poses)
-    v = np.gradient(p[:, :, :2], 0.01, axis=0)[5:-5]
-    psi = p[5:-5, :, 2]
-    lateral = -v[..., 0] * np.sin(psi) + v[..., 1] * np.cos(psi)
-    forward = v[..., 0] * np.cos(psi) + v[..., 1] * np.sin(psi)
-    assert np.max(np.abs(forward)) > 0.05
-    assert np.max(np.abs(lateral)) < 1e-4, np.max(np.abs(lateral))
+    forward, lateral = drive_and_measure_slip(be, geom)
+    assert forward > 0.05
+    assert lateral < 1e-4, lateral
 
 
 def test_a_flat_surface_is_the_flat_backend_bit_for_bit():
