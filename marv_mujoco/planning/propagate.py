@@ -137,8 +137,9 @@ def forward(x0, y0, psi, kappa, length, ds: float, geom: MarvGeometry) -> Rollou
     steps, h = _steps(length, ds, len(kappa))
     s = h[:, None] * np.arange(steps + 1)
     x, y, th = arc(x0, y0, psi[:, 0], kappa, s)
+    links = _links(geom)
     heads = _rk4([psi[:, i] for i in range(psi.shape[1])], steps, h,
-                 lambda p, k, f: _forward_rates(p, kappa, _links(geom)))
+                 lambda p, k, f: _forward_rates(p, kappa, links))
     heads[:, :, 0] = th  # the tractor's own heading is exact on its arc
     axles = _axles_from_tractor(x, y, heads, geom)
     ones = np.ones_like(x)

@@ -61,6 +61,8 @@ class _Node:
     parent: int
     move: tuple  # (direction, curvature, length) from the parent
     breach: bool = False  # its chain breaks the clearance or the hitch limit (a replan's start)
+    cell: tuple = ()  # its search cell, and its distance to go, m: set once, when pushed
+    h: float = math.inf
 
     @property
     def reverse_heading(self) -> float:
@@ -130,12 +132,13 @@ class _Search:
         return max(self.h.at(px, py), nh if math.isfinite(nh) else 0.0)
 
     def push(self, n: _Node) -> None:
-        k = self.key(n)
-        if self.best.get(k, math.inf) <= n.g:
+        n.cell = self.key(n)
+        if self.best.get(n.cell, math.inf) <= n.g:
             return
-        self.best[k] = n.g
+        self.best[n.cell] = n.g
+        n.h = self.cost_to_go(n)
         self.nodes.append(n)
-        heapq.heappush(self.heap, (n.g + 2.0 * self.cost_to_go(n), len(self.nodes) - 1))
+        heapq.heappush(self.heap, (n.g + 2.0 * n.h, len(self.nodes) - 1))
 
     # -- rollouts -------------------------------------------------------------------
     def rollout(self, n: _Node, direction: int, kappa, length: float, ds: float):
@@ -354,9 +357,10 @@ def plan(problem: Problem, spec) -> Plan:
     if not math.isfinite(s.h.at(*s.poi(start))):
         raise NoPlanError("the goal is enclosed: no path of free cells leads to it from the "
                           "start's PoI")
+    start.cell, start.h = s.key(start), s.cost_to_go(start)
     s.nodes.append(start)
-    s.best[s.key(start)] = 0.0
-    s.heap.append((s.cost_to_go(start), 0))
+    s.best[start.cell] = 0.0
+    s.heap.append((start.h, 0))
     best_h = math.inf
     rejected = 0
     while s.heap:
@@ -370,11 +374,11 @@ def plan(problem: Problem, spec) -> Plan:
         while s.heap and len(batch) < EXPAND_BATCH:
             _f, idx = heapq.heappop(s.heap)
             n = s.nodes[idx]
-            if s.best.get(s.key(n), math.inf) < n.g:
+            if s.best.get(n.cell, math.inf) < n.g:
                 continue
             s.expansions += 1
             batch.append(idx)
-            h = s.cost_to_go(n)
+            h = n.h
             if h < best_h or s.expansions % SHOT_EVERY == 0 or s.new_shot_cell(n, h):
                 best_h = min(best_h, h)
                 shooters.append(idx)
