@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marv_mujoco import terrain
+from marv_mujoco import goal_element, terrain
 from marv_mujoco.backends.base import Contact, Pose3D
 from marv_mujoco.controllers import chain, maneuver
 from marv_mujoco.controllers.chain import hitch_list
@@ -27,17 +27,35 @@ from marv_mujoco.status import RunStatus
 
 
 def goal_error(state: SystemState, geometry, run) -> tuple[float, float | None]:
-    """(distance, heading error) of the PoI's pose from ``run.goal``: m, rad (wrapped).
+    """(distance, heading error) of the goal element's pose from ``run.goal``: m, rad (wrapped).
 
-    The heading is the last trailer's; its error is None where the goal has no
-    ``goal_heading`` (only the position is judged then).
+    The element is ``run.goal_element``'s (``goal_element.element_pose``): the
+    PoI and the last trailer's heading, or the tractor's axle and psi_0. The
+    heading error is None where the goal has no ``goal_heading`` (only the
+    position is judged then).
     """
     m = state.marv
     psi = np.asarray(m.psi, float)
-    px, py = chain.poi_of(m.x0, m.y0, psi, geometry)
-    heading = None if run.goal_heading is None else \
-        math.remainder(float(psi[-1]) - run.goal_heading, 2 * math.pi)
-    return math.hypot(px - run.goal[0], py - run.goal[1]), heading
+    poi = chain.poi_of(m.x0, m.y0, psi, geometry)
+    position, heading = goal_element.element_pose(run.goal_element, (m.x0, m.y0), psi, poi)
+    return goal_offset(run, position, float(heading))
+
+
+def goal_offset(run, position, heading: float) -> tuple[float, float | None]:
+    """(distance, wrapped heading error) of a goal element's pose from ``run.goal``: m, rad.
+
+    Args:
+        run: the ``RunSpec`` (its goal and goal heading).
+        position: (2,) the element's position, m, world.
+        heading: rad, the element's heading.
+
+    Returns:
+        The distance, and the heading error wrapped to [-pi, pi] (None without
+        ``run.goal_heading``).
+    """
+    error = None if run.goal_heading is None else \
+        math.remainder(float(heading) - run.goal_heading, 2 * math.pi)
+    return math.hypot(position[0] - run.goal[0], position[1] - run.goal[1]), error
 
 
 def goal_met(run, position_error: float, heading_error: float | None) -> bool:
@@ -265,7 +283,7 @@ class Judge:
                        f"{run.wheel_off_time:g} s)", True)
 
     def _goal(self, state: SystemState) -> Verdict:
-        """The verdict at the end of a path with a goal: reached or missed."""
+        """The verdict at the end of a path with a goal: reached or missed (its element named)."""
         run = self.run
         pos, heading = goal_error(state, self.geometry, run)
         ok = goal_met(run, pos, heading)
@@ -275,7 +293,8 @@ class Judge:
                                      f"{run.goal_tolerance:g} m, "
                                      f"{run.goal_heading_tolerance:g} rad)")
         return Verdict(RunStatus.COMPLETED if ok else RunStatus.MISSED_GOAL,
-                       f"the PoI {what} at t = {state.t:.1f} s: {off}", True)
+                       f"the {goal_element.NAMES[run.goal_element]} {what} at t = {state.t:.1f} s: "
+                       f"{off}", True)
 
     def _element(self) -> str:
         """The element whose progress ends the path: the tractor's axle on a forward end."""

@@ -12,8 +12,9 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from marv_mujoco import goal_element
 from marv_mujoco.controllers import chain, footprints, maneuver
-from marv_mujoco.judge import goal_met
+from marv_mujoco.judge import goal_met, goal_offset
 from marv_mujoco.models import robots
 from marv_mujoco.planned_run import deviation
 from marv_mujoco.scenario import Scenario
@@ -287,7 +288,7 @@ def _last_plan_rows(log: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     if version is None or not len(version):
         return log
     keep = version == version[-1]
-    return {k: log[k][keep] for k in ("t", "path_s", "poi", "trailer_poses")}
+    return {k: log[k][keep] for k in ("t", "path_s", "poi", "tractor_pose", "trailer_poses")}
 
 
 def as_run(sc: Scenario, plans) -> Scenario:
@@ -336,21 +337,24 @@ def planning_summary(log: dict[str, np.ndarray], sc: Scenario, plans) -> dict:
 
 
 def goal_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
-    """The PoI's final pose against ``run.goal`` (empty without a goal).
+    """The final pose of ``run.goal_element`` against ``run.goal`` (empty without a goal).
+
+    ``goal_element.element_pose``: the PoI and psi_N, or the tractor's axle and psi_0.
 
     Returns:
-        ``goal_position_error_m`` (m), ``goal_heading_error_rad`` (|wrapped|, the
-        last trailer's heading; None without ``run.goal_heading``) and
-        ``goal_reached`` (the run's last instant arrived at the path's end,
-        ``maneuver.end_arrivals``, within the tolerances: ``judge.goal_met``).
+        ``goal_position_error_m`` (m), ``goal_heading_error_rad`` (|wrapped|; None
+        without ``run.goal_heading``) and ``goal_reached`` (the run's last instant
+        arrived at the path's end, ``maneuver.end_arrivals``, within the
+        tolerances: ``judge.goal_met``).
     """
     run = sc.run
     if not run.goal or not len(log["t"]):
         return {}
-    poi = log["poi"][-1]
-    pos = math.hypot(poi[0] - run.goal[0], poi[1] - run.goal[1])
-    head = None if run.goal_heading is None else abs(math.remainder(
-        float(log["trailer_poses"][-1, -1, 2]) - run.goal_heading, 2 * math.pi))
+    tractor = log["tractor_pose"][-1]
+    psi = np.concatenate(([tractor[2]], log["trailer_poses"][-1, :, 2]))
+    position, heading = goal_element.element_pose(run.goal_element, tractor, psi, log["poi"][-1])
+    pos, head = goal_offset(run, position, float(heading))
+    head = None if head is None else abs(head)
     arrived = maneuver.end_arrivals(sc.path_geometry, log["path_s"], sc.controller.path_speed)
     return {"goal_position_error_m": pos, "goal_heading_error_rad": head,
             "goal_reached": bool(arrived[-1] and goal_met(run, pos, head))}

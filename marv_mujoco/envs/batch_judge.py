@@ -16,10 +16,11 @@ import math
 
 import numpy as np
 
+from marv_mujoco import goal_element
 from marv_mujoco.controllers import maneuver
 from marv_mujoco.controllers.chain import hitch_angles_batch
 from marv_mujoco.controllers.paths import END_TOLERANCE
-from marv_mujoco.judge import goal_met
+from marv_mujoco.judge import goal_met, goal_offset
 from marv_mujoco.models import robots
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
@@ -74,7 +75,8 @@ class BatchJudge:
 
     def check(self, rows: np.ndarray, psi: np.ndarray, poi: np.ndarray, path_s: np.ndarray,
               path_error: np.ndarray, commands: np.ndarray, contact: np.ndarray,
-              uav_z: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+              uav_z: np.ndarray | None = None,
+              tractor: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``Judge.check`` for the given rows.
 
         Args:
@@ -89,6 +91,8 @@ class BatchJudge:
             uav_z: (R,) the UAVs' heights, m (a hull closer to the flat floor than
                 run.uav_clearance is a collision, as ``Judge.uav_ground_gap``); None:
                 not judged.
+            tractor: (R, 2) true tractor axle midpoints, m, world: the goal's check
+                where ``run.goal_element`` is "tractor" (needed there only).
 
         Returns:
             ((R,) code of the verdict that ends the row, NONE if it goes on;
@@ -123,24 +127,26 @@ class BatchJudge:
         failed_on = (code != NONE) & ~stops
         self.first[rows] = np.where(failed_on & (first == NONE), code, first)
         code = np.where(failed_on, NONE, code)
-        code = np.where((code == NONE) & arrived, self._end_code(psi, poi), code)
+        code = np.where((code == NONE) & arrived, self._end_code(psi, poi, tractor), code)
         first = self.first[rows]
         status = np.where((code != NONE) & (first != NONE),
                           np.where(code == COMPLETED, first, code), code)
         return code, status
 
-    def _end_code(self, psi: np.ndarray, poi: np.ndarray) -> np.ndarray:
+    def _end_code(self, psi: np.ndarray, poi: np.ndarray,
+                  tractor: np.ndarray | None) -> np.ndarray:
         """(R,) the code of rows at the path's end: COMPLETED, or MISSED_GOAL off the goal."""
         if not self.goal:
             return np.full(len(psi), COMPLETED)
         run = self.run
-        pos = np.hypot(poi[:, 0] - run.goal[0], poi[:, 1] - run.goal[1])
-        # ``judge.goal_error``'s wrap, row by row; without run.goal_heading only the
-        # position is judged (``judge.goal_met``, the one rule).
-        heading = [None if run.goal_heading is None else
-                   math.remainder(float(h) - run.goal_heading, 2 * math.pi) for h in psi[:, -1]]
-        ok = np.array([goal_met(run, float(p), h) for p, h in zip(pos, heading, strict=True)],
-                      bool)
+        if tractor is None and run.goal_element == goal_element.TRACTOR:
+            raise ValueError("BatchJudge.check needs the tractor's positions to judge "
+                             "run.goal_element = 'tractor'")
+        position, psi_e = goal_element.element_pose(run.goal_element, tractor, psi, poi)
+        # ``judge.goal_offset`` and ``judge.goal_met`` row by row: the one rule (without
+        # run.goal_heading only the position is judged).
+        ok = np.array([goal_met(run, *goal_offset(run, p, float(h)))
+                       for p, h in zip(position, psi_e, strict=True)], bool)
         return np.where(ok, COMPLETED, MISSED_GOAL)
 
     def _arrives(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:

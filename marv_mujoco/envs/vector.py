@@ -186,7 +186,8 @@ class MarvFormationVectorEnv(gym.vector.VectorEnv):
         path_s, err = self._truth(sel, st)
         marv, uav = self.kin.contacts(X, self._bodies, self.obstacles[sel], axles)
         code, final = self.judge.check(rows, st.psi, st.poi, path_s, err, commands, marv | uav,
-                                       st.uav_pos[:, 2])
+                                       st.uav_pos[:, 2],
+                                       tractor=np.stack([st.x0, st.y0], axis=1))
         return st, obs, path_s, err, marv, uav, code, final
 
     def _begin(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

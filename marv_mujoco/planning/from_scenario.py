@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from marv_mujoco import goal_element
 from marv_mujoco.controllers import chain, footprints
 from marv_mujoco.models import robots
 
@@ -40,6 +41,8 @@ def auto_bounds(start: ChainStart, goal: Goal, obstacles, geometry,
                 margin: float) -> tuple[float, float, float, float]:
     """The box around the start's chain, the goal and the obstacles, grown by `margin`, m.
 
+    A tractor goal's box holds both its PoI target and the tractor's goal.
+
     Args:
         start: the chain's start.
         goal: the goal.
@@ -51,6 +54,10 @@ def auto_bounds(start: ChainStart, goal: Goal, obstacles, geometry,
     axles = chain.axle_positions(start.x, start.y, psi, geometry)
     poi = chain.poi_of(start.x, start.y, psi, geometry)
     pts = [*axles, poi, (goal.x, goal.y)]
+    if goal.element == goal_element.TRACTOR:  # its target is the PoI: the tractor lies beyond
+        ax, _psi = chain.place_by_poi((goal.x, goal.y), goal.heading,
+                                      np.zeros(geometry.n_trailers), geometry)
+        pts.append((float(ax[0]), float(ax[1])))
     lo, hi = np.min(pts, axis=0), np.max(pts, axis=0)
     for o in obstacles:
         r = footprints.bounding_radius(o)
@@ -74,8 +81,9 @@ def problem_from_scenario(sc, obstacles, start: ChainStart) -> Problem:
         The problem; its bounds are ``[planner] bounds`` or :func:`auto_bounds`.
     """
     spec, run, geom = sc.planner, sc.run, sc.controller.geometry
-    goal = Goal(float(run.goal[0]), float(run.goal[1]),
-                math.remainder(float(run.goal_heading), 2 * math.pi), spec.parked)
+    goal = Goal.of_element(run.goal_element, float(run.goal[0]), float(run.goal[1]),
+                           math.remainder(float(run.goal_heading), 2 * math.pi), spec.parked,
+                           geom)
     obstacles = tuple(obstacles)
     bounds = tuple(float(b) for b in spec.bounds) if spec.bounds else \
         auto_bounds(start, goal, obstacles, geom, spec.margin)

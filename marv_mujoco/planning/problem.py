@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from marv_mujoco import goal_element
 from marv_mujoco.controllers import chain, maneuver
 from marv_mujoco.controllers.params import MarvGeometry, Obstacle
 
@@ -40,16 +41,34 @@ class Goal:
     """Where the chain must arrive.
 
     Attributes:
-        x: m, world, the PoI's position.
+        x: m, world, the PoI's position: the search's target (for a tractor goal
+            the PoI of the straight chain with the tractor at its goal, ``of_element``).
         y: m, world.
-        heading: rad, the last trailer's heading (the way the chain faces).
+        heading: rad, the last trailer's heading (the way the chain faces; a
+            tractor goal's heading, which its straight chain shares).
         parked: every hitch straight at arrival (within the spec's goal_gamma).
+        element: which point must arrive (``goal_element``): "poi" (the PoI at
+            (x, y) and the last trailer's heading) or "tractor" (its axle where the
+            straight chain puts it, and its heading psi_0).
     """
 
     x: float
     y: float
     heading: float
     parked: bool = True
+    element: str = goal_element.POI
+
+    @classmethod
+    def of_element(cls, element: str, x: float, y: float, heading: float, parked: bool,
+                   geometry: MarvGeometry) -> Goal:
+        """The goal of `element` at (x, y), m, world, facing `heading`, rad.
+
+        A tractor goal is searched for as the PoI of its straight chain
+        (``goal_element.poi_goal``), which a parked arrival reaches exactly;
+        ``search`` then judges arrival by the tractor's own pose.
+        """
+        px, py = goal_element.poi_goal(element, x, y, heading, geometry)
+        return cls(px, py, float(heading), parked, element)
 
 
 @dataclass(frozen=True)

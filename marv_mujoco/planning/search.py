@@ -26,6 +26,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from marv_mujoco import goal_element
 from marv_mujoco.controllers import chain
 
 from . import check, dubins, propagate
@@ -35,7 +36,7 @@ from .problem import ChainStart, NoPlanError, Plan, Problem
 
 SEARCH_STEP = 0.1  # m of reference travel between the search's samples
 FINAL_STEP = 0.02  # m, the plan's samples
-POSITION_TOLERANCE = 0.03  # m, how close the planned PoI ends to the goal
+POSITION_TOLERANCE = 0.03  # m, how close the planned goal element (PoI or tractor) ends
 HEADING_TOLERANCE = 0.03  # rad
 TURNS = (-1.0, -0.5, 0.0, 0.5, 1.0)  # primitive curvatures, as fractions of the sharpest
 NO_TRAILER_CURVATURE = 2.0  # 1/m, the sharpest turn planned for a tractor alone
@@ -199,11 +200,18 @@ class _Search:
                                      self.length, bool(breach[k])))
 
     # -- the goal -------------------------------------------------------------------
-    def arrived(self, psi, poi) -> bool:
-        g = self.p.goal
-        if math.hypot(poi[0] - g.x, poi[1] - g.y) > POSITION_TOLERANCE:
+    def arrived(self, n: _Node) -> bool:
+        """Whether n is at the goal: its element's pose within the tolerances, parked if asked.
+
+        A tractor goal's target is the PoI of its straight chain (``Goal.of_element``):
+        the tractor must still be at its own goal, ``goal_axle``, facing the heading.
+        """
+        g, psi = self.p.goal, n.psi
+        (x, y), heading = goal_element.element_pose(g.element, (n.x0, n.y0), psi, self.poi(n))
+        gx, gy = self.goal_axle if g.element == goal_element.TRACTOR else (g.x, g.y)
+        if math.hypot(x - gx, y - gy) > POSITION_TOLERANCE:
             return False
-        if abs(math.remainder(psi[-1] - g.heading, 2 * math.pi)) > HEADING_TOLERANCE:
+        if abs(math.remainder(heading - g.heading, 2 * math.pi)) > HEADING_TOLERANCE:
             return False
         gam = np.abs(psi[:-1] - psi[1:])
         return not (g.parked and gam.size and gam.max() > self.spec.goal_gamma)
@@ -270,7 +278,7 @@ class _Search:
                 nodes = [self.child(n, -1, r, b, direction, float(kappa[b]), 0.0)
                          for b, n in enumerate(nodes)]
             for b, k in enumerate(rows):
-                ok[k] = good[b] and self.arrived(nodes[b].psi, self.poi(nodes[b]))
+                ok[k] = good[b] and self.arrived(nodes[b])
         for k in np.nonzero(ok)[0]:
             return cands[k]
         return None

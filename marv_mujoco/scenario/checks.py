@@ -15,6 +15,7 @@ import numpy as np
 
 from marv_mujoco import terrain
 from marv_mujoco.controllers import chain, footprints, maneuver
+from marv_mujoco.goal_element import POI
 from marv_mujoco.models import robots
 
 Problem = tuple[str, Any, str]
@@ -81,7 +82,7 @@ def tip_angle(run) -> Problem | None:
 
 
 def goal(run, path_spec, path) -> Problem | None:
-    """A goal needs a path with an end; a goal heading needs a goal.
+    """A goal needs a path with an end; a goal heading and a goal element need a goal.
 
     The run judges its goal where the reference element reaches the end of the
     path (``judge``); a closed path or an endless line has no end, so a goal
@@ -103,7 +104,10 @@ def goal(run, path_spec, path) -> Problem | None:
                 'an open polyline or path.kind = "segments" ending at the goal')
     if run.goal_heading is not None and not run.goal:
         return ("run.goal_heading", run.goal_heading,
-                "needs run.goal = [x, y]: it is the last trailer's heading at the goal")
+                "needs run.goal = [x, y]: it is the goal element's heading at the goal")
+    if run.goal_element != POI and not run.goal:
+        return ("run.goal_element", run.goal_element,
+                "needs run.goal = [x, y]: it names which point of the chain the goal is of")
     return None
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from marv_mujoco.controllers import chain, footprints
+from marv_mujoco.goal_element import NAMES, POI, poi_goal
 from marv_mujoco.models import robots
 
 from .coerce import _err
@@ -55,12 +56,14 @@ def _check_unplanned(src: str, init: InitialSpec, table: dict | None) -> None:
 
 def _check_goal_given(src: str, run: RunSpec) -> None:
     """A planned path goes to ``run.goal``, facing ``run.goal_heading``."""
+    what = NAMES[run.goal_element]
     if not run.goal:
         raise _err(src, "run.goal", None, f"{_NEEDS} needs run.goal = [x, y] (m): where the "
-                   "PoI must arrive")
+                   f"{what} must arrive")
     if run.goal_heading is None:
+        heading = "the last trailer's" if run.goal_element == POI else "the tractor's"
         raise _err(src, "run.goal_heading", None, f"{_NEEDS} needs run.goal_heading (or "
-                   "goal_heading_deg): the last trailer's heading at the goal")
+                   f"goal_heading_deg): {heading} heading at the goal")
 
 
 def _check_pose(src: str, init: InitialSpec) -> None:
@@ -99,29 +102,47 @@ def check_ends(sc: Scenario) -> None:
     _check_in_bounds(sc)
 
 
+def goal_points(sc: Scenario) -> list[tuple[str, float, float]]:
+    """(what, x, y) of each point of the goal the plan must reach, m, world.
+
+    The goal's element; for a tractor goal also the PoI of its straight chain,
+    the planner's target (``goal_element.poi_goal``).
+    """
+    run = sc.run
+    gx, gy = (float(v) for v in run.goal)
+    points = [(f"the {NAMES[run.goal_element]}'s goal", gx, gy)]
+    if run.goal_element != POI:
+        px, py = poi_goal(run.goal_element, gx, gy, run.goal_heading, sc.controller.geometry)
+        points.append(("the PoI of its straight chain there", px, py))
+    return points
+
+
 def _check_goal_clear(sc: Scenario) -> None:
-    """The goal (the PoI's) must lie outside every obstacle by the planner's clearance."""
-    gx, gy = sc.run.goal
+    """Each goal point must lie outside every obstacle by the planner's clearance."""
     clearance = sc.planner.clearance
-    for i, o in enumerate(sc.obstacles):
-        gap = float(footprints.point_gap(o, gx, gy))
-        if gap < clearance:
-            where = "inside" if gap < 0 else f"{gap:.3f} m from"
-            raise _err(sc.source, "run.goal", list(sc.run.goal),
-                       f"lies {where} obstacles[{i}] (at ({o.x:g}, {o.y:g})); the PoI must "
-                       f"arrive at least planner.clearance = {clearance:g} m clear of every "
-                       "obstacle")
+    for what, gx, gy in goal_points(sc):
+        for i, o in enumerate(sc.obstacles):
+            gap = float(footprints.point_gap(o, gx, gy))
+            if gap < clearance:
+                where = "inside" if gap < 0 else f"{gap:.3f} m from"
+                at = "" if what.endswith("goal") else f"{what}, ({gx:.3f}, {gy:.3f}) m, "
+                raise _err(sc.source, "run.goal", list(sc.run.goal),
+                           f"{at}lies {where} obstacles[{i}] (at ({o.x:g}, {o.y:g})); "
+                           f"{what} must be at least planner.clearance = {clearance:g} m "
+                           "clear of every obstacle")
 
 
 def _check_in_bounds(sc: Scenario) -> None:
-    """The goal and every corner of the start's hull lie inside ``planner.bounds``."""
+    """Each goal point and every corner of the start's hull lie inside ``planner.bounds``."""
     b = sc.planner.bounds
     if not b:
         return  # the automatic box encloses both
-    gx, gy = sc.run.goal
-    if not (b[0] <= gx <= b[1] and b[2] <= gy <= b[3]):
-        raise _err(sc.source, "run.goal", list(sc.run.goal),
-                   f"lies outside planner.bounds = {list(b)} ([x_min, x_max, y_min, y_max], m)")
+    for what, gx, gy in goal_points(sc):
+        if not (b[0] <= gx <= b[1] and b[2] <= gy <= b[3]):
+            at = "" if what.endswith("goal") else f"{what}, ({gx:.3f}, {gy:.3f}) m, "
+            raise _err(sc.source, "run.goal", list(sc.run.goal),
+                       f"{at}lies outside planner.bounds = {list(b)} ([x_min, x_max, y_min, "
+                       "y_max], m)")
     tractor, gamma, _uav, _yaw = initial_conditions(sc)
     corners = start_corners(tractor, gamma, sc.controller.geometry)
     out = (corners[:, 0] < b[0]) | (corners[:, 0] > b[1]) | (corners[:, 1] < b[2]) \

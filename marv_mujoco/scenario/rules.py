@@ -23,6 +23,7 @@ from marv_mujoco.controllers.params import (
     UavGains,
 )
 from marv_mujoco.disturbances import FrictionPatch, GroundSpec, WindSpec
+from marv_mujoco.goal_element import ELEMENTS as GOAL_ELEMENTS
 from marv_mujoco.sensing import PRESETS, SensingSpec
 from marv_mujoco.status import RunStatus
 from marv_mujoco.terrain import TerrainSpec
@@ -160,6 +161,7 @@ _CHOICES = {("path", "kind"): ("circle", "line", "figure-eight", "polyline", "se
             ("segments", "kind"): ("line", "arc", "polyline"),
             ("segments", "direction"): (maneuver.FORWARD, maneuver.BACKWARD),
             ("run", "backend"): BACKENDS,
+            ("run", "goal_element"): GOAL_ELEMENTS,
             ("avoidance", "elements"): ("poi", "all"),
             ("run", "stop_on"): (RunStatus.COLLISION.value, RunStatus.STALLED.value),
             ("sensing", "preset"): tuple(PRESETS),

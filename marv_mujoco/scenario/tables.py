@@ -18,6 +18,7 @@ from marv_mujoco.controllers.params import (
 )
 from marv_mujoco.controllers.paths import CirclePath, LinePath, figure_eight_path, polyline_path
 from marv_mujoco.disturbances import FrictionPatch, GroundSpec, WindSpec
+from marv_mujoco.goal_element import POI, poi_goal
 from marv_mujoco.sensing import SensingSpec
 from marv_mujoco.status import RunStatus
 from marv_mujoco.terrain import TerrainSpec
@@ -193,10 +194,15 @@ class RunSpec:
         stall_time: s; the run has stalled when the PoI advanced less than
             stall_fraction |V_e| stall_time along the path in the last stall_time s.
         stall_fraction: of the distance V_e would have covered (dimensionless).
-        goal: (x, y), m, world: where the PoI must end the path (empty: no goal).
-        goal_heading: rad, world: the last trailer's heading at the goal (None: the
+        goal: (x, y), m, world: where the goal's element must end the path (empty:
+            no goal).
+        goal_heading: rad, world: the goal element's heading at the goal, the last
+            trailer's for the PoI and the tractor's psi_0 for the tractor (None: the
             heading is not judged, only the position).
-        goal_tolerance: m: the PoI's final distance from the goal that reaches it.
+        goal_element: which point the goal is of: "poi" (the PoI and the last
+            trailer's heading) or "tractor" (the tractor's axle midpoint, the
+            point ``[initial] pose`` places, and its heading); ``goal_element``.
+        goal_tolerance: m: the element's final distance from the goal that reaches it.
         goal_heading_tolerance: rad: the final heading error that reaches it.
         tip_angle: rad: a body (tractor or trailer) whose |roll| or |pitch| passes it
             has tipped, and the run stops (TOML ``tip_angle_deg``; 30 deg, a
@@ -224,6 +230,7 @@ class RunSpec:
     stall_fraction: float = 0.1
     goal: tuple[float, ...] = ()
     goal_heading: float | None = None
+    goal_element: str = POI
     goal_tolerance: float = 0.15
     goal_heading_tolerance: float = 0.1
     tip_angle: float = 30.0 * DEG
@@ -307,12 +314,18 @@ class Scenario:
         return replace(self, planned=path)
 
     def _stand_in(self) -> maneuver.Maneuver:
-        """A planned path before it is planned: backward from the start's PoI to the goal."""
+        """A planned path before it is planned: backward from the start's PoI to the goal.
+
+        The goal's PoI: a tractor goal's is that of the straight chain with the
+        tractor there (``goal_element.poi_goal``).
+        """
         pose, geom = self.initial.pose, self.controller.geometry
         gamma = self.initial.gamma or (0.0,) * geom.n_trailers
         psi = chain.headings(pose[2], np.asarray(gamma, float))
         poi = chain.poi_of(pose[0], pose[1], psi, geom)
-        end = tuple(self.run.goal)
+        run = self.run
+        heading = run.goal_heading if run.goal_heading is not None else psi[-1]
+        end = poi_goal(run.goal_element, *run.goal, heading, geom)
         if math.dist(poi, end) < STAND_IN_LENGTH:  # a line needs two points apart
             end = (poi[0] - STAND_IN_LENGTH * math.cos(psi[-1]),
                    poi[1] - STAND_IN_LENGTH * math.sin(psi[-1]))
