@@ -666,3 +666,58 @@ def test_the_progress_before_any_instant_is_zero_and_then_the_sum_of_the_steps()
     assert judge.last_progress() == pytest.approx(0.015)
     batch = BatchJudge(circle(), 10, 2)
     assert batch.last_progress(np.arange(2)).tolist() == [0.0, 0.0]
+
+
+# --- the goal's element: the PoI (default) or the tractor ----------------------------------
+
+BENT = (0.3, 0.2, 0.1)  # psi: the tractor faces 0.3 rad, the last trailer 0.1 rad
+BENT_POI = (-1.6586776097, -0.3000689080)  # its PoI, m, the tractor's axle at the origin
+BENT_SPAN = 1.6856016025  # m, from that PoI to the tractor's axle
+
+
+def element_goal(element, at):
+    """A line whose goal is the bent chain's PoI pose (at="poi") or tractor pose, of `element`."""
+    goal, heading = (BENT_POI, BENT[2]) if at == "poi" else ((0.0, 0.0), BENT[0])
+    return line(goal=list(goal), goal_heading_deg=math.degrees(heading), goal_element=element)
+
+
+@pytest.mark.parametrize("element, at, pos, heading", [
+    ("poi", "poi", 0.0, 0.0), ("tractor", "poi", BENT_SPAN, 0.2),
+    ("tractor", "tractor", 0.0, 0.0), ("poi", "tractor", BENT_SPAN, -0.2)])
+def test_goal_error_is_of_the_goal_element(element, at, pos, heading):
+    # The PoI at the goal and the tractor not, or the other way round: the element decides.
+    sc = element_goal(element, at)
+    assert sc.run.goal_element == element
+    got = goal_error(state(psi=BENT), sc.controller.geometry, sc.run)
+    assert got == pytest.approx((pos, heading), abs=1e-9)
+
+
+@pytest.mark.parametrize("element, at, reason", [
+    ("tractor", "tractor", "the tractor reached its goal at t = 9.0 s: 0.000 m and 0.000 rad "
+     "off"),
+    ("tractor", "poi", "the tractor missed its goal at t = 9.0 s: 1.686 m and 0.200 rad off"),
+    ("poi", "tractor", "the PoI missed its goal at t = 9.0 s: 1.686 m and 0.200 rad off"),
+    ("poi", "poi", "the PoI reached its goal at t = 9.0 s: 0.000 m and 0.000 rad off")])
+def test_both_judges_judge_the_goal_element_and_the_verdict_names_it(element, at, reason):
+    sc = element_goal(element, at)
+    st = state(9.0, BENT)
+    v = arrive(Judge(sc, 10), st)
+    reached = at == element
+    assert v.status is (RunStatus.COMPLETED if reached else RunStatus.MISSED_GOAL)
+    assert v.reason.startswith(reason), v.reason
+    batch = BatchJudge(sc, 10, 1)
+    rows = np.arange(1)
+    batch.reset_rows(rows, np.full(1, 4.0))
+    psi, poi = np.array([BENT]), np.array([BENT_POI])
+    for s in (0.1, 0.0):  # short of the end, then at it
+        code, _ = batch.check(rows, psi, poi, np.full(1, s), np.zeros(1), np.zeros((1, 6)),
+                              np.zeros(1, bool), tractor=np.zeros((1, 2)))
+    assert CODES[code[0]] is v.status
+
+
+def test_the_batched_judge_needs_the_tractor_for_a_tractor_goal():
+    batch = BatchJudge(element_goal("tractor", "tractor"), 10, 1)
+    batch.reset_rows(np.arange(1), np.full(1, 4.0))
+    with pytest.raises(ValueError, match="run.goal_element = 'tractor'"):  # at once
+        batch.check(np.arange(1), np.array([BENT]), np.array([BENT_POI]), np.full(1, 0.1),
+                    np.zeros(1), np.zeros((1, 6)), np.zeros(1, bool))

@@ -338,3 +338,28 @@ def test_recovered_is_strictly_within_the_tolerance():
     assert metrics.recovered({**ok, "path_error_final_m": math.nextafter(tol, 0.0)})
     assert not metrics.recovered({**ok, "path_error_final_m": tol})
     assert not metrics.recovered({**ok, "path_error_final_m": str(tol * 1.01)})
+
+
+def goal_sc(element, goal):
+    """A 4 m reversing line ending at s = 0 with `goal` (x, y), heading 0, of `element`."""
+    return scn.with_settings(SC, {
+        "path.kind": "polyline", "path.waypoints": [[0.0, 0.0], [4.0, 0.0]],
+        "initial.path_s": 4.0, "run.goal": list(goal), "run.goal_heading_deg": 0.0,
+        "run.goal_element": element}, "test")
+
+
+@pytest.mark.parametrize("element, goal, pos, heading", [
+    ("tractor", (0.0, 3.0), 0.0, 0.05),   # the tractor on its goal, turned 0.05 rad
+    ("poi", (0.0, 3.0), 1.69, 0.0),        # the PoI 1.69 m behind it, straight
+    ("poi", (-1.69, 3.0), 0.0, 0.0),
+    ("tractor", (-1.69, 3.0), 1.69, 0.05)])
+def test_goal_summary_measures_the_goal_element(element, goal, pos, heading):
+    # The last row: the tractor's axle at (0, 3) facing 0.05 rad, its PoI at (-1.69, 3)
+    # and the trailers facing 0; the instant arrives at the line's end.
+    log = synthetic_log()
+    log["tractor_pose"][-1, 2] = 0.05
+    log["path_s"] = np.array([0.4, 0.3, 0.2, 0.1, 0.0])
+    s = metrics.goal_summary(log, goal_sc(element, goal))
+    assert s["goal_position_error_m"] == pytest.approx(pos, abs=1e-12)
+    assert s["goal_heading_error_rad"] == pytest.approx(heading, abs=1e-12)
+    assert s["goal_reached"] is (pos == 0.0)

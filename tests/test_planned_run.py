@@ -124,6 +124,14 @@ BAD = [
     ({"planner": {"turn_fraction": 1.5}}, "planner.turn_fraction = 1.5: must be within 0..1"),
     ({"run": {"goal": [-2.5, 2.5]}}, "run.goal = [-2.5, 2.5]: lies inside obstacles[0]"),
     ({"run": {"goal": [-20.0, 0.0]}}, "run.goal = [-20.0, 0.0]: lies outside planner.bounds"),
+    ({"run": {"goal_element": "uav"}}, "run.goal_element = 'uav': allowed: poi, tractor"),
+    # A tractor goal: its own point, and its straight chain's PoI (the planner's target).
+    ({"run": {"goal": [-2.5, 2.5], "goal_element": "tractor"}}, "run.goal = [-2.5, 2.5]: lies "
+     "inside obstacles[0] (at (-2.5, 2.5)); the tractor's goal must be at least"),
+    ({"run": {"goal": [-0.8, 2.5], "goal_element": "tractor"}}, "run.goal = [-0.8, 2.5]: the "
+     "PoI of its straight chain there, (-2.490, 2.500) m, lies inside obstacles[0]"),
+    ({"run": {"goal": [-7.0, 0.0], "goal_element": "tractor"}}, "run.goal = [-7.0, 0.0]: the "
+     "PoI of its straight chain there, (-8.690, 0.000) m, lies outside planner.bounds"),
     ({"run": {"goal": None, "goal_heading_deg": None}}, "run.goal = None: path.kind = "
      '"planned" needs run.goal'),
     ({"run": {"goal_heading_deg": None}}, 'run.goal_heading = None: path.kind = "planned" '
@@ -180,6 +188,17 @@ def test_problem_from_scenario_limits_bounds_and_obstacles():
     assert x0 == pytest.approx(POI[0] - 1.5 - 2.0) and x1 == pytest.approx(2.0)
     assert y0 == pytest.approx(-2.0) and y1 == pytest.approx(2.5 + 0.2 + 2.0)
     assert set(p.hull.element) == {0, 1, 2}
+
+
+def test_a_tractor_goal_is_planned_as_its_straight_chains_poi():
+    sc = scn.parse(doc(run={"goal": [-4.0, 1.0], "goal_element": "tractor"},
+                       planner={"bounds": None, "margin": 0.5}), "t.toml")
+    start = ChainStart.from_pose(sc.initial.pose, (0.0, 0.0))
+    p = problem_from_scenario(sc, sc.obstacles, start)
+    assert p.goal.element == "tractor"
+    assert (p.goal.x, p.goal.y, p.goal.heading) == pytest.approx((-4.0 - 1.69, 1.0, 0.0))
+    # The automatic box holds the tractor's goal and its PoI target, and the start's chain.
+    assert p.bounds == pytest.approx((-5.69 - 0.5, 0.5, -0.5, 2.5 + 0.2 + 0.5))
 
 
 def test_perceived_first_plan_knows_only_the_prior_map():
@@ -442,3 +461,23 @@ def test_the_planner_in_the_loop_reaches_the_goal():
     assert s["goal_reached"] and s["replans"] == 0
     assert s["min_hull_obstacle_distance_m"] >= sc.planner.clearance - 0.02
     assert s["plan_deviation_max_m"] < 0.05
+
+
+def test_a_planned_tractor_goal_ends_with_the_tractor_there_and_a_poi_goal_does_not():
+    # The real planner, a 3.3-5 m straight reverse: the same goal of either element.
+    ends = {}
+    for element in ("tractor", "poi"):
+        sc = scn.parse(doc(run={"goal": [-5.0, 0.0], "goal_element": element,
+                                "duration": 40.0}), "t.toml")
+        r = simulate(sc)
+        assert r.status is RunStatus.COMPLETED, r.reason
+        name = "tractor" if element == "tractor" else "PoI"
+        assert r.reason.startswith(f"the {name} reached its goal"), r.reason
+        ends[element] = r.log.arrays()["tractor_pose"][-1]
+        plan = r.plans[-1].plan
+        assert plan.axles[-1, 0] == pytest.approx((-5.0, 0.0) if element == "tractor" else
+                                                  (-5.0 + 1.69, 0.0), abs=0.03)
+    tractor = ends["tractor"]
+    assert math.hypot(tractor[0] + 5.0, tractor[1]) <= sc.run.goal_tolerance
+    assert abs(math.remainder(tractor[2], 2 * math.pi)) <= sc.run.goal_heading_tolerance
+    assert ends["poi"][:2] == pytest.approx((-5.0 + 1.69, 0.0), abs=0.05)  # 1.69 m short

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -171,8 +172,13 @@ def independent_check(p: Plan_t, prob: Problem, clearance: float):
                                                                         strict=True)])
     assert np.abs(poi - p.poi).max() < 1e-9
     g = prob.goal
-    assert math.dist(p.poi[-1], (g.x, g.y)) <= 0.05
-    assert abs(math.remainder(p.psi[-1, -1] - g.heading, 2 * math.pi)) <= 0.05
+    end, heading, at = p.poi[-1], p.psi[-1, -1], (g.x, g.y)
+    if g.element == "tractor":  # the tractor where its straight chain puts it
+        at, _psi = chain.place_by_poi(at, g.heading, np.zeros(prob.geometry.n_trailers),
+                                      prob.geometry)
+        end, heading = p.axles[-1, 0], p.psi[-1, 0]
+    assert math.dist(end, at) <= 0.05
+    assert abs(math.remainder(heading - g.heading, 2 * math.pi)) <= 0.05
     if g.parked and prob.geometry.n_trailers:
         assert np.abs(chain.hitch_angles_batch(p.psi[-1:])).max() <= 3 * DEG + 1e-9
 
@@ -193,6 +199,22 @@ def test_every_chain_length_plans_into_the_bay_and_the_plan_checks_out(n):
             k = int(np.argmin(np.hypot(*(p.poi - seg.points[0]).T)))
             ref = p.poi[k] if seg.direction == maneuver.BACKWARD else p.axles[k, 0]
             assert np.hypot(*(ref - seg.points[0])) < 1e-9 or seg.direction == maneuver.FORWARD
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_a_tractor_goal_plan_ends_with_the_tractor_there_and_a_poi_goal_plan_does_not(n):
+    prob = problem(n, obstacles=BAY)
+    tractor = Goal.of_element("tractor", 0.0, -4.0, 90 * DEG, True, prob.geometry)
+    span = sum(prob.geometry.hitch_offsets) + sum(prob.geometry.trailer_lengths) + \
+        prob.geometry.poi_offset
+    assert (tractor.x, tractor.y, tractor.heading) == pytest.approx((0.0, -4.0 - span, 90 * DEG))
+    p = plan(replace(prob, goal=tractor), PlannerSpec())
+    independent_check(p, replace(prob, goal=tractor), PlannerSpec().clearance)
+    assert math.dist(p.axles[-1, 0], (0.0, -4.0)) <= 0.05
+    assert abs(math.remainder(p.psi[-1, 0] - 90 * DEG, 2 * math.pi)) <= 0.05
+    # The PoI goal at the same pose parks the tractor `span` m short of it.
+    q = plan(prob, PlannerSpec())
+    assert q.axles[-1, 0] == pytest.approx((0.0, -4.0 + span), abs=0.1)
 
 
 def random_map(seed: int, n: int):

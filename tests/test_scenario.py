@@ -70,6 +70,10 @@ CASES = {
                          ["avoidance.elements", "'body'", "poi, all"]),
     "zero clearance": (lambda d: d.update(avoidance={"element_clearance": 0.0}),
                        ["avoidance.element_clearance", "> 0"]),
+    "unknown goal element": (lambda d: d["run"].update(goal_element="uav"),
+                             ["run.goal_element = 'uav'", "allowed: poi, tractor"]),
+    "goal element without a goal": (lambda d: d["run"].update(goal_element="tractor"),
+                                    ["run.goal_element = 'tractor'", "needs run.goal"]),
 }
 
 
