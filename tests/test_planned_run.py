@@ -191,14 +191,19 @@ def test_problem_from_scenario_limits_bounds_and_obstacles():
 
 
 def test_a_tractor_goal_is_planned_as_its_straight_chains_poi():
-    sc = scn.parse(doc(run={"goal": [-4.0, 1.0], "goal_element": "tractor"},
+    # The tractor at (-4, 1) facing -x: its straight chain's PoI lies 1.69 m ahead of it.
+    sc = scn.parse(doc(run={"goal": [-4.0, 1.0], "goal_heading_deg": 180.0,
+                            "goal_element": "tractor"},
                        planner={"bounds": None, "margin": 0.5}), "t.toml")
     start = ChainStart.from_pose(sc.initial.pose, (0.0, 0.0))
     p = problem_from_scenario(sc, sc.obstacles, start)
     assert p.goal.element == "tractor"
-    assert (p.goal.x, p.goal.y, p.goal.heading) == pytest.approx((-4.0 - 1.69, 1.0, 0.0))
-    # The automatic box holds the tractor's goal and its PoI target, and the start's chain.
-    assert p.bounds == pytest.approx((-5.69 - 0.5, 0.5, -0.5, 2.5 + 0.2 + 0.5))
+    assert (p.goal.x, p.goal.y, abs(p.goal.heading)) == pytest.approx((-4.0 + 1.69, 1.0, math.pi))
+    # The automatic box holds the tractor's goal beyond its PoI target, and the start's chain.
+    assert p.bounds == pytest.approx((-4.0 - 0.5, 0.5, -0.5, 2.5 + 0.2 + 0.5))
+    # Before it is planned, the stand-in path backs the PoI to that target.
+    end = sc.path_geometry.at(sc.path_geometry.length)
+    assert (end.x, end.y) == pytest.approx((-4.0 + 1.69, 1.0))
 
 
 def test_perceived_first_plan_knows_only_the_prior_map():

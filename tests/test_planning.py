@@ -21,6 +21,7 @@ from marv_mujoco.planning import (
     dubins,
     plan,
     propagate,
+    search,
 )
 from marv_mujoco.planning.problem import Limits
 from marv_mujoco.scenario.planner_table import PlannerSpec
@@ -201,20 +202,23 @@ def test_every_chain_length_plans_into_the_bay_and_the_plan_checks_out(n):
             assert np.hypot(*(ref - seg.points[0])) < 1e-9 or seg.direction == maneuver.FORWARD
 
 
-@pytest.mark.parametrize("n", [1, 2])
-def test_a_tractor_goal_plan_ends_with_the_tractor_there_and_a_poi_goal_plan_does_not(n):
-    prob = problem(n, obstacles=BAY)
-    tractor = Goal.of_element("tractor", 0.0, -4.0, 90 * DEG, True, prob.geometry)
+@pytest.mark.parametrize("n, parked", [(1, True), (2, True), (1, False)])
+def test_a_tractor_goal_plan_ends_with_the_tractor_there_and_a_poi_goal_plan_does_not(n, parked):
+    prob = problem(n, obstacles=BAY, parked=parked)
+    tractor = Goal.of_element("tractor", 0.0, -4.0, 90 * DEG, parked, prob.geometry)
     span = sum(prob.geometry.hitch_offsets) + sum(prob.geometry.trailer_lengths) + \
         prob.geometry.poi_offset
     assert (tractor.x, tractor.y, tractor.heading) == pytest.approx((0.0, -4.0 - span, 90 * DEG))
     p = plan(replace(prob, goal=tractor), PlannerSpec())
     independent_check(p, replace(prob, goal=tractor), PlannerSpec().clearance)
-    assert math.dist(p.axles[-1, 0], (0.0, -4.0)) <= 0.05
-    assert abs(math.remainder(p.psi[-1, 0] - 90 * DEG, 2 * math.pi)) <= 0.05
-    # The PoI goal at the same pose parks the tractor `span` m short of it.
-    q = plan(prob, PlannerSpec())
-    assert q.axles[-1, 0] == pytest.approx((0.0, -4.0 + span), abs=0.1)
+    # The search's own tolerances, on the tractor (its 10 cm rollout, against the plan's 2 cm):
+    # unparked, the PoI on its target with a bent hitch would leave the tractor turned by it.
+    assert math.dist(p.axles[-1, 0], (0.0, -4.0)) <= search.POSITION_TOLERANCE + 0.005
+    assert abs(math.remainder(p.psi[-1, 0] - 90 * DEG, 2 * math.pi)) <= \
+        search.HEADING_TOLERANCE + 0.005
+    if parked:  # the PoI goal at the same pose parks the tractor `span` m short of it
+        q = plan(prob, PlannerSpec())
+        assert q.axles[-1, 0] == pytest.approx((0.0, -4.0 + span), abs=0.1)
 
 
 def random_map(seed: int, n: int):
