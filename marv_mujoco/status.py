@@ -69,7 +69,8 @@ MEANINGS = MappingProxyType({
     RunStatus.STALLED: "the PoI advanced less than run.stall_fraction of |V_e| run.stall_time "
                        "along the path in run.stall_time s; the run stops there if "
                        "run.stop_on has it",
-    RunStatus.MISSED_GOAL: "the scenario has a run.goal and the PoI ended its path outside "
+    RunStatus.MISSED_GOAL: "the scenario has a run.goal and its element (the PoI, or the "
+                           "tractor with run.goal_element) ended the path outside "
                            "run.goal_tolerance or run.goal_heading_tolerance of it, or the run "
                            "ended before the path did",
     RunStatus.NO_PLAN: 'a planned path ([path] kind = "planned") found no plan: the planner '
