@@ -3,7 +3,8 @@
 The judge decides a run's status; these tests feed it hand-made instants (no
 simulation), so each check is seen on its own, at its limit and beside the
 others. The batched judge of the vector environment is held to the same
-verdicts on the same instants.
+verdicts on the same instants. One short kinematic run takes a hand-laid line's
+tractor goal end to end.
 """
 
 import dataclasses
@@ -721,3 +722,17 @@ def test_the_batched_judge_needs_the_tractor_for_a_tractor_goal():
     with pytest.raises(ValueError, match="run.goal_element = 'tractor'"):  # at once
         batch.check(np.arange(1), np.array([BENT]), np.array([BENT_POI]), np.full(1, 0.1),
                     np.zeros(1), np.zeros((1, 6)), np.zeros(1, bool))
+
+
+def test_a_hand_laid_line_with_a_tractor_goal_is_run_to_it():
+    # Reversing the 4 m line ends with the PoI at (0, 0) and the tractor 1.69 m ahead.
+    from marv_mujoco.metrics import run_summary
+    from marv_mujoco.runner import simulate
+    for element, completed in (("tractor", True), ("poi", False)):
+        sc = line(goal=[1.69, 0.0], goal_heading_deg=0.0, goal_element=element,
+                  backend="kinematic", duration=30.0)
+        r = simulate(sc)
+        s = run_summary(r, sc)
+        assert (r.status is RunStatus.COMPLETED) is completed, r.reason
+        assert s["goal_reached"] is completed
+        assert (s["goal_position_error_m"] < 0.05) is completed
