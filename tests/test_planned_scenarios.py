@@ -8,6 +8,8 @@ import pytest
 
 from marv_mujoco import scenario
 from marv_mujoco.metrics import run_summary
+from marv_mujoco.planning import ChainStart, plan
+from marv_mujoco.planning.from_scenario import problem_from_scenario
 from marv_mujoco.runner import simulate
 from marv_mujoco.status import RunStatus
 
@@ -21,6 +23,18 @@ def test_the_planned_scenarios_are_built_in_and_plan():
     for name in PLANNED:
         sc = scenario.load(name)
         assert sc.path.kind == "planned" and name in scenario.BUILTIN
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", PLANNED)
+def test_a_planned_scenario_is_bounded_by_its_node_cap_not_by_the_clock(name):
+    # A search cut by the wall-clock budget would end differently on a slower machine.
+    sc = scenario.load(name)
+    spec = sc.planner
+    start = ChainStart.from_pose(sc.initial.pose, [0.0] * sc.controller.geometry.n_trailers)
+    p = plan(problem_from_scenario(sc, sc.obstacles, start), spec)
+    assert spec.max_expansions > 0
+    assert p.expansions <= spec.max_expansions / 3  # headroom for other plans of the run
 
 
 @pytest.mark.slow
