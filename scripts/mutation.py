@@ -75,6 +75,9 @@ GATED = ("marv_mujoco/controllers/", "marv_mujoco/metrics.py", "marv_mujoco/judg
          "marv_mujoco/perception/detect.py", "marv_mujoco/perception/obstacle_map.py",
          "marv_mujoco/envs/reward.py", "marv_mujoco/envs/batch_judge.py")
 THRESHOLD = 0.90
+# A mutant whose tests take more than 2 x this x (their CPU time + 1 s) of CPU
+# is taken to hang: a timeout, which counts as killed (KILLED).
+TIMEOUT_MULTIPLIER = 3.0
 # Copied beside the package for the tests that read the repository's files.
 _LAYOUT = {"marv_mujoco": "marv_mujoco", "controllers": "marv_mujoco/controllers",
            "models": "marv_mujoco/models"}
@@ -128,7 +131,11 @@ def build_workspace(out: Path, only: tuple[str, ...] = TARGETS,
               f"also_copy = {json.dumps(extra)}",
               f"pytest_add_cli_args_test_selection = {json.dumps(list(tests))}",
               'pytest_add_cli_args = ["-p", "no:cacheprovider", "-q"]',
-              "use_git_change_detection = false", ""]
+              "use_git_change_detection = false",
+              # mutmut stops a mutant after 2 * multiplier * (its tests' CPU time + 1 s);
+              # at the default multiplier of 15 the mutants that hang a test held a
+              # worker for minutes each and took most of a run.
+              f"timeout_multiplier = {TIMEOUT_MULTIPLIER}", ""]
     text = (ROOT / "pyproject.toml").read_text()
     (out / "pyproject.toml").write_text(text.rstrip("\n") + "\n" + "\n".join(config))
 
