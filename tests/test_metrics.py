@@ -338,3 +338,28 @@ def test_recovered_is_strictly_within_the_tolerance():
     assert metrics.recovered({**ok, "path_error_final_m": math.nextafter(tol, 0.0)})
     assert not metrics.recovered({**ok, "path_error_final_m": tol})
     assert not metrics.recovered({**ok, "path_error_final_m": str(tol * 1.01)})
+
+
+def test_map_overflow_counts_the_last_cumulative_value_and_the_first_full_row():
+    log = {"t": T, "map_overflow": np.array([0, 0, 1, 1, 4])}
+    assert metrics.map_overflow(log, 6) == {"dropped_detections": 4, "first_s": T[2],
+                                            "max_tracks": 6}
+    never = {"t": T, "map_overflow": np.zeros(5, int)}
+    assert metrics.map_overflow(never, 3) == {"dropped_detections": 0, "first_s": None,
+                                              "max_tracks": 3}
+    empty = {"t": T[:0], "map_overflow": np.zeros(0, int)}
+    assert metrics.map_overflow(empty, 3)["dropped_detections"] == 0
+
+
+def test_overflow_warning_names_the_slots_the_time_and_the_drops_or_is_none():
+    full = {"perception": {"map_overflow": {"dropped_detections": 4, "first_s": 10.2,
+                                            "max_tracks": 6}}}
+    assert metrics.overflow_warning(full) == (
+        "warning: the obstacle map was full (6 tracks) from t = 10.2 s and dropped 4 "
+        "detections: obstacles first seen while it was full never reached the controller "
+        "(raise perception.max_tracks)")
+    never = {"perception": {"map_overflow": {"dropped_detections": 0, "first_s": None,
+                                             "max_tracks": 6}}}
+    assert metrics.overflow_warning(never) is None
+    assert metrics.overflow_warning({"perception": {}}) is None
+    assert metrics.overflow_warning({}) is None
