@@ -1,0 +1,121 @@
+"""The clearance-planned study's table per N, from its results.csv and kept runs.
+
+    marv-sim study clearance-planned --workers 1 --keep-outputs \
+        --out runs/sweeps/clearance-planned
+    python scripts/clearance_planned_study.py runs/sweeps/clearance-planned
+
+The study's bases (``studies/bases/corner-planned-N.toml``) hold two obstacles:
+the drawn pillar (``obstacles[0]``) and the wall across the circle's upper half
+(``obstacles[1]``). A summary's ``min_hull_obstacle_distance_m`` is the least
+over both, so the pillar's own gap is measured here from each kept trajectory,
+with the hull and the gap the summaries use (``models.robots.chain_hull``,
+``footprints.hull_gaps``).
+
+For each N it prints one Markdown row: runs, the study's success
+(``sweep.planning_report.study_success``), runs with a contact, ``no_plan``
+runs, runs that replanned, the least hull gap to the pillar (median / min, m),
+the least gap to the wall (m), the plan's length (median, m), plans with a cusp
+(and the most cusps of one), and the first plan's wall-clock time (median / 95th
+percentile, s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from marv_mujoco.controllers import chain, footprints
+from marv_mujoco.models import robots
+from marv_mujoco.status import RunStatus
+from marv_mujoco.sweep.planning_report import study_success
+
+PILLAR, WALL = 0, 1  # the bases' obstacle indices
+
+HEAD = ["N", "runs", "success", "contact", "no_plan", "replanned",
+        "pillar gap, m (median / min)", "wall gap, m (min)", "plan, m (median)",
+        "plans with a cusp (most)", "first plan, s (median / p95)"]
+
+
+def _number(text: str) -> float | None:
+    """A results.csv cell as a float (None when blank)."""
+    return float(text) if text not in ("", "None") else None
+
+
+def obstacle_gaps(run: Path) -> tuple[int, list[float]]:
+    """N and each obstacle's least hull gap over a kept run, m (inf without a step).
+
+    Args:
+        run: the run's folder (``scenario.toml``, ``trajectory.npz``).
+    """
+    n = len(tomllib.loads((run / "scenario.toml").read_text())["marv"]["hitch_offsets"])
+    with np.load(run / "trajectory.npz") as z:
+        log = {k: z[k] for k in z.files}
+    obstacles = footprints.log_obstacles(log)
+    if not len(log["t"]):
+        return n, [math.inf] * len(obstacles)
+    hull = chain.Hull(robots.chain_hull(n))
+    tr, tp = log["tractor_pose"], log["trailer_poses"]
+    axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)
+    psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)
+    return n, [float(footprints.hull_gaps(hull, axles, psi, o).min()) for o in obstacles]
+
+
+def load(out: Path) -> list[dict]:
+    """The study's rows, each with ``n``, ``pillar_gap`` and ``wall_gap`` from its kept run.
+
+    Args:
+        out: the study's output folder, run with ``--keep-outputs``.
+    """
+    runs = {p.name.split("-", 1)[0]: p for p in (out / "runs").iterdir()}
+    rows = []
+    with (out / "results.csv").open(newline="") as f:
+        for row in csv.DictReader(f):
+            run = runs.get(f"{int(row['index']):05d}")
+            if run is None:
+                raise SystemExit(f"{out}: run {row['index']} was not kept; rerun the study "
+                                 "with --keep-outputs")
+            n, gaps = obstacle_gaps(run)
+            rows.append({**row, "n": n, "pillar_gap": gaps[PILLAR], "wall_gap": gaps[WALL]})
+    return rows
+
+
+def table_row(n: int, rows: list[dict]) -> list[str]:
+    """One N's cells (see the module's docstring)."""
+    study = [{"status": r["status"], "collision": r["collision"] == "true",
+              "max_abs_gamma_deg": _number(r["max_abs_gamma_deg"])} for r in rows]
+    ok = sum(study_success(r) for r in study)
+    planned = [r for r in rows if r["status"] != RunStatus.NO_PLAN.value]
+    pillar = [r["pillar_gap"] for r in planned]
+    cusps = [int(float(r["plan_cusps"])) for r in planned if _number(r["plan_cusps"]) is not None]
+    length = [_number(r["plan_length_m"]) for r in planned]
+    first = [_number(r["planning_time_first_s"]) for r in rows
+             if _number(r["planning_time_first_s"]) is not None]
+    return [str(n), str(len(rows)), f"{ok} / {len(rows)}",
+            str(sum(r["collision"] for r in study)),
+            str(len(rows) - len(planned)),
+            str(sum((_number(r["replans"]) or 0) > 0 for r in rows)),
+            f"{np.median(pillar):.2f} / {min(pillar):.3f}" if pillar else "",
+            f"{min(r['wall_gap'] for r in planned):.2f}" if planned else "",
+            f"{np.median([v for v in length if v is not None]):.1f}" if planned else "",
+            f"{sum(c > 0 for c in cusps)} ({max(cusps, default=0)})",
+            f"{np.median(first):.2f} / {np.percentile(first, 95):.2f}" if first else ""]
+
+
+def main() -> None:
+    """Print the table of the study in the given folder."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out", type=Path, help="the study's output folder (--keep-outputs)")
+    rows = load(ap.parse_args().out)
+    print("| " + " | ".join(HEAD) + " |")
+    print("|" + "---|" * len(HEAD))
+    for n in sorted({r["n"] for r in rows}):
+        print("| " + " | ".join(table_row(n, [r for r in rows if r["n"] == n])) + " |")
+
+
+if __name__ == "__main__":
+    main()
