@@ -126,8 +126,8 @@ def chain_obstacle_clearance(log: dict[str, np.ndarray], geometry) -> float:
                for o in obs)
 
 
-def hull_obstacle_clearance(log: dict[str, np.ndarray], n_trailers: int) -> float:
-    """Smallest distance from an obstacle's surface to the chain's collision hull, m.
+def hull_obstacle_gaps(log: dict[str, np.ndarray], n_trailers: int) -> list[float]:
+    """Each obstacle's smallest distance from its surface to the chain's collision hull, m.
 
     The hull is ``models.robots.chain_hull``'s rectangles (the collision geoms
     seen from above), placed from the logged poses, so both backends report it.
@@ -137,17 +137,22 @@ def hull_obstacle_clearance(log: dict[str, np.ndarray], n_trailers: int) -> floa
         n_trailers: N.
 
     Returns:
-        Minimum over time, obstacles and rectangles (inf without obstacles);
-        negative where a rectangle reached into an obstacle.
+        One minimum over time and rectangles per logged obstacle, in their order
+        (inf without a logged step); negative where a rectangle reached into it.
     """
     obs = footprints.log_obstacles(log)
-    if not len(obs) or not len(log["t"]):
-        return math.inf
+    if not len(log["t"]):
+        return [math.inf] * len(obs)
     hull = chain.Hull(robots.chain_hull(n_trailers))
     tr, tp = log["tractor_pose"], log["trailer_poses"]
     axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)
     psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)
-    return min(float(footprints.hull_gaps(hull, axles, psi, o).min()) for o in obs)
+    return [float(footprints.hull_gaps(hull, axles, psi, o).min()) for o in obs]
+
+
+def hull_obstacle_clearance(log: dict[str, np.ndarray], n_trailers: int) -> float:
+    """The least of ``hull_obstacle_gaps``, m (inf without obstacles)."""
+    return min(hull_obstacle_gaps(log, n_trailers), default=math.inf)
 
 
 def fault_fractions(log: dict[str, np.ndarray]) -> dict:

@@ -7,30 +7,27 @@
 The study's bases (``studies/bases/corner-planned-N.toml``) hold two obstacles:
 the drawn pillar (``obstacles[0]``) and the wall across the circle's upper half
 (``obstacles[1]``). A summary's ``min_hull_obstacle_distance_m`` is the least
-over both, so the pillar's own gap is measured here from each kept trajectory,
-with the hull and the gap the summaries use (``models.robots.chain_hull``,
-``footprints.hull_gaps``).
+over both, so the pillar's own gap is measured here from each kept trajectory
+(``metrics.hull_obstacle_gaps``, whose least is the summaries' number).
 
 For each N it prints one Markdown row: runs, the study's success
 (``sweep.planning_report.study_success``), runs with a contact, ``no_plan``
 runs, runs that replanned, the least hull gap to the pillar (median / min, m),
 the least gap to the wall (m), the plan's length (median, m), plans with a cusp
-(and the most cusps of one), and the first plan's wall-clock time (median / 95th
-percentile, s).
+(and the most cusps of one), the first plan's wall-clock time (median / 95th
+percentile, s) and the successful runs' median time to the goal (s).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
-import math
 import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from marv_mujoco.controllers import chain, footprints
-from marv_mujoco.models import robots
+from marv_mujoco.metrics import hull_obstacle_gaps
 from marv_mujoco.status import RunStatus
 from marv_mujoco.sweep.planning_report import study_success
 
@@ -38,7 +35,8 @@ PILLAR, WALL = 0, 1  # the bases' obstacle indices
 
 HEAD = ["N", "runs", "success", "contact", "no_plan", "replanned",
         "pillar gap, m (median / min)", "wall gap, m (min)", "plan, m (median)",
-        "plans with a cusp (most)", "first plan, s (median / p95)"]
+        "plans with a cusp (most)", "first plan, s (median / p95)",
+        "time to goal, s (median)"]
 
 
 def _number(text: str) -> float | None:
@@ -55,14 +53,7 @@ def obstacle_gaps(run: Path) -> tuple[int, list[float]]:
     n = len(tomllib.loads((run / "scenario.toml").read_text())["marv"]["hitch_offsets"])
     with np.load(run / "trajectory.npz") as z:
         log = {k: z[k] for k in z.files}
-    obstacles = footprints.log_obstacles(log)
-    if not len(log["t"]):
-        return n, [math.inf] * len(obstacles)
-    hull = chain.Hull(robots.chain_hull(n))
-    tr, tp = log["tractor_pose"], log["trailer_poses"]
-    axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)
-    psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)
-    return n, [float(footprints.hull_gaps(hull, axles, psi, o).min()) for o in obstacles]
+    return n, hull_obstacle_gaps(log, n)
 
 
 def load(out: Path) -> list[dict]:
@@ -88,14 +79,14 @@ def table_row(n: int, rows: list[dict]) -> list[str]:
     """One N's cells (see the module's docstring)."""
     study = [{"status": r["status"], "collision": r["collision"] == "true",
               "max_abs_gamma_deg": _number(r["max_abs_gamma_deg"])} for r in rows]
-    ok = sum(study_success(r) for r in study)
+    ok = [r for r, s in zip(rows, study, strict=True) if study_success(s)]
     planned = [r for r in rows if r["status"] != RunStatus.NO_PLAN.value]
     pillar = [r["pillar_gap"] for r in planned]
     cusps = [int(float(r["plan_cusps"])) for r in planned if _number(r["plan_cusps"]) is not None]
     length = [_number(r["plan_length_m"]) for r in planned]
     first = [_number(r["planning_time_first_s"]) for r in rows
              if _number(r["planning_time_first_s"]) is not None]
-    return [str(n), str(len(rows)), f"{ok} / {len(rows)}",
+    return [str(n), str(len(rows)), f"{len(ok)} / {len(rows)}",
             str(sum(r["collision"] for r in study)),
             str(len(rows) - len(planned)),
             str(sum((_number(r["replans"]) or 0) > 0 for r in rows)),
@@ -103,7 +94,8 @@ def table_row(n: int, rows: list[dict]) -> list[str]:
             f"{min(r['wall_gap'] for r in planned):.2f}" if planned else "",
             f"{np.median([v for v in length if v is not None]):.1f}" if planned else "",
             f"{sum(c > 0 for c in cusps)} ({max(cusps, default=0)})",
-            f"{np.median(first):.2f} / {np.percentile(first, 95):.2f}" if first else ""]
+            f"{np.median(first):.2f} / {np.percentile(first, 95):.2f}" if first else "",
+            f"{np.median([float(r['sim_time_s']) for r in ok]):.0f}" if ok else ""]
 
 
 def main() -> None:

@@ -338,3 +338,22 @@ def test_recovered_is_strictly_within_the_tolerance():
     assert metrics.recovered({**ok, "path_error_final_m": math.nextafter(tol, 0.0)})
     assert not metrics.recovered({**ok, "path_error_final_m": tol})
     assert not metrics.recovered({**ok, "path_error_final_m": str(tol * 1.01)})
+
+
+def test_hull_gaps_are_each_obstacles_in_order_and_their_least_is_the_clearance():
+    from marv_mujoco.metrics import hull_obstacle_clearance, hull_obstacle_gaps
+
+    g = SC.controller.geometry
+    psi = np.array([0.3, 0.1, -0.2])
+    axles = chain.axle_positions(0.0, 0.0, psi, g)
+    log = {"t": np.array([0.0]), "tractor_pose": np.array([[0.0, 0.0, psi[0]]]),
+           "trailer_poses": np.array([np.column_stack([axles[1:], psi[1:]])]),
+           # One far out along +x, then one 0.6 m behind the last trailer's axle.
+           "obstacles": np.array([[5.0, 0.0, 0.2], [axles[2, 0] - 0.6, axles[2, 1], 0.1]])}
+    far, near = hull_obstacle_gaps(log, 2)
+    assert far > 3.0 and near < 0.5  # in the log's order, not sorted
+    alone = dict(log, obstacles=log["obstacles"][1:])
+    assert hull_obstacle_gaps(alone, 2) == [near]  # one obstacle's gap ignores the others
+    assert hull_obstacle_clearance(log, 2) == near
+    assert hull_obstacle_gaps({**log, "t": np.array([])}, 2) == [math.inf, math.inf]
+    assert hull_obstacle_clearance(dict(log, obstacles=np.zeros((0, 3))), 2) == math.inf
