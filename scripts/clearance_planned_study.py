@@ -62,6 +62,9 @@ def load(out: Path) -> list[dict]:
     Args:
         out: the study's output folder, run with ``--keep-outputs``.
     """
+    if not (out / "results.csv").is_file() or not (out / "runs").is_dir():
+        raise SystemExit(f"{out}: no results.csv and runs/ here; run the study with "
+                         "--keep-outputs --out " + str(out))
     runs = {p.name.split("-", 1)[0]: p for p in (out / "runs").iterdir()}
     rows = []
     with (out / "results.csv").open(newline="") as f:
