@@ -24,6 +24,14 @@ GENERIC = (
 
 SPECIFIC = (
     # metrics.py
+    (r"x__trajectory_summary.*\n-.*if \"obstacle_boxes\" not in log else.*\n"
+     r"\+.*if \(\"obstacle_boxes\" not in log\) and False else",
+     "without obstacle_boxes every obstacle is a cylinder, and footprints.point_gap of a "
+     "cylinder is the same hypot minus radius, bit for bit: the first branch is a shortcut"),
+    (r"x_chain_obstacle_clearance.*\n-.*axis=-2\).*\n\+.*axis=\+2\)",
+     "the stacked array has four axes: axis +2 is axis -2"),
+    (r"x_segment_arrivals.*\n-.*hit\[:1\] = near\[:1\].*\n\+.*hit\[:2\] = near\[:1\]",
+     "hit[1:] is assigned on the next line, so writing near[0] into hit[1] too is overwritten"),
     (r"x_path_progress.*\n-.*\+ 0\.5 \* length\) % length.*\n\+.*(- 0\.5|\+ 1\.5) \* length\)",
      "wrapping to (-L/2, L/2]: adding -L/2 or 3L/2 instead of L/2 is the same modulo L"),
     (r"x_path_progress.*\n-.*\* math\.copysign.*\n\+.*/ math\.copysign",

@@ -8,7 +8,7 @@ import pytest
 
 from marv_mujoco import metrics
 from marv_mujoco import scenario as scn
-from marv_mujoco.controllers import chain
+from marv_mujoco.controllers import chain, footprints
 from marv_mujoco.metrics import path_progress, run_summary, scalars
 from marv_mujoco.models import robots
 from marv_mujoco.status import RunStatus
@@ -388,3 +388,48 @@ def test_overflow_warning_names_the_slots_the_time_and_the_drops_or_is_none():
     assert metrics.overflow_warning(never) is None
     assert metrics.overflow_warning({"perception": {}}) is None
     assert metrics.overflow_warning({}) is None
+
+
+def test_signals_a_controller_does_not_report_are_summarised_as_none():
+    log = synthetic_log()
+    del log["q_tilde"], log["avoidance_active"]
+    s = summary(log)
+    assert s["formation_shape_error_rms"] == {"rho_m": None, "alpha_deg": None,
+                                              "beta_deg": None}
+    assert s["avoidance_episodes"] is None
+
+
+def test_chain_clearance_to_a_box_is_the_gap_to_its_edge_not_to_a_circle():
+    log = synthetic_log()
+    # A 0.4 x 0.2 m box under the chain's span: its top edge at y = 0.7, 0.3 m below
+    # the centre line at Y = 1.0; its logged radius is its bounding circle's.
+    x_box = chain_rows()[1][0, 1, 0]  # under trailer 2's axle, far from the line's start
+    log["obstacles"] = np.array([[X_OBS, Y_OBS, R_OBS], [x_box, 0.6, math.hypot(0.2, 0.1)]])
+    log["obstacle_boxes"] = np.array([[np.nan] * 3, [0.4, 0.2, 0.0]])
+    assert metrics.chain_obstacle_clearance(log, SC.controller.geometry) == pytest.approx(
+        0.3, abs=1e-12)
+    # Turned a quarter turn it stands 0.4 m tall: its top at y = 0.8.
+    log["obstacle_boxes"][1, 2] = math.pi / 2
+    assert metrics.chain_obstacle_clearance(log, SC.controller.geometry) == pytest.approx(
+        0.2, abs=1e-12)
+
+
+def test_chain_clearance_to_a_box_follows_a_bent_chain_segment_by_segment():
+    # Bent into a hook, the chain's centre line passes far from the chord between its
+    # ends; a small box on that chord is as far as the nearest of the line's segments.
+    g = SC.controller.geometry
+    psi = np.array([0.0, 1.2, 2.4])
+    axles = chain.axle_positions(0.0, 0.0, psi, g)
+    poi = np.array(chain.poi_of(0.0, 0.0, psi, g))
+    centre = (axles[0] + poi) / 2
+    log = {"t": np.zeros(1), "tractor_pose": np.array([[0.0, 0.0, 0.0]]),
+           "trailer_poses": np.column_stack([axles[1:], psi[1:]])[None],
+           "poi": poi[None], "obstacles": np.array([[*centre, math.hypot(0.05, 0.05)]]),
+           "obstacle_boxes": np.array([[0.1, 0.1, 0.0]])}
+    line = chain.centre_line(axles, psi, g, poi=poi)
+    u = np.linspace(0.0, 1.0, 20001)[:, None, None]
+    dense = (line[:-1] + u * (line[1:] - line[:-1])).reshape(-1, 2)
+    box = footprints.log_obstacles(log)[0]
+    expected = float(footprints.point_gap(box, dense[:, 0], dense[:, 1]).min())
+    assert expected > 0.2  # the chord itself crosses the box
+    assert metrics.chain_obstacle_clearance(log, g) == pytest.approx(expected, abs=1e-6)

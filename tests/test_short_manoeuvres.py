@@ -133,3 +133,39 @@ def test_progress_over_a_cusp_jump_longer_than_half_the_path_is_not_a_wrap():
     s = metrics.run_summary(res, sc, a)
     assert s["path_progress_m"] == pytest.approx(a["path_s"][-1] - a["path_s"][0])
     assert s["path_progress_m"] == pytest.approx(sc.path_geometry.length)
+
+
+def four_segments():
+    """Forward to x = 3, backward to 0.5, forward to 4, forward on to 6: leg 2 has two."""
+    line = [("forward", 0.0, 3.0), ("backward", 3.0, 0.5), ("forward", 0.5, 4.0),
+            ("forward", 4.0, 6.0)]
+    doc = {"run": {"name": "four-segments", "backend": "kinematic", "duration": 60.0},
+           "control": {"path_speed": 0.15},
+           "path": {"kind": "segments",
+                    "segments": [{"kind": "line", "direction": d, "start": [a, 0.0],
+                                  "end": [b, 0.0]} for d, a, b in line]}}
+    return scn.parse(doc, "test").path_geometry
+
+
+def test_a_segment_of_the_third_leg_is_reached_only_from_that_leg():
+    path = four_segments()
+    assert path.segment_ends.tolist() == [3.0, 5.5, 9.0, 11.0]
+    assert [leg.start for leg in path.legs] == [0.0, 3.0, 5.5]
+    # From 4.0 (on the backward leg, before the third leg starts at 5.5) to 9.0:
+    # the second segment's end is driven to, the third's only passed over.
+    s = np.array([0.0, 4.0, 9.0])
+    hits = metrics.segment_arrivals(path, s, 0.01, 0.15)
+    assert [np.nonzero(h)[0].tolist() for h in hits] == [[1], [2], [], []]
+    assert all(h.dtype == bool and h.shape == s.shape for h in hits)
+    # From 6.0, on the third leg, the same end is reached.
+    s = np.array([0.0, 4.0, 6.0, 9.0])
+    got = [np.nonzero(h)[0].tolist() for h in metrics.segment_arrivals(path, s, 0.01, 0.15)]
+    assert got == [[1], [2], [3], []]
+
+
+def test_a_segment_end_is_reached_at_exactly_its_tolerance():
+    path = four_segments()
+    s = np.array([0.0, 2.75])  # 3.0 - 0.25, exact in binary
+    assert np.nonzero(metrics.segment_arrivals(path, s, 0.25, 0.15)[0])[0].tolist() == [1]
+    s = np.array([0.0, np.nextafter(2.75, 0.0)])
+    assert not metrics.segment_arrivals(path, s, 0.25, 0.15)[0].any()
