@@ -13,9 +13,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from marv_mujoco import goal_element
-from marv_mujoco.controllers import chain, footprints, maneuver
+from marv_mujoco.clearance import chain_obstacle_clearance, hull_obstacle_clearance
+from marv_mujoco.controllers import footprints, maneuver
 from marv_mujoco.judge import goal_met, goal_offset
-from marv_mujoco.models import robots
 from marv_mujoco.planned_run import deviation
 from marv_mujoco.scenario import Scenario
 from marv_mujoco.status import RunStatus
@@ -98,62 +98,6 @@ def avoidance_episodes(active: np.ndarray) -> list[tuple[int, int]]:
     edges = np.diff(np.concatenate([[0], a, [0]]))
     return list(zip(np.nonzero(edges == 1)[0].tolist(), np.nonzero(edges == -1)[0].tolist(),
                     strict=True))
-
-
-def chain_obstacle_clearance(log: dict[str, np.ndarray], geometry) -> float:
-    """Smallest distance from an obstacle's surface to the chain's centre line, m.
-
-    The centre line runs tractor axle -> hitch -> trailer axle -> ... -> PoI
-    (``chain.centre_line``). The paper's law only keeps the PoI clear; this
-    shows how close the rest of the vehicle came. It ignores the bodies' width.
-
-    Args:
-        log: trajectory arrays.
-        geometry: the chain's ``MarvGeometry``.
-
-    Returns:
-        Minimum over time, obstacles and segments (inf without obstacles).
-    """
-    obs = footprints.log_obstacles(log)
-    if not len(obs) or not len(log["t"]):
-        return math.inf
-    tr, tp = log["tractor_pose"], log["trailer_poses"]
-    axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)
-    psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)
-    line = chain.centre_line(axles, psi, geometry, poi=log["poi"][:, :2])
-    segments = np.stack([line[:, :-1], line[:, 1:]], axis=-2)  # (T, S, 2, 2)
-    return min(float(footprints.polygon_gap(segments, footprints.box_corners(o)).min())
-               if o.is_box else float(chain.polyline_distance(line, (o.x, o.y)).min() - o.radius)
-               for o in obs)
-
-
-def hull_obstacle_gaps(log: dict[str, np.ndarray], n_trailers: int) -> list[float]:
-    """Each obstacle's smallest distance from its surface to the chain's collision hull, m.
-
-    The hull is ``models.robots.chain_hull``'s rectangles (the collision geoms
-    seen from above), placed from the logged poses, so both backends report it.
-
-    Args:
-        log: trajectory arrays.
-        n_trailers: N.
-
-    Returns:
-        One minimum over time and rectangles per logged obstacle, in their order
-        (inf without a logged step); negative where a rectangle reached into it.
-    """
-    obs = footprints.log_obstacles(log)
-    if not len(log["t"]):
-        return [math.inf] * len(obs)
-    hull = chain.Hull(robots.chain_hull(n_trailers))
-    tr, tp = log["tractor_pose"], log["trailer_poses"]
-    axles = np.concatenate([tr[:, None, :2], tp[:, :, :2]], axis=1)
-    psi = np.concatenate([tr[:, None, 2], tp[:, :, 2]], axis=1)
-    return [float(footprints.hull_gaps(hull, axles, psi, o).min()) for o in obs]
-
-
-def hull_obstacle_clearance(log: dict[str, np.ndarray], n_trailers: int) -> float:
-    """The least of ``hull_obstacle_gaps``, m (inf without obstacles)."""
-    return min(hull_obstacle_gaps(log, n_trailers), default=math.inf)
 
 
 def fault_fractions(log: dict[str, np.ndarray]) -> dict:

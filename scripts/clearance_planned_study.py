@@ -8,7 +8,7 @@ The study's bases (``studies/bases/corner-planned-N.toml``) hold two obstacles:
 the drawn pillar (``obstacles[0]``) and the wall across the circle's upper half
 (``obstacles[1]``). A summary's ``min_hull_obstacle_distance_m`` is the least
 over both, so the pillar's own gap is measured here from each kept trajectory
-(``metrics.hull_obstacle_gaps``, whose least is the summaries' number).
+(``clearance.hull_obstacle_gaps``, whose least is the summaries' number).
 
 For each N it prints one Markdown row: runs, the study's success
 (``sweep.planning_report.study_success``), runs with a contact, ``no_plan``
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from marv_mujoco.metrics import hull_obstacle_gaps
+from marv_mujoco.clearance import hull_obstacle_gaps
 from marv_mujoco.status import RunStatus
 from marv_mujoco.sweep.planning_report import study_success
 

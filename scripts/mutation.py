@@ -52,6 +52,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGETS = (
     "marv_mujoco/controllers/*.py",
     "marv_mujoco/metrics.py",
+    "marv_mujoco/clearance.py",
     "marv_mujoco/atomic.py",
     "marv_mujoco/sensing.py",
     "marv_mujoco/sweep/results.py",
@@ -71,7 +72,8 @@ SOURCE_TEXT_TESTS = ("tests/test_sizes.py",)
 TESTS = ("-m", "not slow", *(f"--ignore={t}" for t in SOURCE_TEXT_TESTS), "tests")
 # Modules whose score must reach THRESHOLD: those that decide a run's status or
 # a number that a user reads.
-GATED = ("marv_mujoco/controllers/", "marv_mujoco/metrics.py", "marv_mujoco/judge.py",
+GATED = ("marv_mujoco/controllers/", "marv_mujoco/metrics.py", "marv_mujoco/clearance.py",
+         "marv_mujoco/judge.py",
          "marv_mujoco/perception/detect.py", "marv_mujoco/perception/obstacle_map.py",
          "marv_mujoco/envs/reward.py", "marv_mujoco/envs/batch_judge.py")
 THRESHOLD = 0.90

@@ -189,7 +189,7 @@ def test_a_kinematic_run_into_a_box_wall_is_a_collision_naming_the_box(tmp_path)
 def test_the_kinematic_box_contact_is_the_hull_overlapping_the_box(tmp_path):
     """The run stops on the first row where a hull rectangle overlaps the box's rectangle,
     and the summary's hull clearance says how far it reached in."""
-    from marv_mujoco import metrics
+    from marv_mujoco import clearance
     from marv_mujoco.controllers import chain
     from marv_mujoco.models import robots
     from marv_mujoco.runner import simulate
@@ -200,7 +200,7 @@ def test_the_kinematic_box_contact_is_the_hull_overlapping_the_box(tmp_path):
     psi = np.concatenate([log["tractor_pose"][:, None, 2], log["trailer_poses"][:, :, 2]], 1)
     gaps = footprints.hull_box_gaps(hull, axles, psi, sc.obstacles[0]).min(axis=1)
     assert gaps[-1] < 0.0 and (gaps[:-1] >= 0.0).all()
-    assert metrics.hull_obstacle_clearance(log, 2) == pytest.approx(gaps.min())
+    assert clearance.hull_obstacle_clearance(log, 2) == pytest.approx(gaps.min())
 
 
 def test_the_paper_law_avoids_a_box_wall(tmp_path):
@@ -306,7 +306,7 @@ def test_the_whole_chain_law_keeps_the_hull_off_a_box_wall(tmp_path):
     """A wall tangent outside the circle where the tractor swings wide: with a narrow
     potential (a = b = 0.1 m) the PoI's law alone lets the tractor hit it; the
     whole-chain task keeps every hull rectangle near its element clearance (0.15 m)."""
-    from marv_mujoco import metrics
+    from marv_mujoco import clearance
     from marv_mujoco.runner import simulate
     from marv_mujoco.status import RunStatus
     th, out = math.radians(-70.0), {}
@@ -318,7 +318,7 @@ def test_the_whole_chain_law_keeps_the_hull_off_a_box_wall(tmp_path):
         doc["avoidance"] = {"elements": elements}
         doc["potential"].update(a_obs=0.1, b_obs=0.1)
         res = simulate(_load(tmp_path, doc))
-        out[elements] = res.status, metrics.hull_obstacle_clearance(res.log.arrays(), 2)
+        out[elements] = res.status, clearance.hull_obstacle_clearance(res.log.arrays(), 2)
     assert out["poi"][0] is RunStatus.COLLISION and out["poi"][1] < 0.0
     assert out["all"][0] is RunStatus.COMPLETED and out["all"][1] > 0.12
 

@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from marv_mujoco import metrics
+from marv_mujoco import clearance, metrics
 from marv_mujoco import scenario as scn
 from marv_mujoco.controllers import chain, footprints
 from marv_mujoco.metrics import path_progress, run_summary, scalars
@@ -295,7 +295,7 @@ def test_scalars_are_exactly_one_column_per_number(s):
 
 
 def test_hull_clearance_places_each_rectangle_with_its_own_heading():
-    from marv_mujoco.metrics import hull_obstacle_clearance
+    from marv_mujoco.clearance import hull_obstacle_clearance
 
     g = SC.controller.geometry
     # Two rows; every element heads its own way, and the second row is the closer.
@@ -391,7 +391,7 @@ def test_overflow_warning_names_the_slots_the_time_and_the_drops_or_is_none():
 
 
 def test_hull_gaps_are_each_obstacles_in_order_and_their_least_is_the_clearance():
-    from marv_mujoco.metrics import hull_obstacle_clearance, hull_obstacle_gaps
+    from marv_mujoco.clearance import hull_obstacle_clearance, hull_obstacle_gaps
 
     g = SC.controller.geometry
     psi = np.array([0.3, 0.1, -0.2])
@@ -425,11 +425,11 @@ def test_chain_clearance_to_a_box_is_the_gap_to_its_edge_not_to_a_circle():
     x_box = chain_rows()[1][0, 1, 0]  # under trailer 2's axle, far from the line's start
     log["obstacles"] = np.array([[X_OBS, Y_OBS, R_OBS], [x_box, 0.6, math.hypot(0.2, 0.1)]])
     log["obstacle_boxes"] = np.array([[np.nan] * 3, [0.4, 0.2, 0.0]])
-    assert metrics.chain_obstacle_clearance(log, SC.controller.geometry) == pytest.approx(
+    assert clearance.chain_obstacle_clearance(log, SC.controller.geometry) == pytest.approx(
         0.3, abs=1e-12)
     # Turned a quarter turn it stands 0.4 m tall: its top at y = 0.8.
     log["obstacle_boxes"][1, 2] = math.pi / 2
-    assert metrics.chain_obstacle_clearance(log, SC.controller.geometry) == pytest.approx(
+    assert clearance.chain_obstacle_clearance(log, SC.controller.geometry) == pytest.approx(
         0.2, abs=1e-12)
 
 
@@ -451,4 +451,4 @@ def test_chain_clearance_to_a_box_follows_a_bent_chain_segment_by_segment():
     box = footprints.log_obstacles(log)[0]
     expected = float(footprints.point_gap(box, dense[:, 0], dense[:, 1]).min())
     assert expected > 0.2  # the chord itself crosses the box
-    assert metrics.chain_obstacle_clearance(log, g) == pytest.approx(expected, abs=1e-6)
+    assert clearance.chain_obstacle_clearance(log, g) == pytest.approx(expected, abs=1e-6)
