@@ -64,6 +64,28 @@ def drive(pose, pieces) -> tuple[float, float, float]:
     return x, y, th
 
 
+def _candidates(start, goal, radius: float):
+    """Every word's (length, pieces) from `start` towards `goal`, not yet checked to land, and d."""
+    dx, dy = goal[0] - start[0], goal[1] - start[1]
+    d = math.hypot(dx, dy) / radius
+    phi = math.atan2(dy, dx)
+    alpha, beta = _mod(start[2] - phi), _mod(goal[2] - phi)
+    turn = {"L": 1.0 / radius, "R": -1.0 / radius, "S": 0.0}
+    out = []
+    for word, t, p, q in _words(alpha, beta, d):
+        pieces = [(turn[c], v * radius) for c, v in zip(word, (t, p, q), strict=True)
+                  if v * radius > 1e-9]
+        out.append((sum(v for _k, v in pieces), pieces))
+    return out, d
+
+
+def _lands(start, goal, pieces, tolerance: float, d: float) -> bool:
+    end = drive(start, pieces)
+    err = (math.hypot(end[0] - goal[0], end[1] - goal[1]),
+           abs(math.remainder(end[2] - goal[2], TWO_PI)))
+    return max(err) <= tolerance * max(1.0, d)
+
+
 def paths(start, goal, radius: float, tolerance: float = 1e-6):
     """Every Dubins path from `start` to `goal`, shortest first.
 
@@ -77,18 +99,19 @@ def paths(start, goal, radius: float, tolerance: float = 1e-6):
         A list of (length, pieces), pieces being (curvature 1/m, length m)
         with zero-length pieces left out.
     """
-    dx, dy = goal[0] - start[0], goal[1] - start[1]
-    d = math.hypot(dx, dy) / radius
-    phi = math.atan2(dy, dx)
-    alpha, beta = _mod(start[2] - phi), _mod(goal[2] - phi)
-    turn = {"L": 1.0 / radius, "R": -1.0 / radius, "S": 0.0}
-    out = []
-    for word, t, p, q in _words(alpha, beta, d):
-        pieces = [(turn[c], v * radius) for c, v in zip(word, (t, p, q), strict=True)
-                  if v * radius > 1e-9]
-        end = drive(start, pieces)
-        err = (math.hypot(end[0] - goal[0], end[1] - goal[1]),
-               abs(math.remainder(end[2] - goal[2], TWO_PI)))
-        if max(err) <= tolerance * max(1.0, d):
-            out.append((sum(v for _k, v in pieces), pieces))
-    return sorted(out, key=lambda e: e[0])
+    cands, d = _candidates(start, goal, radius)
+    return sorted([c for c in cands if _lands(start, goal, c[1], tolerance, d)],
+                  key=lambda e: e[0])
+
+
+def shortest(start, goal, radius: float, tolerance: float = 1e-6) -> float:
+    """M, the length of ``paths``' first path (inf if none), driving only the words it needs.
+
+    The words are tried shortest first and the first that lands is the
+    answer: the search asks this of every node it pushes.
+    """
+    cands, d = _candidates(start, goal, radius)
+    for length, pieces in sorted(cands, key=lambda e: e[0]):
+        if _lands(start, goal, pieces, tolerance, d):
+            return length
+    return math.inf

@@ -61,8 +61,8 @@ class _Node:
     parent: int
     move: tuple  # (direction, curvature, length) from the parent
     breach: bool = False  # its chain breaks the clearance or the hitch limit (a replan's start)
-    cell: tuple = ()  # its search cell, and its distance to go, m: set once, when pushed
-    h: float = math.inf
+    cell: tuple = ()  # its search cell: set once, when pushed
+    h: float = math.nan  # its distance to go, m: set once, when it first comes up (``pop``)
 
     @property
     def reverse_heading(self) -> float:
@@ -126,19 +126,43 @@ class _Search:
         nh = math.inf
         for th, gh in ((float(n.psi[-1]) + math.pi, back), (float(n.psi[-1]), g.heading)):
             pre = (g.x - settle * math.cos(gh), g.y - settle * math.sin(gh), gh)
-            found = dubins.paths((px, py, th), pre, r)
-            if found:
-                nh = min(nh, found[0][0] + settle)
+            nh = min(nh, dubins.shortest((px, py, th), pre, r) + settle)
         return max(self.h.at(px, py), nh if math.isfinite(nh) else 0.0)
 
     def push(self, n: _Node) -> None:
+        """Queue n unless a node as cheap holds its cell, at the grid distance's bound.
+
+        The distance to go is at least the grid distance, and most nodes pushed
+        never come up: ``pop`` adds the Dubins term only to those that do.
+        """
         n.cell = self.key(n)
         if self.best.get(n.cell, math.inf) <= n.g:
             return
         self.best[n.cell] = n.g
-        n.h = self.cost_to_go(n)
         self.nodes.append(n)
-        heapq.heappush(self.heap, (n.g + 2.0 * n.h, len(self.nodes) - 1))
+        heapq.heappush(self.heap, (n.g + 2.0 * self.h.at(*self.poi(n)), len(self.nodes) - 1))
+
+    def pop(self) -> int | None:
+        """The index of the cheapest node to expand next (None: the heap is empty).
+
+        Its key is g + 2 h (ties: the older node first). A node queued at its
+        lower bound gets its distance to go when it first comes up, and goes
+        back unless its key stays the least: so nodes come up in the order of
+        their keys, exactly as if every key had been computed at the push.
+        """
+        while self.heap:
+            f, idx = heapq.heappop(self.heap)
+            n = self.nodes[idx]
+            if self.best.get(n.cell, math.inf) < n.g:
+                continue
+            if math.isnan(n.h):
+                n.h = self.cost_to_go(n)
+                key = n.g + 2.0 * n.h
+                if key > f:
+                    heapq.heappush(self.heap, (key, idx))
+                    continue
+            return idx
+        return None
 
     # -- rollouts -------------------------------------------------------------------
     def rollout(self, n: _Node, direction: int, kappa, length: float, ds: float):
@@ -371,11 +395,11 @@ def plan(problem: Problem, spec) -> Plan:
             raise NoPlanError(f"no plan within planner.max_expansions = {spec.max_expansions} "
                               f"nodes expanded ({time.perf_counter() - t0:.2f} s)")
         batch, shooters = [], []
-        while s.heap and len(batch) < EXPAND_BATCH:
-            _f, idx = heapq.heappop(s.heap)
+        while len(batch) < EXPAND_BATCH:
+            idx = s.pop()
+            if idx is None:
+                break
             n = s.nodes[idx]
-            if s.best.get(n.cell, math.inf) < n.g:
-                continue
             s.expansions += 1
             batch.append(idx)
             h = n.h
