@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import heapq
 import math
 import time
 
@@ -287,3 +288,39 @@ def test_a_start_past_the_hitch_limit_or_near_an_obstacle_is_left_no_worse():
     assert (gaps[met:] >= spec.clearance - 1e-9).all()
     assert (gams[met:] <= prob.limits.gamma + 1e-9).all()
     assert p.s[met] < 2.0
+
+
+def test_a_node_gets_its_dubins_distance_only_when_it_comes_up_and_the_plan_is_the_same(
+        monkeypatch):
+    """Queued at the grid distance (a lower bound) and given the Dubins term on the way
+    out, the nodes come up in the order of keys computed at every push: the same plan,
+    bit for bit, for fewer distances to go."""
+    from marv_mujoco.planning import search
+
+    calls = []
+    cost_to_go = search._Search.cost_to_go
+
+    def counted(self, n):
+        calls.append(1)
+        return cost_to_go(self, n)
+
+    def eager_push(self, n):  # the key computed at every push, as before
+        n.cell = self.key(n)
+        if self.best.get(n.cell, math.inf) <= n.g:
+            return
+        self.best[n.cell] = n.g
+        n.h = self.cost_to_go(n)
+        self.nodes.append(n)
+        heapq.heappush(self.heap, (n.g + 2.0 * n.h, len(self.nodes) - 1))
+
+    monkeypatch.setattr(search._Search, "cost_to_go", counted)
+    prob = problem(1, obstacles=BAY, goal=(0.0, -4.0, -90 * DEG))  # some 300 nodes expanded
+    lazy = plan(prob, PlannerSpec())
+    lazy_calls = len(calls)
+    monkeypatch.setattr(search._Search, "push", eager_push)
+    calls.clear()
+    eager = plan(prob, PlannerSpec())
+    assert lazy.expansions == eager.expansions > 2 * search.EXPAND_BATCH
+    for a in ("s", "direction", "axles", "psi", "poi"):
+        assert np.array_equal(getattr(lazy, a), getattr(eager, a))
+    assert lazy_calls < 0.8 * len(calls)

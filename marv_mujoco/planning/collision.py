@@ -70,11 +70,18 @@ def hull_corners(axles: np.ndarray, psi: np.ndarray, hull: chain.Hull) -> np.nda
     return footprints.rect_corners(axles[..., hull.element, :], psi[..., hull.element], hull.rect)
 
 
-def gaps(r: Rollout, world: World) -> np.ndarray:
-    """(B, K+1) the smallest gap of any hull rectangle to any obstacle or bound, m."""
+def gaps(r: Rollout, world: World, corners: np.ndarray | None = None) -> np.ndarray:
+    """(B, K+1) the smallest gap of any hull rectangle to any obstacle or bound, m.
+
+    Args:
+        r: the rollouts.
+        world: the obstacles and bounds.
+        corners: the rollouts' ``hull_corners``, if already computed.
+    """
     p = world.problem
     hull = p.hull
-    corners = hull_corners(r.axles, r.psi, hull)
+    if corners is None:
+        corners = hull_corners(r.axles, r.psi, hull)
     x0, x1, y0, y1 = p.bounds
     cx, cy = corners[..., 0], corners[..., 1]
     out = np.minimum.reduce([cx - x0, x1 - cx, cy - y0, y1 - cy]).min(axis=(-2, -1))
@@ -96,17 +103,23 @@ def gaps(r: Rollout, world: World) -> np.ndarray:
 def _box_gaps(corners: np.ndarray, world: World) -> np.ndarray:
     """(B, K+1) the smallest gap of the hull rectangles to the boxes, m.
 
-    A rectangle whose bounding circle is clear of a box's by more than the
-    clearance plus NEAR is not tested exactly: its circle gap, a lower
-    bound of the true one, stands in (it cannot decide feasibility).
+    A rectangle whose bounding circle is clear of a box by more than the
+    clearance plus NEAR is not tested exactly: the gap of its centre to the
+    box less the circle's radius, a lower bound of the true one, stands in
+    (it cannot decide feasibility).
     """
     centre = corners.mean(axis=-2)  # (B, K, P, 2)
     radius = np.hypot(*(corners[..., 0, :] - centre).T).T
     out = np.full(corners.shape[:2], np.inf)
-    for q, c, rq in zip(world.boxes, world.box_centres, world.box_radii, strict=True):
-        bound = np.hypot(*(centre - c).T).T - radius - rq
+    for q, c in zip(world.boxes, world.box_centres, strict=True):
+        ex, ey = q[1] - q[0], q[3] - q[0]  # the box's sides, corners counter-clockwise
+        hx, hy = 0.5 * math.hypot(*ex), 0.5 * math.hypot(*ey)
+        rel = centre - c
+        u = np.abs(rel @ (ex / max(2.0 * hx, 1e-300))) - hx
+        v = np.abs(rel @ (ey / max(2.0 * hy, 1e-300))) - hy
+        bound = np.hypot(np.maximum(u, 0.0), np.maximum(v, 0.0)) - radius
         near = bound < world.clearance + NEAR
-        gap = bound.copy()
+        gap = bound
         if near.any():
             gap[near] = footprints.polygon_gap(corners[near], q)
         out = np.minimum(out, gap.min(axis=-1))
@@ -118,7 +131,7 @@ def feasible(r: Rollout, world: World) -> np.ndarray:
     lim = world.problem.limits
     corners = hull_corners(r.axles, r.psi, world.problem.hull)
     step = np.hypot(*np.diff(corners, axis=1).T).max() if corners.shape[1] > 1 else 0.0
-    ok = (gaps(r, world) >= world.clearance + 0.5 * step).all(axis=1)
+    ok = (gaps(r, world, corners) >= world.clearance + 0.5 * step).all(axis=1)
     gam = np.abs(r.psi[..., :-1] - r.psi[..., 1:])
     ok &= (gam <= world.gamma).all(axis=(1, 2)) if gam.size else ok
     half = 0.5 * lim.track * np.abs(r.w0)

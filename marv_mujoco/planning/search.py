@@ -63,6 +63,7 @@ class _Node:
     breach: bool = False  # its chain breaks the clearance or the hitch limit (a replan's start)
     cell: tuple = ()  # its search cell: set once, when pushed
     h: float = math.nan  # its distance to go, m: set once, when it first comes up (``pop``)
+    poi: tuple = ()  # its PoI, m, world: set once, when first asked (``_Search.poi``)
 
     @property
     def reverse_heading(self) -> float:
@@ -102,7 +103,9 @@ class _Search:
 
     # -- state helpers --------------------------------------------------------------
     def poi(self, n: _Node) -> tuple[float, float]:
-        return chain.poi_of(n.x0, n.y0, n.psi, self.geom)
+        if not n.poi:  # the key, the distance to go, the shots and a backward rollout ask
+            n.poi = chain.poi_of(n.x0, n.y0, n.psi, self.geom)
+        return n.poi
 
     def key(self, n: _Node) -> tuple:
         px, py = self.poi(n)
