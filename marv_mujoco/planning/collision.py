@@ -110,20 +110,19 @@ def _box_gaps(corners: np.ndarray, world: World) -> np.ndarray:
     """
     centre = corners.mean(axis=-2)  # (B, K, P, 2)
     radius = np.hypot(*(corners[..., 0, :] - centre).T).T
-    out = np.full(corners.shape[:2], np.inf)
-    for q, c in zip(world.boxes, world.box_centres, strict=True):
-        ex, ey = q[1] - q[0], q[3] - q[0]  # the box's sides, corners counter-clockwise
-        hx, hy = 0.5 * math.hypot(*ex), 0.5 * math.hypot(*ey)
-        rel = centre - c
-        u = np.abs(rel @ (ex / max(2.0 * hx, 1e-300))) - hx
-        v = np.abs(rel @ (ey / max(2.0 * hy, 1e-300))) - hy
-        bound = np.hypot(np.maximum(u, 0.0), np.maximum(v, 0.0)) - radius
-        near = bound < world.clearance + NEAR
-        gap = bound
-        if near.any():
-            gap[near] = footprints.polygon_gap(corners[near], q)
-        out = np.minimum(out, gap.min(axis=-1))
-    return out
+    q = world.boxes
+    sides = (q[:, 1] - q[:, 0], q[:, 3] - q[:, 0])  # (Q, 2) each; corners counter-clockwise
+    rel = centre[..., None, :] - world.box_centres  # (B, K, P, Q, 2)
+    out = []
+    for e in sides:  # the centre's offset beyond the box's half length along each side
+        half = 0.5 * np.hypot(*e.T)
+        along = e / np.maximum(2.0 * half, 1e-300)[:, None]
+        out.append(np.maximum(np.abs(np.sum(rel * along, axis=-1)) - half, 0.0))
+    gap = np.hypot(*out) - radius[..., None]  # (B, K, P, Q)
+    near = gap < world.clearance + NEAR
+    for j in np.nonzero(near.any(axis=(0, 1, 2)))[0]:
+        gap[..., j][near[..., j]] = footprints.polygon_gap(corners[near[..., j]], q[j])
+    return gap.min(axis=(-2, -1))
 
 
 def feasible(r: Rollout, world: World) -> np.ndarray:
