@@ -76,9 +76,10 @@ def _forward_rates(psi, kappa, links):
     return chain.heading_rates(1.0, kappa, psi, links, cos=np.cos, sin=np.sin)
 
 
-def _backward_rates(psi, theta, b, links):
-    u_n, w_n = chain.poi_inverse_kinematics(np.cos(theta), np.sin(theta), psi[-1], b,
-                                            cos=np.cos, sin=np.sin)
+def _backward_rates(psi, theta, b, links, trig=None):
+    """Speeds and yaw rates; `trig` is (cos, sin) of theta where already known."""
+    c, s = (np.cos(theta), np.sin(theta)) if trig is None else trig
+    u_n, w_n = chain.poi_inverse_kinematics(c, s, psi[-1], b, cos=np.cos, sin=np.sin)
     return chain.inverse_heading_rates(u_n, w_n, psi, links, cos=np.cos, sin=np.sin)
 
 
@@ -86,15 +87,16 @@ def _rk4(psi0, steps, ds, rates):
     """Headings at every sample: RK4 of d psi / ds = rates(psi, k, stage offset)."""
     out = [psi0]
     psi = list(psi0)
+    half, sixth = 0.5 * ds, ds / 6.0  # the same products as 0.5 * ds * d and ds / 6.0 * (...)
     for k in range(steps):
         k1 = rates(psi, k, 0.0)
-        k2 = rates([p + 0.5 * ds * d for p, d in zip(psi, k1, strict=True)], k, 0.5)
-        k3 = rates([p + 0.5 * ds * d for p, d in zip(psi, k2, strict=True)], k, 0.5)
+        k2 = rates([p + half * d for p, d in zip(psi, k1, strict=True)], k, 0.5)
+        k3 = rates([p + half * d for p, d in zip(psi, k2, strict=True)], k, 0.5)
         k4 = rates([p + ds * d for p, d in zip(psi, k3, strict=True)], k, 1.0)
-        psi = [p + ds / 6.0 * (a + 2.0 * b + 2.0 * c + d)
+        psi = [p + sixth * (a + 2.0 * b + 2.0 * c + d)
                for p, a, b, c, d in zip(psi, k1, k2, k3, k4, strict=True)]
         out.append(psi)
-    return np.stack([np.stack(p, -1) for p in out], 1)
+    return np.stack([np.stack(col, -1) for col in zip(*out, strict=True)], -1)
 
 
 def _axles_from_tractor(x0, y0, psi, geom):
@@ -168,8 +170,14 @@ def backward(poi_x, poi_y, theta, psi, kappa, length: float, ds: float,
     s = h[:, None] * np.arange(steps + 1)
     x, y, th = arc(poi_x, poi_y, theta, kappa, s)
 
+    trig = {}  # cos and sin of the PoI's heading at each stage's progress: RK4 asks twice
+
     def rates(p, k, f):
-        return _backward_rates(p, theta + kappa * (h * (k + f)), b, links)[1]
+        t = k + f
+        if t not in trig:
+            ang = theta + kappa * (h * t)
+            trig[t] = (np.cos(ang), np.sin(ang))
+        return _backward_rates(p, None, b, links, trig[t])[1]
 
     heads = _rk4([psi[:, i] for i in range(psi.shape[1])], steps, h, rates)
     c, sn = np.cos(heads), np.sin(heads)
