@@ -18,9 +18,11 @@ from marv_mujoco.planning import (
     NoPlanError,
     Problem,
     check,
+    collision,
     dubins,
     plan,
     propagate,
+    search,
 )
 from marv_mujoco.planning.problem import Limits
 from marv_mujoco.scenario.planner_table import PlannerSpec
@@ -295,8 +297,6 @@ def test_a_node_gets_its_dubins_distance_only_when_it_comes_up_and_the_plan_is_t
     """Queued at the grid distance (a lower bound) and given the Dubins term on the way
     out, the nodes come up in the order of keys computed at every push: the same plan,
     bit for bit, for fewer distances to go."""
-    from marv_mujoco.planning import search
-
     calls = []
     cost_to_go = search._Search.cost_to_go
 
@@ -324,3 +324,24 @@ def test_a_node_gets_its_dubins_distance_only_when_it_comes_up_and_the_plan_is_t
     for a in ("s", "direction", "axles", "psi", "poi"):
         assert np.array_equal(getattr(lazy, a), getattr(eager, a))
     assert lazy_calls < 0.8 * len(calls)
+
+
+def test_the_search_box_gap_is_exact_wherever_it_can_decide_and_a_lower_bound_elsewhere():
+    boxes = (Obstacle(1.0, 0.3, shape="box", size=(2.0, 0.2), yaw=0.4),
+             Obstacle(-0.5, -0.8, shape="box", size=(0.6, 0.6), yaw=1.1))
+    prob = problem(2, obstacles=boxes)
+    world = collision.World.of(prob, 0.1)
+    rng = np.random.default_rng(3)
+    b = 60
+    r = propagate.forward(rng.uniform(-2, 3, b), rng.uniform(-2, 2, b),
+                     rng.uniform(-math.pi, math.pi, (b, 3)), rng.uniform(-1, 1, b), 0.5, 0.1,
+                     prob.geometry)
+    corners = collision.hull_corners(r.axles, r.psi, prob.hull)
+    got = collision._box_gaps(corners, world)
+    exact = np.min([footprints.polygon_gap(corners, footprints.box_corners(o)).min(axis=-1)
+                    for o in boxes], axis=0)
+    decides = exact < world.clearance + collision.NEAR
+    assert 0 < decides.sum() < decides.size
+    assert np.array_equal(got[decides], exact[decides])
+    assert (got <= exact + 1e-12).all()
+    assert (got[~decides] >= world.clearance + collision.NEAR).all()
