@@ -13,7 +13,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from marv_mujoco import goal_element
-from marv_mujoco.clearance import chain_obstacle_clearance, hull_obstacle_clearance
+from marv_mujoco.clearance import chain_obstacle_clearance, hull_obstacle_clearance, logged_chain
 from marv_mujoco.controllers import footprints, maneuver
 from marv_mujoco.judge import goal_met, goal_offset
 from marv_mujoco.planned_run import deviation
@@ -299,9 +299,9 @@ def goal_summary(log: dict[str, np.ndarray], sc: Scenario) -> dict:
     run = sc.run
     if not run.goal or not len(log["t"]):
         return {}
-    tractor = log["tractor_pose"][-1]
-    psi = np.concatenate(([tractor[2]], log["trailer_poses"][-1, :, 2]))
-    position, heading = goal_element.element_pose(run.goal_element, tractor, psi, log["poi"][-1])
+    _axles, psi = logged_chain({k: log[k][-1:] for k in ("tractor_pose", "trailer_poses")})
+    position, heading = goal_element.element_pose(run.goal_element, log["tractor_pose"][-1],
+                                                  psi[0], log["poi"][-1])
     pos, head = goal_offset(run, position, float(heading))
     head = None if head is None else abs(head)
     arrived = maneuver.end_arrivals(sc.path_geometry, log["path_s"], sc.controller.path_speed)

@@ -102,30 +102,31 @@ def check_ends(sc: Scenario) -> None:
     _check_in_bounds(sc)
 
 
-def goal_points(sc: Scenario) -> list[tuple[str, float, float]]:
-    """(what, x, y) of each point of the goal the plan must reach, m, world.
+def goal_points(sc: Scenario) -> list[tuple[str, str, float, float]]:
+    """(what, at, x, y) of each point of the goal the plan must reach, m, world.
 
     The goal's element; for a tractor goal also the PoI of its straight chain,
-    the planner's target (``goal_element.poi_goal``).
+    the planner's target (``goal_element.poi_goal``). ``at`` begins an error
+    message about the point: empty for the goal itself, which the key names.
     """
     run = sc.run
     gx, gy = (float(v) for v in run.goal)
-    points = [(f"the {NAMES[run.goal_element]}'s goal", gx, gy)]
+    points = [(f"the {NAMES[run.goal_element]}'s goal", "", gx, gy)]
     if run.goal_element != POI:
         px, py = poi_goal(run.goal_element, gx, gy, run.goal_heading, sc.controller.geometry)
-        points.append(("the PoI of its straight chain there", px, py))
+        what = "the PoI of its straight chain there"
+        points.append((what, f"{what}, ({px:.3f}, {py:.3f}) m, ", px, py))
     return points
 
 
 def _check_goal_clear(sc: Scenario) -> None:
     """Each goal point must lie outside every obstacle by the planner's clearance."""
     clearance = sc.planner.clearance
-    for what, gx, gy in goal_points(sc):
+    for what, at, gx, gy in goal_points(sc):
         for i, o in enumerate(sc.obstacles):
             gap = float(footprints.point_gap(o, gx, gy))
             if gap < clearance:
                 where = "inside" if gap < 0 else f"{gap:.3f} m from"
-                at = "" if what.endswith("goal") else f"{what}, ({gx:.3f}, {gy:.3f}) m, "
                 raise _err(sc.source, "run.goal", list(sc.run.goal),
                            f"{at}lies {where} obstacles[{i}] (at ({o.x:g}, {o.y:g})); "
                            f"{what} must be at least planner.clearance = {clearance:g} m "
@@ -137,9 +138,8 @@ def _check_in_bounds(sc: Scenario) -> None:
     b = sc.planner.bounds
     if not b:
         return  # the automatic box encloses both
-    for what, gx, gy in goal_points(sc):
+    for _what, at, gx, gy in goal_points(sc):
         if not (b[0] <= gx <= b[1] and b[2] <= gy <= b[3]):
-            at = "" if what.endswith("goal") else f"{what}, ({gx:.3f}, {gy:.3f}) m, "
             raise _err(sc.source, "run.goal", list(sc.run.goal),
                        f"{at}lies outside planner.bounds = {list(b)} ([x_min, x_max, y_min, "
                        "y_max], m)")
