@@ -29,7 +29,7 @@ import numpy as np
 
 from marv_mujoco.clearance import hull_obstacle_gaps
 from marv_mujoco.status import RunStatus
-from marv_mujoco.sweep.planning_report import study_success
+from marv_mujoco.sweep.planning_report import quantiles, study_success
 
 PILLAR, WALL = 0, 1  # the bases' obstacle indices
 
@@ -97,7 +97,7 @@ def table_row(n: int, rows: list[dict]) -> list[str]:
             f"{min(r['wall_gap'] for r in planned):.2f}" if planned else "",
             f"{np.median([v for v in length if v is not None]):.1f}" if planned else "",
             f"{sum(c > 0 for c in cusps)} ({max(cusps, default=0)})",
-            f"{np.median(first):.2f} / {np.percentile(first, 95):.2f}" if first else "",
+            quantiles(first),
             f"{np.median([float(r['sim_time_s']) for r in ok]):.0f}" if ok else ""]
 
 

@@ -30,7 +30,7 @@ def study_success(row: dict) -> bool:
         and gamma is not None and gamma < GAMMA_LIMIT_DEG
 
 
-def _quantiles(values: list[float]) -> str:
+def quantiles(values: list[float]) -> str:
     """'median / p95' of a list (blank when empty)."""
     if not values:
         return ""
@@ -46,7 +46,7 @@ def cell(rows: list[dict]) -> dict:
     return {"runs": len(rows), "success": len(ok),
             "contact": sum(bool(r.get("collision")) for r in rows),
             "no_plan": sum(r.get("status") == RunStatus.NO_PLAN.value for r in rows),
-            "planning": _quantiles(first),
+            "planning": quantiles(first),
             "replans": f"{np.mean(replans):.2f}" if replans else "",
             "time_to_goal": f"{np.median([r['sim_time_s'] for r in ok]):.0f}" if ok else ""}
 
