@@ -27,7 +27,7 @@ def _axes(o: Obstacle) -> tuple[float, float, float, float]:
 
 
 def box_corners(o: Obstacle) -> np.ndarray:
-    """The box's four corners, counter-clockwise, m, world.
+    """The box's four corners, m, world: counter-clockwise from its own (-l/2, -w/2) corner.
 
     Args:
         o: a box.

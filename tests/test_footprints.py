@@ -218,3 +218,41 @@ def test_log_tables_then_log_obstacles_gives_back_the_obstacles(obstacles):
     assert back == obstacles
     assert [type(v) for o in back for v in (o.x, o.y, o.radius, o.yaw, *o.size)] == \
         [float] * 6 * len(obstacles)
+
+
+def test_a_bounding_radius_is_a_boxs_half_diagonal_or_a_cylinders_radius():
+    assert footprints.bounding_radius(Obstacle(5.0, 5.0, shape="box", size=(0.6, 1.6))) == \
+        math.hypot(0.3, 0.8)
+    assert footprints.bounding_radius(Obstacle(5.0, 5.0, radius=0.3)) == 0.3
+
+
+def test_box_corners_run_counter_clockwise_from_the_boxs_own_rear_right_corner():
+    """Corner 0 is (-length/2, -width/2) in the box's frame, then +x, +y, -x."""
+    o = Obstacle(2.0, -1.0, shape="box", size=(2.0, 1.0), yaw=math.pi / 2)
+    np.testing.assert_allclose(footprints.box_corners(o),
+                               [(2.5, -2.0), (2.5, 0.0), (1.5, 0.0), (1.5, -2.0)], atol=1e-15)
+
+
+def test_a_hulls_gaps_to_a_box_and_to_a_cylinder_are_their_outlines_distances():
+    """Two rectangles about axles (0, 0) and (-1, 0), heading +x: tractor x in [-0.2, 0.3],
+    |y| <= 0.25; trailer x in [-1.5, -0.9], |y| <= 0.2."""
+    from marv_mujoco.controllers import chain
+
+    hull = chain.Hull(((0, -0.2, 0.3, 0.25), (1, -0.5, 0.1, 0.2)))
+    axles, psi = np.array([(0.0, 0.0), (-1.0, 0.0)]), np.zeros(2)
+    box = Obstacle(0.05, 1.0, shape="box", size=(0.4, 0.5))  # x in [-0.15, 0.25], y >= 0.75
+    np.testing.assert_allclose(footprints.hull_gaps(hull, axles, psi, box),
+                               [0.5, math.hypot(0.75, 0.55)], rtol=0, atol=1e-12)
+    cyl = Obstacle(0.0, 1.0, radius=0.3)
+    np.testing.assert_allclose(footprints.hull_gaps(hull, axles, psi, cyl),
+                               [0.45, math.hypot(0.9, 0.8) - 0.3], rtol=0, atol=1e-12)
+
+
+def test_the_logged_tables_are_float_even_for_whole_numbers():
+    whole = (Obstacle(1, 2, radius=1), Obstacle(3, 4, shape="box", size=(2, 1), yaw=0))
+    tables = footprints.log_tables(whole)
+    assert tables["obstacles"].dtype == tables["obstacle_boxes"].dtype == np.float64
+    assert footprints.log_tables(whole[1:])["obstacle_boxes"].dtype == np.float64
+    assert footprints.obstacle_table(whole[:1]).dtype == np.float64
+    np.testing.assert_array_equal(tables["obstacles"], [(1, 2, 1), (3, 4, np.nan)])
+    assert footprints.obstacle_table(()).shape == (0, 3)
