@@ -510,3 +510,29 @@ def test_hull_distances_are_each_rectangles_on_its_elements_pose():
         for j, (e, *rect) in enumerate(hull.parts):
             want = chain.footprint_distances([axles[t, e]], [psi[t, e]], [rect], point)[0]
             assert d[t, j] == want
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "box"])
+def test_a_pair_is_in_range_just_inside_the_onset_radius_of_its_bounding_circles(shape):
+    """One rectangle about the tractor's axle (bounding radius hypot(0.3, 0.25)), an obstacle
+    on its +x axis: 1 mm nearer than where the rectangle's and the obstacle's bounding circles
+    meet the onset radius (U = U_d / onset_ratio), the pair is in range and its clearance is
+    the surface gap; 1 mm farther, none is (clearance inf)."""
+    p, d = P0.potential, P0.avoidance
+    hull = chain.Hull(((0, -0.2, 0.3, 0.25),))
+    reach = math.hypot(0.3, 0.25)
+    if shape == "box":
+        size = (0.4, 0.2)
+        extra, half, radius = math.hypot(0.2, 0.1), 0.2, 0.0
+    else:
+        extra, half, radius = 0.0, 0.15, 0.15
+    onset = ca.element_scale(radius, d.element_clearance, p) * (
+        -math.log(p.U_d / d.onset_ratio)) ** (1.0 / p.n)
+    psi = np.zeros(3)
+    for step, in_range in ((-1e-3, True), (1e-3, False)):
+        x = reach + extra + onset + step
+        o = (Obstacle(x, 0.0, shape="box", size=size) if shape == "box"
+             else Obstacle(x, 0.0, radius=radius))
+        task = ca.chain_task(0.0, 0.0, psi, MarvGeometry(), hull, (o,), p, d)
+        assert task.clearance == (pytest.approx(x - half - 0.3, abs=1e-12) if in_range
+                                  else math.inf)
