@@ -74,3 +74,22 @@ def test_shape_jacobian_is_the_inverse_jacobians_uav_block_and_maps_alike():
         full = formation.inverse_jacobian(q)
         assert block.tobytes() == np.ascontiguousarray(full[3:, 3:]).tobytes()
         assert (block @ rate[3:]).tobytes() == (full[3:, 3:] @ rate[3:]).tobytes()
+
+
+def test_the_errors_rate_follows_the_path_point_and_the_default_ground_is_the_floor():
+    """q_d_dot of eq. (10): (V cos phi, V sin phi, 0, 0, kappa V, 0); q~ = q_d - q wrapped."""
+    shape = SimpleNamespace(rho=1.5, alpha_offset=0.25, beta=0.7)
+    point = SimpleNamespace(x=1.0, y=-2.0, phi=0.5, kappa=0.5)
+    V = -0.15
+    q_d, qd_dot, q, q_t = formation.errors(point, V, 1.25, -2.0, (1.25, -0.5, 1.0), shape)
+    np.testing.assert_array_equal(
+        qd_dot, [V * math.cos(0.5), V * math.sin(0.5), 0.0, 0.0, 0.5 * V, 0.0])
+    assert q_d[2] == q[2] == 0.0
+    np.testing.assert_allclose(q, formation.forward_transform([1.25, -2.0, 0.0, 1.25, -0.5, 1.0]),
+                               rtol=0, atol=0)
+    want = q_d - q
+    want[4:] = (want[4:] + math.pi) % (2 * math.pi) - math.pi
+    np.testing.assert_allclose(q_t, want, rtol=0, atol=1e-15)
+    raised = formation.errors(point, V, 1.25, -2.0, (1.25, -0.5, 1.3), shape, z_f=0.3)
+    assert raised[0][2] == raised[2][2] == 0.3
+    np.testing.assert_allclose(raised[3], q_t, rtol=0, atol=1e-12)

@@ -409,6 +409,9 @@ def test_short_of_end_counts_only_the_last_leg():
     assert mv.short_of_end(man, s, 0.1).tolist() == \
         [False, False, True, True, True, False, False, True]
     assert mv.short_of_end(man, 1.0, 0.1) is np.False_ or not mv.short_of_end(man, 1.0, 0.1)
+    three = mv.Maneuver((*man.segments, mv.line_segment((2, 3), (4, 3), mv.FORWARD)))
+    # Legs 0..2, 2..5 and 5..7: the middle leg is not the last one.
+    assert mv.short_of_end(three, np.array([3.0, 5.0, 6.0]), 0.1).tolist() == [False, True, True]
     line = paths.polyline_path(np.array([(0, 0), (2, 0)]))
     assert mv.short_of_end(line, np.array([0.0, 1.0, 2.0]), 0.1).tolist() == [True, True, False]
     assert mv.short_of_end(line, np.array([0.0, 1.0, 2.0]), -0.1).tolist() == \
