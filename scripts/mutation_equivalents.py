@@ -72,17 +72,16 @@ SPECIFIC = (
      "side is +1 or -1: dividing by it and multiplying by it are the same, exactly"),
     # chain_avoidance.py
     (r"x_faded__[\s\S]*\+.*if u > p\.U_d or"
-     r"|x_chain_task__[\s\S]*\n\+.*(gap - reach\[:, None\] <= scale|if dist < 1e-12"
+     r"|x__pairs_in_range__[\s\S]*\n\+.*extra\[None, :\] <= scale"
+     r"|x_chain_task__[\s\S]*\n\+.*(if dist < 1e-12"
      r"|if su >= best|if abs\(g\) < hold - d\.hitch_band)"
      r"|x_chain_avoid__[\s\S]*\n\+.*(task\.U > p\.U_d / d\.release_ratio|jn >= 1e-12"
      r"|abs\(ahead\) >= COMMIT_SINE|ahead >= 0\.0|tau @ keep\) > 0\.0)",
      "strict against non-strict: the two sides are equal only at a level set's edge (U = U_d, "
      "where both branches give U_d and slope 1; U = U_d / onset_ratio, where sigma U is 0), "
      "a tie between two terms or a zero that no state reaches"),
-    (r"x_chain_task__[\s\S]*\n\+.*gap - reach\[:, None\] < scale \* lo "
-     r"(\* \(1\.0 / p\.n\)|\*\* \(1\.0 \* p\.n\)|\*\* \(2\.0 / p\.n\))",
-     "a larger pruning radius keeps more pairs, whose faded terms are exactly 0: the same "
-     "task, more work (lo = 6.9 > 1, so lo / n, lo^n and lo^(2/n) all exceed lo^(1/n))"),
+    (r"x__pairs_in_range__[\s\S]*\n\+\s+return \(\), np\.zeros\(1\)",
+     "with no obstacle no pair is in range, and the scales are read only for pairs in range"),
     (r"x_chain_task__[\s\S]*\n\+.*\* du_dm / -math\.copysign",
      "multiplying or dividing by +-1 is the same"),
     (r"xǁHullǁ__post_init____[\s\S]*reshape\(-2, 4\)",

@@ -452,3 +452,13 @@ def test_chain_clearance_to_a_box_follows_a_bent_chain_segment_by_segment():
     expected = float(footprints.point_gap(box, dense[:, 0], dense[:, 1]).min())
     assert expected > 0.2  # the chord itself crosses the box
     assert clearance.chain_obstacle_clearance(log, g) == pytest.approx(expected, abs=1e-6)
+
+
+def test_a_step_onto_a_new_plan_adds_no_progress():
+    """A replan restarts the plan's arc length at 0: that step is not travel."""
+    s = np.array([0.0, 1.0, 2.0, 0.0, 0.5, 1.5])
+    version = np.array([0, 0, 0, 1, 1, 1])
+    assert path_progress(s, math.inf, 0.2, version) == 3.5
+    assert path_progress(s, math.inf, 0.2) == 1.5
+    two = np.array([0, 0, 1, 2, 2, 2])  # each change of version, by any step, adds nothing
+    assert path_progress(s, math.inf, 0.2, two) == 1.0 + 0.5 + 1.0
