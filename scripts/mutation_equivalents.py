@@ -17,6 +17,7 @@ GENERIC = (
     (r"-.*strict=False.*\n\+.*strict=(True|None)|-.*strict=False.*\n\+(?!.*strict)",
      "zip's strict= changed: the sequences are psi[:-1] and psi[1:], equal by construction"),
     (r'"(utf|UTF)-8"', "codec names are case-insensitive"),
+    (r"\+.*\.reshape\(-2, \d\)", "numpy infers a negative dimension whatever its value"),
     (r'einsum\("[.A-Z,>-]+"', "einsum subscripts renamed consistently (j -> J)"),
     (r'raise \w+\("XX|raise \w+\("[A-Z ]+"\)|\+\s+"XX[^"]*XX"\)|\+\s+"[A-Z ,.;:]+"\)',
      "the wording of an error message; the tests match what it must name, not every word"),
@@ -24,6 +25,10 @@ GENERIC = (
 
 SPECIFIC = (
     # metrics.py
+    (r"x_perception_summary__[\s\S]*\+.*else np\.zeros\(\(0, 6\)\)",
+     "the final map of an empty log has no row: none is read, whatever its width"),
+    (r"x_perception_summary__[\s\S]*\+.*np\.isnan\(log\[\"detections\"\]\[\.\.\., 1\]\)",
+     "a free detection slot is a row of NaN: its y is NaN exactly where its x is"),
     (r"x__trajectory_summary.*\n-.*if \"obstacle_boxes\" not in log else.*\n"
      r"\+.*if \(\"obstacle_boxes\" not in log\) and False else",
      "without obstacle_boxes every obstacle is a cylinder, and footprints.point_gap of a "
@@ -84,8 +89,6 @@ SPECIFIC = (
      "with no obstacle no pair is in range, and the scales are read only for pairs in range"),
     (r"x_chain_task__[\s\S]*\n\+.*\* du_dm / -math\.copysign",
      "multiplying or dividing by +-1 is the same"),
-    (r"xǁHullǁ__post_init____[\s\S]*reshape\(-2, 4\)",
-     "numpy infers a negative dimension whatever its value"),
     (r"xǁHullǁ__post_init____[\s\S]*\+\s+a\.flags\.writeable = None",
      "numpy takes None as False: the arrays are read-only either way"),
     (r"x_chain_avoid__[\s\S]*\n\+.*(else np\.zeros\(3\)|if \(task\.terms\) or True)",
@@ -107,8 +110,6 @@ SPECIFIC = (
      "is w exactly (C99 F.10.4.3) and so is max(u, v); widening the test to such points (or "
      "for and, <= 0 or < 1 for < 0) changes no bit (2.1 million points of random and "
      "grid-aligned boxes, faces and corners included)"),
-    (r"x_log_obstacles__[\s\S]*reshape\(-2, 3\)",
-     "numpy infers a negative dimension whatever its value"),
     (r"x_log_obstacles__[\s\S]*\n-\s+float\)\.reshape\(-1, 3\)\n\+\s+(None)?\)\.reshape",
      "the boxes' dtype coercion dropped: log_tables writes float arrays, the default is a "
      "NaN (float) array, and np.isnan and float() read any real dtype alike"),
@@ -122,8 +123,6 @@ SPECIFIC = (
     (r"x_centre_line__[\s\S]*\+.*out\[\.\.\., 0:(3 \* n \+ 1|2 \* n \+ 2):2, :\] = axles",
      "the slice's stop only has to lie past row 2n: 2n + 2, or 3n + 1 clamped at the "
      "array's 2n + 2 rows, selects the same rows"),
-    (r"x_footprint_distances__[\s\S]*reshape\(-2, 3\)",
-     "numpy infers a negative dimension whatever its value"),
     (r"x_inverse_transmission__[\s\S]*\+\s+(u|w) = \[[-\d.]+\] \* \(n \+ 1\)",
      "every entry is assigned before it is read (index n first, then downwards)"),
     (r"x_curvature_for_gamma_limit__[\s\S]*\+.*(lo, hi = 1e-0?6, 1001\.0|range\(101\)"
@@ -272,8 +271,6 @@ SPECIFIC = (
     (r"xǁSelfMaskǁ__init____[\s\S]*\+.*np\.array\(\[p\[(1:|0)\] for p in parts\], (None)?\)",
      "the parts are tuples of an int and floats (body_parts): numpy infers int for the "
      "elements and float64 for the lengths anyway"),
-    (r"xǁSelfMaskǁ__init____[\s\S]*\+.*\.reshape\(-2, 4\)",
-     "numpy infers a negative dimension whatever its value"),
     (r"xǁSelfMaskǁmasked__[\s\S]*\+.*\(along > self\.rear\)|xǁSelfMaskǁmasked__[\s\S]*\+.*"
      r"\(along < self\.front\)|xǁSelfMaskǁmasked__[\s\S]*\+.*\(np\.abs\(across\) < self\.half\)",
      "strict against non-strict: they differ only where a ray meets a part's inflated edge "
