@@ -462,3 +462,77 @@ def test_a_step_onto_a_new_plan_adds_no_progress():
     assert path_progress(s, math.inf, 0.2) == 1.5
     two = np.array([0, 0, 1, 2, 2, 2])  # each change of version, by any step, adds nothing
     assert path_progress(s, math.inf, 0.2, two) == 1.0 + 0.5 + 1.0
+
+
+def test_the_final_path_error_is_the_last_rows_and_none_without_rows(s):
+    assert s["path_error_final_m"] == 0.2
+    assert summary(rows(synthetic_log(), slice(0, 0)))["path_error_final_m"] is None
+
+
+def test_an_unreported_gain_adjustment_summarises_to_none():
+    log = synthetic_log()
+    del log["gain_adjust_active"]
+    assert summary(log)["gain_adjust_fraction"] is None
+
+
+def test_the_pois_clearance_to_a_box_is_its_gap_to_the_boxs_outline():
+    """A 0.4 x 0.2 box centred at (X_OBS, Y_OBS): the PoI, on y = Y, is nearest at Y = 1.0,
+    x_poi is more than 0.2 m from X_OBS, so the nearest point of the outline is a corner."""
+    log = synthetic_log()
+    log["obstacles"] = np.array([[X_OBS, Y_OBS, np.nan]])
+    log["obstacle_boxes"] = np.array([[0.4, 0.2, 0.0]])
+    x_poi = chain_rows()[2][0, 0]
+    assert abs(x_poi - X_OBS) > 0.2
+    corner = (X_OBS + math.copysign(0.2, x_poi - X_OBS), Y_OBS + 0.1)
+    got = summary(log)
+    assert got["min_poi_obstacle_distance_m"] == pytest.approx(
+        math.hypot(x_poi - corner[0], 1.0 - corner[1]), abs=1e-12)
+    assert got["min_poi_obstacle_center_distance_m"] == pytest.approx(
+        [math.hypot(x_poi - X_OBS, 1.0 - Y_OBS)])
+
+
+def test_the_summarys_progress_skips_the_step_onto_a_new_plan():
+    log = synthetic_log()
+    with_plans = {**log, "plan_version": np.array([0, 0, 1, 1, 1])}
+    # The closed circle's steps: -0.2, -0.3, -0.2, -0.4 (backwards); the second is a replan.
+    assert summary(with_plans)["path_progress_m"] == pytest.approx(0.8)
+
+
+def test_a_goal_missed_by_its_heading_alone_is_not_reached():
+    log = synthetic_log()
+    log["tractor_pose"][-1, 2] = 0.3  # beyond goal_heading_tolerance (0.1 rad)
+    log["path_s"] = np.array([0.4, 0.3, 0.2, 0.1, 0.0])
+    s = metrics.goal_summary(log, goal_sc("tractor", (0.0, 3.0)))
+    assert s["goal_position_error_m"] == 0.0 and s["goal_heading_error_rad"] == 0.3
+    assert s["goal_reached"] is False
+
+
+def test_segments_reached_in_the_same_period_both_count_with_a_zero_duration():
+    """Three backward segments, ends 2.0, 2.01 and 4.0 m: one period jumps over the short one."""
+    from marv_mujoco.controllers import maneuver as mv
+
+    path = mv.Maneuver((mv.line_segment((0, 0), (2, 0), mv.BACKWARD),
+                        mv.line_segment((2, 0), (2.01, 0), mv.BACKWARD),
+                        mv.line_segment((2.01, 0), (4, 0), mv.BACKWARD)))
+    controller = SimpleNamespace(cusp=SimpleNamespace(switch_distance=0.001), path_speed=0.15)
+    sc = SimpleNamespace(path_geometry=path, controller=controller)
+    log = {"t": np.array([10.0, 10.5, 11.0, 12.5]), "path_s": np.array([0.0, 1.0, 2.5, 4.0])}
+    s = metrics.segment_summary(log, sc)
+    assert s == {"segments_reached": 3, "segment_end_times_s": [11.0, 11.0, 12.5],
+                 "segment_durations_s": [1.0, 0.0, 1.5]}
+
+
+def test_the_summary_names_the_controller_and_carries_the_perception_keys():
+    log = synthetic_log()
+    n = len(log["t"])
+    free = np.full((n, 2, 5), np.nan)
+    o = SC.obstacles[0]  # the scenario's, which perception is judged against
+    free[2:, 0] = [o.x + 0.05, o.y, o.radius, 0.01, 2.0]  # one track, confirmed from row 2
+    log.update({"map": free, "map_confirmed": ~np.isnan(free[..., 0]),
+                "rejections": np.full((n, 1, 4), np.nan), "detections": np.full((n, 1, 4), np.nan),
+                "frame_processed": np.ones(n, bool), "frame_dropped": np.zeros(n, bool),
+                "map_overflow": np.zeros(n, int)})
+    s = summary(log)
+    assert s["controller"] == "paper"
+    assert s["perception"] == metrics.perception_summary(log, SC)["perception"]
+    assert s["perception"]["obstacles"][0]["first_confirmed_s"] == T[2]
