@@ -1,7 +1,8 @@
 """Mutation testing of the numerical core with mutmut, over the fast tests.
 
 Usage: python scripts/mutation.py [--workers N] [--fresh] [--report] [--out DIR]
-                                  [--only MODULE ...] [--tests PATH ...] [MUTANT ...]
+                                  [--also DIR ...] [--only MODULE ...] [--tests PATH ...]
+                                  [MUTANT ...]
 
 mutmut makes one small change at a time (an operator, a constant, a
 comparison, a dropped argument) in the modules of TARGETS and runs the tests
@@ -27,6 +28,12 @@ marv_mujoco/judge.py``, and scores them (the stats run still runs the whole
 fast tier once, to find which tests cover which function). ``--tests`` runs
 only the named test files instead, for a quick look while writing tests: any
 mutant they kill the fast tier kills too, so the score is a lower bound.
+``--also`` merges earlier work folders into the report: a mutant is killed if
+any run killed it, so runs over several subsets (each module with the tests
+that exercise it, then its survivors with more) add up to a lower bound of the
+fast tier's score without one run over all of it (hours: see
+docs/development.md). A function whose source changed between the runs is
+scored on --out's results alone.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ import shutil
 import subprocess
 import sys
 from collections import Counter
+from dataclasses import dataclass, field
 from fnmatch import fnmatch
 from pathlib import Path
 
@@ -150,17 +158,63 @@ def _mutmut(out: Path, *args: str, **kw) -> subprocess.CompletedProcess:
     return subprocess.run([str(exe), *args], cwd=out, env=env, **kw)
 
 
-def results(out: Path) -> dict[str, Counter]:
+@dataclass
+class Runs:
+    """The mutants' exit codes of one or more work folders, merged.
+
+    Attributes:
+        codes: per mutated module, each mutant's codes (one per folder that ran it
+            on the same source of its function as the first folder).
+        functions: per mutated module, the first folder's source lines of every
+            function (originals and mutants), for the survivors' diffs.
+        skipped: per later folder, its results left out because its copy of the
+            function differs from the first folder's.
+    """
+
+    codes: dict[str, dict[str, list]] = field(default_factory=dict)
+    functions: dict[str, dict[str, list[str]]] = field(default_factory=dict)
+    skipped: Counter = field(default_factory=Counter)
+
+
+def merged_runs(outs: list[Path]) -> Runs:
+    """The results of the work folders `outs`: a mutant is killed if any run killed it.
+
+    Runs over subsets of the tests add up to a lower bound of the score over their
+    union. A later folder's result counts only where its copy of the mutated
+    function and of the original is the first folder's, so that a function
+    changed between the runs is scored on the first folder's source alone.
+    """
+    runs = Runs()
+    for out in outs:
+        for meta in sorted((out / "mutants").rglob("*.py.meta")):
+            module = meta.relative_to(out / "mutants").as_posix().removesuffix(".meta")
+            funcs = _functions(meta.with_suffix(""))
+            ref = runs.functions.setdefault(module, funcs)
+            mine = runs.codes.setdefault(module, {})
+            for key, code in json.loads(meta.read_text())["exit_code_by_key"].items():
+                fn = key.rsplit(".", 1)[1]
+                orig = fn.rsplit("__mutmut_", 1)[0] + "__mutmut_orig"
+                if funcs is not ref and (funcs.get(fn) != ref.get(fn)
+                                         or funcs.get(orig) != ref.get(orig)):
+                    if code is not None:
+                        runs.skipped[str(out)] += 1
+                    continue
+                mine.setdefault(key, []).append(code)
+    return runs
+
+
+def _verdict(codes: list) -> str:
+    """One mutant's outcome over several runs: killed by any, else survived by any, ..."""
+    for name, kind in (("killed", KILLED), ("survived", SURVIVED), ("no tests", NO_TESTS)):
+        if any(c in kind for c in codes):
+            return name
+    return "other"
+
+
+def results(runs: Runs) -> dict[str, Counter]:
     """Counts of killed / survived / no tests / other per mutated module."""
-    per: dict[str, Counter] = {}
-    for meta in sorted((out / "mutants").rglob("*.py.meta")):
-        module = meta.relative_to(out / "mutants").as_posix().removesuffix(".meta")
-        codes = json.loads(meta.read_text())["exit_code_by_key"]
-        c = per.setdefault(module, Counter())
-        for code in codes.values():
-            c["killed" if code in KILLED else "survived" if code in SURVIVED
-              else "no tests" if code in NO_TESTS else "other"] += 1
-    return per
+    return {module: Counter(_verdict(c) for c in codes.values())
+            for module, codes in sorted(runs.codes.items())}
 
 
 def _functions(path: Path) -> dict[str, list[str]]:
@@ -171,20 +225,16 @@ def _functions(path: Path) -> dict[str, list[str]]:
             if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef)}
 
 
-def survivors(out: Path) -> list[tuple[str, str]]:
+def survivors(runs: Runs) -> list[tuple[str, str]]:
     """(name, diff against the original) of each mutant that survived or that no test reached.
 
     Read from mutmut's mutated files, where each mutant is a copy of its
     function named ``<function>__mutmut_<n>`` beside ``<function>__mutmut_orig``.
     """
     found = []
-    for meta in sorted((out / "mutants").rglob("*.py.meta")):
-        codes = json.loads(meta.read_text())["exit_code_by_key"]
-        names = [k for k, code in codes.items() if code in SURVIVED | NO_TESTS]
-        if not names:
-            continue
-        funcs = _functions(meta.with_suffix(""))
-        for name in names:
+    for module, codes in sorted(runs.codes.items()):
+        funcs = runs.functions[module]
+        for name in (k for k, c in codes.items() if _verdict(c) in ("survived", "no tests")):
             fn = name.rsplit(".", 1)[1]
             orig = fn.rsplit("__mutmut_", 1)[0] + "__mutmut_orig"
             a = funcs[orig]
@@ -245,6 +295,11 @@ def main() -> int:
     ap.add_argument("--tests", nargs="+", metavar="PATH", default=None,
                     help="run only these test files (default: the fast tier); the score is "
                          "then a lower bound")
+    ap.add_argument("--also", nargs="+", type=Path, metavar="DIR", default=(),
+                    help="earlier work folders whose results are merged with --out's: a "
+                         "mutant is killed if any run killed it (runs over subsets of the "
+                         "tests give a lower bound of their union's score); a function whose "
+                         "source differs from --out's copy keeps --out's results alone")
     ap.add_argument("mutants", nargs="*",
                     help="only these mutants (globs such as 'marv_mujoco.metrics*')")
     args = ap.parse_args()
@@ -257,8 +312,11 @@ def main() -> int:
         if run.returncode != 0:
             print(f"mutmut run failed (exit {run.returncode})", file=sys.stderr)
             return 2
-    per = {m: c for m, c in results(args.out).items() if any(fnmatch(m, g) for g in only)}
-    raw = [(n, d) for n, d in survivors(args.out)
+    runs = merged_runs([args.out, *args.also])
+    for folder, k in runs.skipped.items():
+        print(f"left out {k} results of {folder}: their functions differ from {args.out}'s")
+    per = {m: c for m, c in results(runs).items() if any(fnmatch(m, g) for g in only)}
+    raw = [(n, d) for n, d in survivors(runs)
            if any(fnmatch(n.rsplit(".", 1)[0].replace(".", "/") + ".py", g) for g in only)]
     found = classify(raw)
     for name, _diff, why in found:
