@@ -41,6 +41,7 @@ from __future__ import annotations
 import argparse
 import ast
 import difflib
+import functools
 import json
 import os
 import re
@@ -165,15 +166,21 @@ class Runs:
     Attributes:
         codes: per mutated module, each mutant's codes (one per folder that ran it
             on the same source of its function as the first folder).
-        functions: per mutated module, the first folder's source lines of every
-            function (originals and mutants), for the survivors' diffs.
+        sources: per mutated module, the first folder's mutated file (its
+            functions give the survivors' diffs).
         skipped: per later folder, its results left out because its copy of the
             function differs from the first folder's.
     """
 
     codes: dict[str, dict[str, list]] = field(default_factory=dict)
-    functions: dict[str, dict[str, list[str]]] = field(default_factory=dict)
+    sources: dict[str, Path] = field(default_factory=dict)
     skipped: Counter = field(default_factory=Counter)
+
+
+def _names(key: str) -> tuple[str, str]:
+    """A mutant's function name in its mutated file, and its original's."""
+    fn = key.rsplit(".", 1)[1]
+    return fn, fn.rsplit("__mutmut_", 1)[0] + "__mutmut_orig"
 
 
 def merged_runs(outs: list[Path]) -> Runs:
@@ -188,18 +195,22 @@ def merged_runs(outs: list[Path]) -> Runs:
     for out in outs:
         for meta in sorted((out / "mutants").rglob("*.py.meta")):
             module = meta.relative_to(out / "mutants").as_posix().removesuffix(".meta")
-            funcs = _functions(meta.with_suffix(""))
-            ref = runs.functions.setdefault(module, funcs)
+            codes = json.loads(meta.read_text())["exit_code_by_key"]
             mine = runs.codes.setdefault(module, {})
-            for key, code in json.loads(meta.read_text())["exit_code_by_key"].items():
-                fn = key.rsplit(".", 1)[1]
-                orig = fn.rsplit("__mutmut_", 1)[0] + "__mutmut_orig"
-                if funcs is not ref and (funcs.get(fn) != ref.get(fn)
-                                         or funcs.get(orig) != ref.get(orig)):
-                    if code is not None:
-                        runs.skipped[str(out)] += 1
-                    continue
-                mine.setdefault(key, []).append(code)
+            if module not in runs.sources:
+                runs.sources[module] = meta.with_suffix("")
+                for key, code in codes.items():
+                    mine.setdefault(key, []).append(code)
+                continue
+            ran = {k: c for k, c in codes.items() if c is not None}
+            if not ran:  # nothing to merge: spare parsing the file
+                continue
+            funcs, ref = _functions(meta.with_suffix("")), _functions(runs.sources[module])
+            for key, code in ran.items():
+                if any(funcs.get(n) != ref.get(n) for n in _names(key)):
+                    runs.skipped[str(out)] += 1
+                else:
+                    mine.setdefault(key, []).append(code)
     return runs
 
 
@@ -217,6 +228,7 @@ def results(runs: Runs) -> dict[str, Counter]:
             for module, codes in sorted(runs.codes.items())}
 
 
+@functools.cache
 def _functions(path: Path) -> dict[str, list[str]]:
     """Source lines of every function (methods included) of a mutated file, by name."""
     text = path.read_text()
@@ -233,10 +245,10 @@ def survivors(runs: Runs) -> list[tuple[str, str]]:
     """
     found = []
     for module, codes in sorted(runs.codes.items()):
-        funcs = runs.functions[module]
-        for name in (k for k, c in codes.items() if _verdict(c) in ("survived", "no tests")):
-            fn = name.rsplit(".", 1)[1]
-            orig = fn.rsplit("__mutmut_", 1)[0] + "__mutmut_orig"
+        names = [k for k, c in codes.items() if _verdict(c) in ("survived", "no tests")]
+        funcs = _functions(runs.sources[module]) if names else {}
+        for name in names:
+            fn, orig = _names(name)
             a = funcs[orig]
             b = [funcs[fn][0].replace(fn, orig, 1), *funcs[fn][1:]]
             diff = [line for line in difflib.unified_diff(a, b, lineterm="", n=0)
